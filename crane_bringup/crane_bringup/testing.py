@@ -1,0 +1,361 @@
+"""Test harness for multi-node tests: node processes, an isolated ROS domain, waits.
+
+Every multi-node test of the workspace uses this module (the root ``conftest.py``
+loads it as a pytest plugin, which provides the ``ros_graph`` fixture):
+
+* :class:`RosTestGraph` owns one ROS domain for one test.  The domain id is
+  taken from a range that is locked with ``flock`` on a file in the temp
+  directory, so concurrent test runs on a shared host never share a domain;
+  discovery is restricted to ``LOCALHOST``.
+* Node executables are started from their install prefix
+  (``<prefix>/lib/<package>/<executable>``, as ``ros2 run`` finds them) in
+  their own session / process group, with stdout and stderr in a log file.
+* Everything is stopped by process group (SIGINT, then SIGTERM, then SIGKILL)
+  when the test ends, also when it fails.  Nothing is ever killed by name.
+* Waits spin the test node until a condition holds or a deadline passes and
+  then raise with the logs of the node processes.
+"""
+
+import fcntl
+import os
+import signal
+import subprocess
+import tempfile
+import time
+
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+import yaml
+
+#: Domain ids used by tests.  Below 233 (port formula); above the ids people use by hand.
+DOMAIN_ID_RANGE = range(120, 230)
+_LOCK_DIR = os.path.join(tempfile.gettempdir(), 'crane_lab_ros_domains')
+
+
+class DomainLease:
+    """An exclusive lease on one ROS domain id, held with an flock until released."""
+
+    def __init__(self, preferred=None):
+        os.makedirs(_LOCK_DIR, exist_ok=True)
+        start = preferred if preferred is not None else os.getpid()
+        ids = list(DOMAIN_ID_RANGE)
+        offset = start % len(ids)
+        for domain_id in ids[offset:] + ids[:offset]:
+            handle = open(os.path.join(_LOCK_DIR, '%d.lock' % domain_id), 'w')
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                handle.close()
+                continue
+            self.domain_id = domain_id
+            self._handle = handle
+            return
+        raise RuntimeError('no free ROS domain id in %s' % DOMAIN_ID_RANGE)
+
+    def release(self):
+        """Give the domain id back."""
+        if self._handle is not None:
+            fcntl.flock(self._handle, fcntl.LOCK_UN)
+            self._handle.close()
+            self._handle = None
+
+
+def ros_environment(domain_id, base=None):
+    """Return an environment for ROS processes isolated in ``domain_id`` on this host."""
+    env = dict(os.environ if base is None else base)
+    env['ROS_DOMAIN_ID'] = str(domain_id)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env.pop('ROS_STATIC_PEERS', None)
+    env['PYTHONUNBUFFERED'] = '1'
+    env['RCUTILS_COLORIZED_OUTPUT'] = '0'
+    return env
+
+
+def executable_path(package, executable):
+    """Return ``<prefix>/lib/<package>/<executable>`` as ``ros2 run`` would find it."""
+    from ament_index_python.packages import get_package_prefix
+    path = os.path.join(get_package_prefix(package), 'lib', package, executable)
+    if not os.access(path, os.X_OK):
+        raise FileNotFoundError('executable %s of package %s not found at %s (rebuild with '
+                                'scripts/setup?)' % (executable, package, path))
+    return path
+
+
+class NodeProcess:
+    """One process in its own process group, logging to a file."""
+
+    def __init__(self, argv, env, log_path, label):
+        self.argv = list(argv)
+        self.label = label
+        self.log_path = log_path
+        self._log = open(log_path, 'wb')
+        self.popen = subprocess.Popen(
+            self.argv, env=env, stdin=subprocess.DEVNULL, stdout=self._log,
+            stderr=subprocess.STDOUT, start_new_session=True)
+        self.pid = self.popen.pid
+        self.pgid = os.getpgid(self.pid)
+
+    def alive(self):
+        """Return True while the process runs."""
+        return self.popen.poll() is None
+
+    @property
+    def returncode(self):
+        """Exit code, or None while running."""
+        return self.popen.poll()
+
+    def signal(self, signum):
+        """Send ``signum`` to the whole process group."""
+        try:
+            os.killpg(self.pgid, signum)
+        except ProcessLookupError:
+            pass
+
+    def stop(self, timeout=5.0):
+        """Stop the process group: SIGINT, then SIGTERM, then SIGKILL; return the exit code."""
+        for signum, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 2.0),
+                             (signal.SIGKILL, 2.0)):
+            if self.alive():
+                self.signal(signum)
+                try:
+                    self.popen.wait(wait)
+                except subprocess.TimeoutExpired:
+                    continue
+        # Children that outlived the leader are still in the group.
+        self.signal(signal.SIGKILL)
+        self._log.close()
+        return self.popen.returncode
+
+    def kill(self):
+        """Kill the process group at once (fault injection)."""
+        self.signal(signal.SIGKILL)
+        try:
+            self.popen.wait(5.0)
+        except subprocess.TimeoutExpired:
+            pass
+
+    def log_text(self, tail_chars=None):
+        """Return what the process printed so far."""
+        self._log.flush()
+        with open(self.log_path, 'rb') as stream:
+            text = stream.read().decode('utf-8', 'replace')
+        return text if tail_chars is None else text[-tail_chars:]
+
+
+class Collector:
+    """Messages received on one topic, in order, with their arrival times."""
+
+    def __init__(self):
+        self.messages = []
+        self.arrival = []
+
+    def __call__(self, msg):
+        """Store one message."""
+        self.messages.append(msg)
+        self.arrival.append(time.monotonic())
+
+    def __len__(self):
+        """Return the number of messages received."""
+        return len(self.messages)
+
+    @property
+    def last(self):
+        """Return the newest message (None if none)."""
+        return self.messages[-1] if self.messages else None
+
+    def clear(self):
+        """Forget what was received."""
+        self.messages.clear()
+        self.arrival.clear()
+
+
+class RosTestGraph:
+    """A private ROS domain with a test node, and the node processes started in it."""
+
+    def __init__(self, log_dir=None, name='crane_test_probe'):
+        self._lease = DomainLease()
+        self.domain_id = self._lease.domain_id
+        self.env = ros_environment(self.domain_id)
+        self.log_dir = log_dir or tempfile.mkdtemp(prefix='crane_test_')
+        self.processes = []
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=self.domain_id)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._param_clients = {}
+
+    # -- processes -----------------------------------------------------------------
+    def start(self, package, executable, name=None, namespace=None, parameters=None,
+              params_files=(), remaps=None, args=(), env=None):
+        """Start ``ros2 run package executable`` (without the ros2 CLI) in this domain.
+
+        :param parameters: dict of parameter name -> value for this node.
+        :param params_files: YAML parameter files passed before ``parameters``.
+        :param remaps: dict of topic remappings ``from -> to``.
+        """
+        argv = [executable_path(package, executable)] + list(args)
+        argv += self.ros_args(name, namespace, parameters, params_files, remaps)
+        return self.start_process(argv, label=name or executable, env=env)
+
+    def ros_args(self, name=None, namespace=None, parameters=None, params_files=(),
+                 remaps=None):
+        """Return the ``--ros-args ...`` argument list for a node process."""
+        ros_args = ['--ros-args']
+        if name:
+            ros_args += ['-r', '__node:=%s' % name]
+        if namespace:
+            ros_args += ['-r', '__ns:=%s' % namespace]
+        for source, target in (remaps or {}).items():
+            ros_args += ['-r', '%s:=%s' % (source, target)]
+        for path in params_files:
+            ros_args += ['--params-file', str(path)]
+        if parameters:
+            path = os.path.join(self.log_dir, 'params_%d.yaml' % len(self.processes))
+            with open(path, 'w') as stream:
+                yaml.safe_dump({'/**': {'ros__parameters': dict(parameters)}}, stream)
+            ros_args += ['--params-file', path]
+        return ros_args if len(ros_args) > 1 else []
+
+    def start_process(self, argv, label, env=None):
+        """Start any command in this domain, in its own process group."""
+        log_path = os.path.join(self.log_dir, '%s_%d.log' % (label, len(self.processes)))
+        process_env = dict(self.env)
+        process_env.update(env or {})
+        process = NodeProcess(argv, process_env, log_path, label)
+        self.processes.append(process)
+        return process
+
+    def logs(self, tail_chars=3000):
+        """Return the tails of every process log, labelled."""
+        parts = []
+        for process in self.processes:
+            state = 'running' if process.alive() else 'exit %s' % process.returncode
+            parts.append('----- %s (pid %d, %s) -----\n%s' % (
+                process.label, process.pid, state, process.log_text(tail_chars)))
+        return '\n'.join(parts)
+
+    # -- waiting -------------------------------------------------------------------
+    def spin_for(self, seconds):
+        """Spin the test node for ``seconds`` (to let messages flow)."""
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=min(0.02, max(0.0, deadline - time.monotonic())))
+
+    def spin_until(self, predicate, timeout, what):
+        """Spin until ``predicate()`` is true; raise AssertionError naming ``what`` on timeout."""
+        deadline = time.monotonic() + timeout
+        while True:
+            if predicate():
+                return
+            if time.monotonic() > deadline:
+                raise AssertionError('timed out after %.1f s waiting for %s\n%s' % (
+                    timeout, what, self.logs()))
+            for process in self.processes:
+                if not process.alive() and not getattr(process, 'expected_exit', False):
+                    raise AssertionError('%s exited (code %s) while waiting for %s\n%s' % (
+                        process.label, process.returncode, what, self.logs()))
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def spin_until_future(self, future, timeout, what):
+        """Spin until an rclpy future is done and return its result."""
+        self.spin_until(future.done, timeout, what)
+        return future.result()
+
+    # -- topics --------------------------------------------------------------------
+    def collect(self, msg_type, topic, qos=10, raw=False):
+        """Subscribe to ``topic`` and return a :class:`Collector` filled while spinning."""
+        collector = Collector()
+        collector.subscription = self.node.create_subscription(
+            msg_type, topic, collector, qos, raw=raw)
+        return collector
+
+    def wait_for_messages(self, collector, count=1, timeout=10.0, what=None):
+        """Spin until ``collector`` holds ``count`` messages; return the last."""
+        self.spin_until(lambda: len(collector) >= count, timeout,
+                        what or '%d message(s) on %s' % (
+                            count, collector.subscription.topic_name))
+        return collector.last
+
+    def publisher(self, msg_type, topic, qos=10):
+        """Create a publisher on the test node."""
+        return self.node.create_publisher(msg_type, topic, qos)
+
+    def wait_for_subscribers(self, publisher, count=1, timeout=10.0):
+        """Spin until ``publisher`` is matched by ``count`` subscriptions."""
+        self.spin_until(lambda: publisher.get_subscription_count() >= count, timeout,
+                        'a subscriber on %s' % publisher.topic_name)
+
+    # -- services and parameters ---------------------------------------------------
+    def call_service(self, srv_type, name, request, timeout=10.0):
+        """Wait for service ``name`` and call it; return the response."""
+        client = self.node.create_client(srv_type, name)
+        try:
+            self.spin_until(client.service_is_ready, timeout, 'service %s' % name)
+            return self.spin_until_future(client.call_async(request), timeout,
+                                          'response of %s' % name)
+        finally:
+            self.node.destroy_client(client)
+
+    def _parameter_client(self, node_name):
+        from rclpy.parameter_client import AsyncParameterClient
+        if node_name not in self._param_clients:
+            self._param_clients[node_name] = AsyncParameterClient(self.node, node_name)
+        client = self._param_clients[node_name]
+        return client
+
+    def wait_for_node(self, node_name, timeout=15.0):
+        """Spin until the parameter services of ``node_name`` are up (the node is ready)."""
+        client = self._parameter_client(node_name)
+        self.spin_until(lambda: client.services_are_ready(), timeout,
+                        'parameter services of %s' % node_name)
+
+    def set_parameters(self, node_name, values, timeout=10.0):
+        """Set parameters of a running node; return the list of SetParametersResult."""
+        client = self._parameter_client(node_name)
+        self.wait_for_node(node_name, timeout)
+        params = [Parameter(name, value=value) for name, value in values.items()]
+        response = self.spin_until_future(client.set_parameters(params), timeout,
+                                          'set_parameters on %s' % node_name)
+        return list(response.results)
+
+    def get_parameters(self, node_name, names, timeout=10.0):
+        """Return a dict name -> python value of parameters of a running node."""
+        from rclpy.parameter import parameter_value_to_python
+        client = self._parameter_client(node_name)
+        self.wait_for_node(node_name, timeout)
+        response = self.spin_until_future(client.get_parameters(list(names)), timeout,
+                                          'get_parameters on %s' % node_name)
+        return {name: parameter_value_to_python(value)
+                for name, value in zip(names, response.values)}
+
+    # -- teardown ------------------------------------------------------------------
+    def stop_all(self):
+        """Stop every process this graph started (by process group)."""
+        for process in reversed(self.processes):
+            process.stop()
+
+    def close(self):
+        """Stop the processes, shut the test node down and release the domain."""
+        try:
+            self.stop_all()
+        finally:
+            for client in self._param_clients.values():
+                client.destroy() if hasattr(client, 'destroy') else None
+            self.executor.shutdown()
+            self.node.destroy_node()
+            rclpy.shutdown(context=self.context)
+            self._lease.release()
+
+
+@pytest.fixture
+def ros_graph(tmp_path):
+    """Yield a :class:`RosTestGraph` in a private domain; stop its processes afterwards."""
+    graph = RosTestGraph(log_dir=str(tmp_path))
+    try:
+        yield graph
+    finally:
+        print(graph.logs())
+        graph.close()

@@ -1,0 +1,1 @@
+"""Physical model of the knuckleboom crane lab (thesis ch. 3)."""

@@ -1,0 +1,18 @@
+# Reference for the position controller, on position_controller/reference.
+# Either a position alone (the controller shapes a ramp limited by its maximum joint
+# speed/acceleration parameters) or position + velocity + acceleration samples of a
+# stream, followed as given. Joints not named keep their current reference.
+
+std_msgs/Header header
+
+# Joint names ("base_joint", "lower_arm_joint", "upper_arm_joint").
+string[] name
+
+# Reference joint angle [rad] (thesis convention, theta3 relative to the lower arm).
+float64[] position
+
+# Reference joint rate [rad/s]; empty = position-only reference (shaped by the controller).
+float64[] velocity
+
+# Reference joint acceleration [rad/s^2]; empty = zero (or shaped) when velocity is given.
+float64[] acceleration

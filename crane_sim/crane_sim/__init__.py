@@ -1,0 +1,1 @@
+"""Simulated crane lab: the plant node and its ROS-free simulation cores."""
