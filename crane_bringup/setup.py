@@ -21,7 +21,8 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-    ] + share_files('config') + share_files('launch') + share_files('urdf'),
+    ] + share_files('config') + share_files('config/presets') + share_files('launch')
+      + share_files('urdf'),
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='Crane lab maintainers',
@@ -34,6 +35,7 @@ setup(
     extras_require={'test': ['pytest']},
     entry_points={
         'console_scripts': [
+            'crane = crane_bringup.cli:main',
         ],
     },
 )

@@ -1,0 +1,15 @@
+# The crane lab's node graph: the single source of truth read by
+# launch/sim.launch.py, launch/hardware.launch.py and `crane up`
+# (crane_bringup.graph). Each node gets, in this order:
+#   --params-file config/<config>            (defaults, `/**/<name>: ros__parameters:`)
+#   --params-file config/presets/<preset>.yaml  (if the file exists)
+#   -p preset:=<preset>                     (nodes with `model: true`)
+#   -p use_sim_time:=true                   (all nodes, when the plant runs in lockstep)
+namespace: /crane
+nodes:
+  - name: plant              # simulated lab hardware (left out on the real lab)
+    package: crane_sim
+    executable: plant
+    config: plant.yaml
+    model: true
+    simulation_only: true

@@ -1,0 +1,100 @@
+"""The ``crane`` command: run the crane lab on a machine without ``ros2 launch``.
+
+Sub-commands:
+
+``crane up [--preset lab|thesis] [--hardware] [--lockstep] [--restart] [--duration S]``
+    start every node of ``config/nodes.yaml`` as its own process, stream the logs
+    with a ``[node]`` prefix, stop them all on Ctrl-C.
+``crane nodes``
+    print the node graph and the command line of every node.
+"""
+
+import argparse
+import signal
+import sys
+
+from crane_bringup.graph import load_graph, PRESETS
+
+
+def _add_common(parser):
+    parser.add_argument('--preset', choices=PRESETS, default='lab',
+                        help='physical parameter preset (ERRATA: lab = physically consistent, '
+                             'thesis = reproduces the appendix code); default lab')
+
+
+def cmd_up(args):
+    """Start the lab and block until Ctrl-C (or --duration)."""
+    from crane_bringup.launcher import Lab, print_line
+    graph = load_graph(args.graph)
+    lab = Lab(graph, preset=args.preset, simulation=not args.hardware, lockstep=args.lockstep,
+              output=print_line, log_path=args.log)
+    stopping = []
+
+    def on_signal(signum, _frame):
+        stopping.append(signum)
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, on_signal)
+    names = ', '.join(node.name for node in lab.nodes)
+    print_line('[crane] starting %d nodes in %s (preset %s%s): %s' % (
+        len(lab.nodes), graph.namespace, args.preset,
+        ', lockstep' if args.lockstep else '', names))
+    try:
+        lab.start()
+        lab.watch(restart=args.restart, duration=args.duration)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        codes = lab.stop()
+        print_line('[crane] stopped: ' + ', '.join(
+            '%s (%s)' % (name, code) for name, code in codes.items()))
+    return 0
+
+
+def cmd_nodes(args):
+    """Print the node graph."""
+    from crane_bringup.graph import ros_arguments
+    graph = load_graph(args.graph)
+    for node in graph.select(simulation=not args.hardware):
+        print('%s: ros2 run %s %s %s' % (node.name, node.package, node.executable, ' '.join(
+            ros_arguments(node, graph.namespace, args.preset, args.lockstep))))
+    return 0
+
+
+def build_parser():
+    """Return the argument parser of ``crane``."""
+    parser = argparse.ArgumentParser(prog='crane', description=__doc__.split('\n\n')[0])
+    parser.add_argument('--graph', help='node graph YAML (default: installed nodes.yaml)')
+    sub = parser.add_subparsers(dest='command', required=True)
+
+    up = sub.add_parser('up', help='start the whole lab (Ctrl-C stops it)')
+    _add_common(up)
+    up.add_argument('--hardware', action='store_true',
+                    help='leave the plant out: a hardware driver serves the io/* topics')
+    up.add_argument('--lockstep', action='store_true',
+                    help='simulated time in lockstep with the plant (as fast as possible)')
+    up.add_argument('--restart', action='store_true', help='restart nodes that die')
+    up.add_argument('--duration', type=float, help='stop after this many seconds')
+    up.add_argument('--log', help='also append all node output to this file')
+    up.set_defaults(func=cmd_up)
+
+    nodes = sub.add_parser('nodes', help='print the nodes and their command lines')
+    _add_common(nodes)
+    nodes.add_argument('--hardware', action='store_true')
+    nodes.add_argument('--lockstep', action='store_true')
+    nodes.set_defaults(func=cmd_nodes)
+    return parser
+
+
+def main(argv=None):
+    """Entry point of the ``crane`` console script."""
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except FileNotFoundError as error:
+        print('crane: %s' % error, file=sys.stderr)
+        return 2
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,190 @@
+"""Start the lab's nodes as processes without ``ros2 launch`` (``crane up``).
+
+Every node runs as its own process in its own process group, started from its
+install prefix exactly as ``ros2 run`` would; its output is streamed with a
+``[name]`` prefix; a node that dies is reported (and restarted on request);
+:meth:`Lab.stop` stops every group (SIGINT, SIGTERM, SIGKILL) so that no
+orphan is left.
+"""
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+from crane_bringup.graph import ros_arguments
+
+
+def executable_path(package, executable):
+    """Return ``<prefix>/lib/<package>/<executable>`` (what ``ros2 run`` starts)."""
+    from ament_index_python.packages import get_package_prefix, PackageNotFoundError
+    try:
+        prefix = get_package_prefix(package)
+    except PackageNotFoundError:
+        raise FileNotFoundError(
+            'package %s is not installed: run scripts/setup (or colcon build) and source '
+            'env.sh / install/setup.bash' % package) from None
+    path = os.path.join(prefix, 'lib', package, executable)
+    if not os.access(path, os.X_OK):
+        raise FileNotFoundError('%s has no executable %s (%s); rebuild the workspace' % (
+            package, executable, path))
+    return path
+
+
+class LabProcess:
+    """One node process with a log-streaming thread."""
+
+    def __init__(self, node, argv, env, output, log_file=None):
+        self.node = node
+        self.argv = argv
+        self.env = env
+        self.output = output
+        self.log_file = log_file
+        self.restarts = 0
+        self.popen = None
+        self.start()
+
+    def start(self):
+        """(Re)start the process in a new process group."""
+        self.popen = subprocess.Popen(
+            self.argv, env=self.env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT, start_new_session=True)
+        self.started = time.monotonic()
+        thread = threading.Thread(target=self._stream, args=(self.popen,), daemon=True)
+        thread.start()
+
+    def _stream(self, popen):
+        prefix = '[%s] ' % self.node.name
+        for raw in iter(popen.stdout.readline, b''):
+            line = prefix + raw.decode('utf-8', 'replace').rstrip('\n')
+            if self.output is not None:
+                self.output(line)
+            if self.log_file is not None:
+                self.log_file.write(line + '\n')
+                self.log_file.flush()
+        popen.stdout.close()
+
+    @property
+    def pid(self):
+        """Process id of the node."""
+        return self.popen.pid
+
+    def alive(self):
+        """Return True while the node process runs."""
+        return self.popen.poll() is None
+
+    def stop(self, timeout=5.0):
+        """Stop the node's process group."""
+        try:
+            pgid = os.getpgid(self.popen.pid)
+        except ProcessLookupError:
+            pgid = self.popen.pid
+        for signum, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 2.0),
+                             (signal.SIGKILL, 2.0)):
+            if self.popen.poll() is not None:
+                break
+            try:
+                os.killpg(pgid, signum)
+            except ProcessLookupError:
+                break
+            try:
+                self.popen.wait(wait)
+            except subprocess.TimeoutExpired:
+                continue
+        try:
+            os.killpg(pgid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+        return self.popen.returncode
+
+
+class Lab:
+    """The set of node processes of one ``crane up``."""
+
+    def __init__(self, graph, preset='lab', simulation=True, lockstep=False, env=None,
+                 output=print, log_path=None, extra_parameters=None, skip=()):
+        self.graph = graph
+        self.preset = preset
+        self.lockstep = lockstep
+        self.env = dict(os.environ if env is None else env)
+        self.env.setdefault('PYTHONUNBUFFERED', '1')
+        self.env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
+        self.output = output
+        self.log_file = open(log_path, 'a') if log_path else None
+        self.extra_parameters = extra_parameters or {}
+        self.processes = []
+        self.nodes = graph.select(simulation=simulation, skip=skip)
+
+    def command(self, node):
+        """Return the argv that starts ``node``."""
+        return [executable_path(node.package, node.executable)] + ros_arguments(
+            node, self.graph.namespace, self.preset, self.lockstep,
+            self.extra_parameters.get(node.name))
+
+    def start(self):
+        """Start every node of the graph (the plant first, then the others)."""
+        for node in self.nodes:
+            self.processes.append(LabProcess(node, self.command(node), self.env, self.output,
+                                             self.log_file))
+        return self
+
+    def dead(self):
+        """Return the processes that have exited."""
+        return [p for p in self.processes if not p.alive()]
+
+    def watch(self, restart=False, duration=None, poll=0.2):
+        """Block until Ctrl-C / ``duration``; report (and optionally restart) dead nodes."""
+        reported = set()
+        deadline = None if duration is None else time.monotonic() + duration
+        while deadline is None or time.monotonic() < deadline:
+            for process in self.processes:
+                if process.alive():
+                    continue
+                code = process.popen.returncode
+                if restart:
+                    self._say('node %s exited with code %s; restarting (restart %d)' % (
+                        process.node.name, code, process.restarts + 1))
+                    process.restarts += 1
+                    process.start()
+                elif process.node.name not in reported:
+                    reported.add(process.node.name)
+                    self._say('node %s exited with code %s (see its log lines above; start '
+                              'it alone with: ros2 run %s %s, or crane up --restart)' % (
+                                  process.node.name, code, process.node.package,
+                                  process.node.executable))
+            time.sleep(poll)
+
+    def _say(self, text):
+        line = '[crane] ' + text
+        if self.output is not None:
+            self.output(line)
+        if self.log_file is not None:
+            self.log_file.write(line + '\n')
+            self.log_file.flush()
+
+    def stop(self):
+        """Stop every node (reverse start order); return {name: exit code}."""
+        codes = {}
+        for process in reversed(self.processes):
+            codes[process.node.name] = process.stop()
+        if self.log_file is not None:
+            self.log_file.close()
+            self.log_file = None
+        return codes
+
+    def __enter__(self):
+        """Start the lab."""
+        return self.start()
+
+    def __exit__(self, *exc):
+        """Stop the lab."""
+        self.stop()
+        return False
+
+
+def print_line(line):
+    """Print one prefixed log line (flushes, for piping)."""
+    sys.stdout.write(line + '\n')
+    sys.stdout.flush()

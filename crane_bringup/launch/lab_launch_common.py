@@ -1,0 +1,38 @@
+"""Shared body of sim.launch.py and hardware.launch.py (not a launch file itself).
+
+Builds the launch description from crane_bringup's config/nodes.yaml through
+crane_bringup.graph, the same source `crane up` reads.
+"""
+
+from crane_bringup.graph import load_graph, PRESETS
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+
+def _nodes(context, simulation):
+    graph = load_graph()
+    preset = LaunchConfiguration('preset').perform(context)
+    if preset not in PRESETS:
+        raise RuntimeError('preset must be one of %s, got %r' % (PRESETS, preset))
+    lockstep = LaunchConfiguration('lockstep').perform(context).lower() in ('true', '1')
+    actions = []
+    for entry in graph.select(simulation=simulation):
+        parameters = entry.parameter_files(preset)
+        parameters.append(entry.parameter_overrides(preset, lockstep and simulation))
+        actions.append(Node(package=entry.package, executable=entry.executable,
+                            name=entry.name, namespace=graph.namespace,
+                            parameters=parameters, output='screen', emulate_tty=True))
+    return actions
+
+
+def generate(simulation):
+    """Return the LaunchDescription of the lab, with or without the plant."""
+    return LaunchDescription([
+        DeclareLaunchArgument('preset', default_value='lab',
+                              description='physical parameter preset: lab | thesis'),
+        DeclareLaunchArgument('lockstep', default_value='false',
+                              description='simulation only: lockstep sim time (/clock)'),
+        OpaqueFunction(function=_nodes, args=[simulation]),
+    ])

@@ -1,0 +1,93 @@
+"""The node graph (config/nodes.yaml) is the one source of launch files and `crane up`."""
+
+import os
+import runpy
+import sys
+import types
+
+from crane_bringup.graph import load_graph, ros_arguments, share_directory
+from crane_bringup.launcher import executable_path
+import pytest
+
+LAUNCH_DIR = os.path.join(share_directory(), 'launch')
+
+
+def test_every_executable_of_the_graph_is_installed():
+    graph = load_graph()
+    assert graph.nodes, 'nodes.yaml lists no node'
+    for node in graph.nodes:
+        path = executable_path(node.package, node.executable)
+        assert os.access(path, os.X_OK), path
+        for params_file in node.parameter_files('lab') + node.parameter_files('thesis'):
+            assert os.path.isfile(params_file), params_file
+
+
+def test_hardware_graph_leaves_only_the_plant_out():
+    graph = load_graph()
+    sim = [n.name for n in graph.select(simulation=True)]
+    hardware = [n.name for n in graph.select(simulation=False)]
+    assert 'plant' in sim and 'plant' not in hardware
+    assert sorted(set(sim) - set(hardware)) == ['plant']
+
+
+def test_command_line_carries_namespace_preset_and_lockstep():
+    graph = load_graph()
+    plant = [n for n in graph.nodes if n.name == 'plant'][0]
+    args = ros_arguments(plant, graph.namespace, 'thesis', True)
+    assert args[:5] == ['--ros-args', '-r', '__node:=plant', '-r', '__ns:=/crane']
+    assert 'preset:=thesis' in args and 'lockstep:=true' in args
+
+
+class _Recorder:
+    """Stand-in for launch / launch_ros classes: records its arguments."""
+
+    def __init__(self, *args, **kwargs):
+        self.args = args
+        self.kwargs = kwargs
+
+
+@pytest.fixture
+def fake_launch(monkeypatch):
+    """Install minimal `launch` and `launch_ros` modules (not on PyPI) for the launch files."""
+    launch = types.ModuleType('launch')
+    launch.LaunchDescription = _Recorder
+    actions = types.ModuleType('launch.actions')
+    actions.DeclareLaunchArgument = _Recorder
+    actions.OpaqueFunction = _Recorder
+    substitutions = types.ModuleType('launch.substitutions')
+
+    class LaunchConfiguration:
+        def __init__(self, name):
+            self.name = name
+
+        def perform(self, context):
+            return context[self.name]
+
+    substitutions.LaunchConfiguration = LaunchConfiguration
+    launch_ros = types.ModuleType('launch_ros')
+    ros_actions = types.ModuleType('launch_ros.actions')
+    ros_actions.Node = _Recorder
+    for name, module in [('launch', launch), ('launch.actions', actions),
+                         ('launch.substitutions', substitutions), ('launch_ros', launch_ros),
+                         ('launch_ros.actions', ros_actions)]:
+        monkeypatch.setitem(sys.modules, name, module)
+    monkeypatch.delitem(sys.modules, 'lab_launch_common', raising=False)
+
+
+@pytest.mark.parametrize('launch_file, simulation', [
+    ('sim.launch.py', True), ('hardware.launch.py', False)])
+def test_launch_files_start_the_graph_nodes(fake_launch, launch_file, simulation):
+    module = runpy.run_path(os.path.join(LAUNCH_DIR, launch_file))
+    description = module['generate_launch_description']()
+    opaque = [a for a in description.args[0] if 'function' in a.kwargs][0]
+    nodes = opaque.kwargs['function']({'preset': 'thesis', 'lockstep': 'true'},
+                                      *opaque.kwargs['args'])
+    expected = load_graph().select(simulation=simulation)
+    assert [n.kwargs['name'] for n in nodes] == [e.name for e in expected]
+    for node, entry in zip(nodes, expected):
+        assert node.kwargs['package'] == entry.package
+        assert node.kwargs['executable'] == entry.executable
+        assert node.kwargs['namespace'] == '/crane'
+        overrides = node.kwargs['parameters'][-1]
+        if entry.model:
+            assert overrides['preset'] == 'thesis'

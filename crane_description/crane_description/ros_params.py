@@ -1,0 +1,199 @@
+"""ROS 2 plumbing shared by every crane lab node: QoS profiles and validated parameters.
+
+This is the one module of ``crane_description`` that imports rclpy (lazily,
+inside the functions); the model modules stay ROS-free.
+
+Parameters are declared from :class:`ParameterSpec` entries.  Each gets a
+``ParameterDescriptor`` with its description, unit and range; an on-set
+callback rejects wrong types, NaN/Inf, values outside the range and whatever the
+spec's own ``check`` refuses, with a reason (the old value stays); a post-set
+callback hands the accepted values to the node (``on_change``), so nodes never
+validate and commit in the same place (ros2/demos ``set_parameters_callback``).
+"""
+
+import math
+
+#: Project-wide QoS (DESIGN.md).  Sensor streams are RELIABLE, depth 5, so that
+#: lockstep simulation never loses a sample; a BEST_EFFORT subscriber (rqt,
+#: PlotJuggler with sensor-data QoS) still matches a RELIABLE publisher.
+SENSOR_DEPTH = 5
+
+
+def sensor_qos():
+    """Return the QoS of the sensor / io streams (RELIABLE, KEEP_LAST 5, VOLATILE)."""
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    return QoSProfile(depth=SENSOR_DEPTH, history=HistoryPolicy.KEEP_LAST,
+                      reliability=ReliabilityPolicy.RELIABLE)
+
+
+def command_qos():
+    """Return the QoS of command topics (RELIABLE, KEEP_LAST 1)."""
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    return QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
+                      reliability=ReliabilityPolicy.RELIABLE)
+
+
+def latched_qos():
+    """Return the QoS of latched state such as ``estop`` (RELIABLE, TRANSIENT_LOCAL, 1)."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    return QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+class ParameterSpec:
+    """Declaration of one node parameter.
+
+    :param name: parameter name (dots allowed for groups, e.g. ``gains.p1``).
+    :param default: default value; its Python type fixes the ROS type
+        (float, int, bool, str, or a list of one of them).
+    :param description: meaning, ending with the unit in brackets, e.g. ``'... [s]'``.
+    :param low, high: inclusive range for numbers (each element of a list).
+    :param check: optional ``check(value) -> str or None``: a reason to reject.
+    :param length: required list length (None = any).
+    :param read_only: cannot change after start-up.
+    """
+
+    def __init__(self, name, default, description, low=None, high=None, check=None,
+                 length=None, read_only=False):
+        self.name = name
+        self.default = default
+        self.description = description
+        self.low = low
+        self.high = high
+        self.check = check
+        self.length = length
+        self.read_only = read_only
+
+    def validate(self, value):
+        """Return None if ``value`` is acceptable, else the reason it is not."""
+        values = list(value) if isinstance(value, (list, tuple)) else [value]
+        if self.length is not None and isinstance(value, (list, tuple)) \
+                and len(values) != self.length:
+            return '%s needs %d elements, got %d' % (self.name, self.length, len(values))
+        for element in values:
+            if isinstance(element, bool) or not isinstance(element, (int, float)):
+                continue
+            if not math.isfinite(element):
+                return '%s must be finite, got %r' % (self.name, element)
+            if self.low is not None and element < self.low:
+                return '%s must be >= %g, got %r' % (self.name, self.low, element)
+            if self.high is not None and element > self.high:
+                return '%s must be <= %g, got %r' % (self.name, self.high, element)
+        if self.check is not None:
+            return self.check(value)
+        return None
+
+
+def _descriptor(spec):
+    from rcl_interfaces.msg import (FloatingPointRange, IntegerRange,
+                                    ParameterDescriptor)
+    descriptor = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
+    scalar = spec.default[0] if isinstance(spec.default, (list, tuple)) and spec.default \
+        else spec.default
+    if spec.low is not None and spec.high is not None and not isinstance(scalar, bool):
+        if isinstance(scalar, float):
+            descriptor.floating_point_range = [FloatingPointRange(
+                from_value=float(spec.low), to_value=float(spec.high), step=0.0)]
+        elif isinstance(scalar, int):
+            descriptor.integer_range = [IntegerRange(
+                from_value=int(spec.low), to_value=int(spec.high), step=1)]
+    return descriptor
+
+
+def declare_parameters(node, specs, on_change=None, check_all=None):
+    """Declare ``specs`` on ``node`` and install validation; return dict name -> value.
+
+    :param on_change: ``on_change(changed: dict)`` called after a set succeeded.
+    :param check_all: optional ``check_all(proposed: dict of all values) -> reason or
+        None`` for constraints between parameters (the proposal merges the request
+        into the current values).
+    Values given at start-up (``--params-file``, ``-p``) are validated too; an invalid
+    start-up value raises ValueError naming the parameter and the reason.
+    """
+    from rcl_interfaces.msg import SetParametersResult
+    by_name = {spec.name: spec for spec in specs}
+    values = {}
+    for spec in specs:
+        param = node.declare_parameter(spec.name, spec.default, _descriptor(spec))
+        value = param.value
+        if isinstance(spec.default, float) and isinstance(value, int):
+            value = float(value)
+        reason = spec.validate(value)
+        if reason is not None:
+            raise ValueError('invalid start-up value of parameter %s: %s' % (spec.name, reason))
+        values[spec.name] = value
+    if check_all is not None:
+        reason = check_all(dict(values))
+        if reason is not None:
+            raise ValueError('invalid start-up parameters: %s' % reason)
+
+    def validate(params):
+        proposed = {}
+        for param in params:
+            spec = by_name.get(param.name)
+            if spec is None:
+                continue
+            value = param.value
+            reason = spec.validate(value)
+            if reason is not None:
+                node.get_logger().warn('rejected parameter %s=%r: %s' % (
+                    param.name, value, reason))
+                return SetParametersResult(successful=False, reason=reason)
+            proposed[param.name] = value
+        if check_all is not None and proposed:
+            merged = dict(values)
+            merged.update(proposed)
+            reason = check_all(merged)
+            if reason is not None:
+                node.get_logger().warn('rejected parameters %s: %s' % (sorted(proposed), reason))
+                return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    def commit(params):
+        changed = {}
+        for param in params:
+            if param.name in by_name:
+                value = param.value
+                if isinstance(by_name[param.name].default, float) and isinstance(value, int):
+                    value = float(value)
+                values[param.name] = value
+                changed[param.name] = value
+        if changed and on_change is not None:
+            on_change(changed)
+
+    node.add_on_set_parameters_callback(validate)
+    node.add_post_set_parameters_callback(commit)
+    return values
+
+
+def stamp_to_seconds(stamp):
+    """Return a builtin_interfaces/Time as float seconds."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def all_finite(values):
+    """Return True if every element of ``values`` is a finite number."""
+    return all(math.isfinite(v) for v in values)
+
+
+def run_node(node_factory, args=None):
+    """Create the node, spin it single-threaded until Ctrl-C / SIGTERM, shut down cleanly."""
+    import signal
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    rclpy.init(args=args)
+    # SIGTERM (process-group stop) ends the spin like Ctrl-C.
+    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    node = None
+    try:
+        node = node_factory()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()

@@ -1,0 +1,74 @@
+"""Validated parameter declaration shared by the nodes (crane_description.ros_params)."""
+
+import math
+
+from crane_description.ros_params import declare_parameters, ParameterSpec
+import pytest
+import rclpy
+from rclpy.parameter import Parameter
+
+
+@pytest.fixture
+def node():
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=229)
+    test_node = rclpy.create_node('ros_params_test', context=context,
+                                  start_parameter_services=False)
+    yield test_node
+    test_node.destroy_node()
+    rclpy.shutdown(context=context)
+
+
+def _specs():
+    return [
+        ParameterSpec('tau', 0.1, 'filter time constant [s]', low=1e-4, high=10.0),
+        ParameterSpec('gains', [1.0, 2.0], 'gains [-]', low=0.0, length=2),
+        ParameterSpec('mode', 'lab', 'preset',
+                      check=lambda v: None if v in ('lab', 'thesis') else 'unknown %r' % v),
+    ]
+
+
+def test_valid_values_are_committed_and_reported(node):
+    changes = []
+    values = declare_parameters(node, _specs(), on_change=changes.append)
+    assert values == {'tau': 0.1, 'gains': [1.0, 2.0], 'mode': 'lab'}
+    result = node.set_parameters([Parameter('tau', value=0.5)])[0]
+    assert result.successful
+    assert changes == [{'tau': 0.5}]
+    assert values['tau'] == 0.5
+
+
+@pytest.mark.parametrize('name, bad, reason', [
+    # scalars with a range: rclpy's own range check answers first
+    ('tau', float('nan'), 'out of range'),
+    ('tau', -1.0, 'out of range'),
+    ('tau', 'fast', 'type'),
+    ('gains', [1.0], '2 elements'),
+    ('gains', [1.0, -3.0], '>='),
+    ('gains', [1.0, float('inf')], 'finite'),
+    ('mode', 'other', 'unknown'),
+])
+def test_invalid_values_are_rejected_with_a_reason_and_old_value_stays(node, name, bad, reason):
+    changes = []
+    values = declare_parameters(node, _specs(), on_change=changes.append)
+    old = values[name]
+    result = node.set_parameters([Parameter(name, value=bad)])[0]
+    assert not result.successful
+    if reason == 'type':
+        assert 'type' in result.reason.lower() or 'Wrong' in result.reason
+    else:
+        assert reason in result.reason
+    assert values[name] == old
+    assert node.get_parameter(name).value == old
+    assert changes == []
+
+
+def test_cross_parameter_check(node):
+    specs = [ParameterSpec('low', 0.0, 'a [m]'), ParameterSpec('high', 1.0, 'b [m]')]
+    values = declare_parameters(
+        node, specs,
+        check_all=lambda v: None if v['low'] < v['high'] else 'low must be below high')
+    result = node.set_parameters([Parameter('low', value=2.0)])[0]
+    assert not result.successful and 'below' in result.reason
+    assert values['low'] == 0.0
+    assert math.isclose(node.get_parameter('high').value, 1.0)
