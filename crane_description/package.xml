@@ -10,9 +10,10 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
-  <!-- ros_params.py only (shared node plumbing); the model modules are ROS-free -->
+  <!-- ros_params.py, ros_diagnostics.py only (shared node plumbing); the model is ROS-free -->
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>

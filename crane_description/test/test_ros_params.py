@@ -2,6 +2,7 @@
 
 import math
 
+from crane_bringup.testing import DomainLease
 from crane_description.ros_params import declare_parameters, ParameterSpec
 import pytest
 import rclpy
@@ -10,13 +11,15 @@ from rclpy.parameter import Parameter
 
 @pytest.fixture
 def node():
+    lease = DomainLease()
     context = rclpy.Context()
-    rclpy.init(context=context, domain_id=229)
+    rclpy.init(context=context, domain_id=lease.domain_id)
     test_node = rclpy.create_node('ros_params_test', context=context,
                                   start_parameter_services=False)
     yield test_node
     test_node.destroy_node()
     rclpy.shutdown(context=context)
+    lease.release()
 
 
 def _specs():
