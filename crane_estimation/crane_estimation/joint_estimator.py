@@ -1,0 +1,417 @@
+"""Joint estimator: gyro + accelerometer per arm -> theta, theta_dot (thesis §5.2, §6.1).
+
+One :class:`ArmEstimator` per arm chains, per sample:
+
+1. low-pass filter of the gyro rate (eq. 5.5, Table 6.1, ERRATA 47);
+2. tilt of the accelerometer, theta_m = asin(clip(f / g, -1, 1)) (eq. 5.2, ERRATA 46);
+3. angle/bias Kalman filter (eqs. 5.6-5.15, Table 6.2, ERRATA 48), predicted with the
+   low-pass output (ERRATA 48: the reference feeds the low-pass output; the thesis is
+   silent; ``kalman_gyro_input='raw'`` feeds the raw rate instead) and updated with
+   theta_m when the accelerometer sample is valid (predict-only otherwise);
+4. rate output = low-pass output - bias estimate (what Fig. 6.1 shows).
+
+The arm sensors read *absolute* inclination and rate (ERRATA 46): the upper-arm
+estimator tracks theta_u = theta2 + theta3, and :class:`JointEstimator` returns the
+relative joint angle theta3 = theta_u - theta2 and rate theta3_dot = w_u - w_2.
+
+Base (theta1): the lab's base gyro was defective (§5.1.3), so it is optional.  With a
+base gyro, :class:`BaseEstimator` integrates (rate - bias) from an initial angle; the
+bias comes from a standstill calibration (sensors.StandstillCalibration) and is not
+observable afterwards, so the base angle drifts without bound (bias error x time) and
+has no absolute reference.  Without a base gyro theta1 stays at its initial value and
+is flagged invalid.
+
+Validity: an arm is valid once it has been initialised by an accelerometer sample and
+both of its sensors delivered a valid sample within ``sensor_timeout_s``.  A missing
+gyro sample holds the last low-pass output (zero-order hold) until the timeout, then
+the filter predicts with zero rate (input = bias estimate), so a dead gyro does not
+integrate a stale rate forever.
+
+Units: s, rad, rad/s, m/s^2.  Scalar Python except the 2x2 filterpy Kalman steps.
+"""
+
+import math
+
+from crane_estimation.kalman import DEFAULT_Q_RAD2, DEFAULT_R_RAD2, GyroBiasKalman
+from crane_estimation.lowpass import LowPassFilter
+from crane_estimation.sensors import tilt_angle_rad
+
+JOINT_NAMES = ('base_joint', 'lower_arm_joint', 'upper_arm_joint')
+KALMAN_GYRO_INPUTS = ('lowpass', 'raw')
+
+DEFAULT_SENSOR_TIMEOUT_S = 0.1
+"""Default sensor_timeout [s]: 10 missed samples at the 100 Hz PLC cycle (thesis silent)."""
+
+DEFAULT_NOMINAL_DT_S = 0.01
+"""Step assumed for the very first sample [s] (PLC cycle ~10 ms, §6.1)."""
+
+
+def _check_positive(name, value):
+    value = float(value)
+    if not (math.isfinite(value) and value > 0.0):
+        raise ValueError('%s must be finite and > 0, got %r' % (name, value))
+    return value
+
+
+def _check_optional_sample(name, value):
+    if value is None:
+        return None
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError('%s must be finite or None (missing/saturated), got %r'
+                         % (name, value))
+    return value
+
+
+class ArmEstimate:
+    """Estimate of one arm after a sample (absolute angle and rate of the arm).
+
+    Fields: ``angle_rad``, ``rate_rad_s``, ``bias_rad_s``, ``angle_variance_rad2``,
+    ``bias_variance_rad2_s2``, ``innovation_rad`` (None when predict-only),
+    ``accel_angle_rad`` (None when no valid accelerometer sample), ``valid``.
+    """
+
+    __slots__ = ('angle_rad', 'rate_rad_s', 'bias_rad_s', 'angle_variance_rad2',
+                 'bias_variance_rad2_s2', 'innovation_rad', 'accel_angle_rad', 'valid')
+
+    def __init__(self, angle_rad, rate_rad_s, bias_rad_s, angle_variance_rad2,
+                 bias_variance_rad2_s2, innovation_rad, accel_angle_rad, valid):
+        self.angle_rad = angle_rad
+        self.rate_rad_s = rate_rad_s
+        self.bias_rad_s = bias_rad_s
+        self.angle_variance_rad2 = angle_variance_rad2
+        self.bias_variance_rad2_s2 = bias_variance_rad2_s2
+        self.innovation_rad = innovation_rad
+        self.accel_angle_rad = accel_angle_rad
+        self.valid = valid
+
+    def __repr__(self):
+        return 'ArmEstimate(%s)' % ', '.join(
+            '%s=%r' % (name, getattr(self, name)) for name in self.__slots__)
+
+
+class ArmEstimator:
+    """Low-pass + tilt + Kalman for one arm.
+
+    :param tau_s: low-pass time constant [s] (Table 6.1: 0.1).
+    :param lowpass_gain: low-pass K [-] (Table 6.1: 1).
+    :param measurement_variance_rad2: Kalman R [rad^2] (Table 6.2: 5 deg^2).
+    :param process_noise_rad2: Kalman Q [rad^2/s, (rad/s)^2/s] (Table 6.2).
+    :param initial_covariance: P0 (default identity).
+    :param initial_bias_rad_s: initial bias estimate [rad/s] (e.g. from calibration).
+    :param kalman_gyro_input: 'lowpass' (default, ERRATA 48 reference) or 'raw'.
+    :param gravity_m_s2: g used by the tilt (eq. 5.2) [m/s^2].
+    :param sensor_timeout_s: validity timeout [s].
+    :param kalman_backend: 'filterpy' (default) or 'scalar' (same equations, faster).
+    """
+
+    def __init__(self, tau_s=0.1, lowpass_gain=1.0, measurement_variance_rad2=DEFAULT_R_RAD2,
+                 process_noise_rad2=DEFAULT_Q_RAD2, initial_covariance=None,
+                 initial_bias_rad_s=0.0, kalman_gyro_input='lowpass', gravity_m_s2=9.81,
+                 sensor_timeout_s=DEFAULT_SENSOR_TIMEOUT_S, kalman_backend='filterpy'):
+        self.lowpass = LowPassFilter(tau_s, lowpass_gain)
+        self.kalman = GyroBiasKalman(measurement_variance_rad2, process_noise_rad2,
+                                     initial_covariance, 0.0, initial_bias_rad_s,
+                                     backend=kalman_backend)
+        self.kalman_gyro_input = kalman_gyro_input
+        self.gravity_m_s2 = _check_positive('gravity_m_s2', gravity_m_s2)
+        self.sensor_timeout_s = sensor_timeout_s
+        self._initial_bias_rad_s = float(initial_bias_rad_s)
+        self.reset()
+
+    # ---- runtime parameters ----
+    @property
+    def kalman_gyro_input(self):
+        """'lowpass' or 'raw': which gyro signal drives the Kalman prediction."""
+        return self._kalman_gyro_input
+
+    @kalman_gyro_input.setter
+    def kalman_gyro_input(self, value):
+        if value not in KALMAN_GYRO_INPUTS:
+            raise ValueError('kalman_gyro_input must be one of %s, got %r'
+                             % (KALMAN_GYRO_INPUTS, value))
+        self._kalman_gyro_input = value
+
+    @property
+    def sensor_timeout_s(self):
+        """Return the validity timeout [s] (> 0; settable)."""
+        return self._sensor_timeout_s
+
+    @sensor_timeout_s.setter
+    def sensor_timeout_s(self, value):
+        self._sensor_timeout_s = _check_positive('sensor_timeout_s', value)
+
+    @property
+    def tau_s(self):
+        """Low-pass time constant [s]; runtime-changeable, state kept."""
+        return self.lowpass.tau_s
+
+    @tau_s.setter
+    def tau_s(self, value):
+        self.lowpass.tau_s = value
+
+    @property
+    def measurement_variance_rad2(self):
+        """Kalman R [rad^2]; runtime-changeable, state kept."""
+        return self.kalman.measurement_variance_rad2
+
+    @measurement_variance_rad2.setter
+    def measurement_variance_rad2(self, value):
+        self.kalman.measurement_variance_rad2 = value
+
+    @property
+    def process_noise_rad2(self):
+        """Kalman Q; runtime-changeable, state kept."""
+        return self.kalman.process_noise_rad2
+
+    @process_noise_rad2.setter
+    def process_noise_rad2(self, value):
+        self.kalman.process_noise_rad2 = value
+
+    # ---- state ----
+    def reset(self, initial_bias_rad_s=None):
+        """Forget everything; the next valid accelerometer sample re-initialises the angle."""
+        if initial_bias_rad_s is not None:
+            self._initial_bias_rad_s = float(initial_bias_rad_s)
+        self.lowpass.reset()
+        self.kalman.reset(0.0, self._initial_bias_rad_s)
+        self.initialized = False
+        self._last_gyro_t = None
+        self._last_accel_t = None
+        self._last_raw_rate = None
+
+    def update(self, t_s, dt_s, gyro_rate_rad_s, specific_force_m_s2):
+        """Process one sample.
+
+        :param t_s: sample time [s].
+        :param dt_s: time since the previous sample [s], > 0.
+        :param gyro_rate_rad_s: gyro reading [rad/s] (rate + bias), or None if missing
+            or saturated.
+        :param specific_force_m_s2: accelerometer reading along the arm [m/s^2], or
+            None if missing or saturated.
+        :returns: ArmEstimate.
+        """
+        gyro = _check_optional_sample('gyro_rate_rad_s', gyro_rate_rad_s)
+        accel = _check_optional_sample('specific_force_m_s2', specific_force_m_s2)
+        timeout = self._sensor_timeout_s
+        if gyro is not None:
+            self._last_gyro_t = t_s
+            self._last_raw_rate = gyro
+            self.lowpass.step(gyro, dt_s)
+        gyro_fresh = self._last_gyro_t is not None and t_s - self._last_gyro_t <= timeout
+        accel_angle = None
+        if accel is not None:
+            self._last_accel_t = t_s
+            accel_angle = tilt_angle_rad(accel, self.gravity_m_s2)
+        accel_fresh = self._last_accel_t is not None and t_s - self._last_accel_t <= timeout
+
+        kalman = self.kalman
+        innovation = None
+        if not self.initialized:
+            if accel_angle is not None:
+                kalman.set_angle(accel_angle)
+                self.initialized = True
+        else:
+            if gyro_fresh:
+                if self._kalman_gyro_input == 'lowpass':
+                    u = self.lowpass.value
+                else:
+                    u = self._last_raw_rate
+            else:
+                u = kalman.bias_rad_s          # no (fresh) gyro: assume zero rate
+            innovation = kalman.step(u, accel_angle, dt_s)
+
+        bias = kalman.bias_rad_s
+        filtered = self.lowpass.value
+        rate = filtered - bias if (filtered is not None and gyro_fresh) else 0.0
+        angle_var, bias_var = kalman.variances
+        return ArmEstimate(kalman.angle_rad, rate, bias, angle_var, bias_var, innovation,
+                           accel_angle, self.initialized and gyro_fresh and accel_fresh)
+
+
+class BaseEstimate:
+    """Base (theta1) estimate: ``angle_rad``, ``rate_rad_s``, ``bias_rad_s``, ``valid``."""
+
+    __slots__ = ('angle_rad', 'rate_rad_s', 'bias_rad_s', 'valid')
+
+    def __init__(self, angle_rad, rate_rad_s, bias_rad_s, valid):
+        self.angle_rad = angle_rad
+        self.rate_rad_s = rate_rad_s
+        self.bias_rad_s = bias_rad_s
+        self.valid = valid
+
+    def __repr__(self):
+        return 'BaseEstimate(angle_rad=%r, rate_rad_s=%r, bias_rad_s=%r, valid=%r)' % (
+            self.angle_rad, self.rate_rad_s, self.bias_rad_s, self.valid)
+
+
+class BaseEstimator:
+    """Dead-reckoning of theta1 from the (optional) base gyro.
+
+    theta1 += (rate - bias) dt, with the bias from a standstill calibration; the
+    integrated signal is the one chosen by ``gyro_input`` (as for the arms).  There is
+    no absolute base sensor, so the angle error grows as (bias error) x time plus a
+    random walk of the gyro noise; re-zero with :meth:`reset` at a known heading.
+
+    :param bias_rad_s: gyro zero-rate bias [rad/s] (from calibration).
+    :param tau_s: low-pass time constant [s].
+    :param initial_angle_rad: theta1 at start [rad].
+    :param gyro_input: 'lowpass' or 'raw'.
+    :param sensor_timeout_s: validity timeout [s].
+    """
+
+    def __init__(self, bias_rad_s=0.0, tau_s=0.1, initial_angle_rad=0.0, gyro_input='lowpass',
+                 sensor_timeout_s=DEFAULT_SENSOR_TIMEOUT_S):
+        if gyro_input not in KALMAN_GYRO_INPUTS:
+            raise ValueError('gyro_input must be one of %s, got %r'
+                             % (KALMAN_GYRO_INPUTS, gyro_input))
+        self.lowpass = LowPassFilter(tau_s)
+        self.gyro_input = gyro_input
+        self.bias_rad_s = bias_rad_s
+        self.sensor_timeout_s = _check_positive('sensor_timeout_s', sensor_timeout_s)
+        self.reset(initial_angle_rad)
+
+    @property
+    def bias_rad_s(self):
+        """Gyro bias [rad/s] subtracted before integration; settable."""
+        return self._bias
+
+    @bias_rad_s.setter
+    def bias_rad_s(self, value):
+        value = float(value)
+        if not math.isfinite(value):
+            raise ValueError('base gyro bias must be finite, got %r' % value)
+        self._bias = value
+
+    def reset(self, angle_rad=0.0):
+        """Set theta1 [rad] and clear the gyro history."""
+        angle_rad = float(angle_rad)
+        if not math.isfinite(angle_rad):
+            raise ValueError('base angle must be finite, got %r' % angle_rad)
+        self.angle_rad = angle_rad
+        self.lowpass.reset()
+        self._last_t = None
+        self._last_raw = None
+
+    def update(self, t_s, dt_s, gyro_rate_rad_s):
+        """Integrate one sample (None = missing/saturated) and return a BaseEstimate."""
+        gyro = _check_optional_sample('base gyro_rate_rad_s', gyro_rate_rad_s)
+        if gyro is not None:
+            self._last_t = t_s
+            self._last_raw = gyro
+            self.lowpass.step(gyro, dt_s)
+        fresh = self._last_t is not None and t_s - self._last_t <= self.sensor_timeout_s
+        if not fresh:
+            return BaseEstimate(self.angle_rad, 0.0, self._bias, False)
+        signal = self.lowpass.value if self.gyro_input == 'lowpass' else self._last_raw
+        self.angle_rad += (signal - self._bias) * dt_s
+        return BaseEstimate(self.angle_rad, self.lowpass.value - self._bias, self._bias, True)
+
+
+class JointEstimate:
+    """Result of :meth:`JointEstimator.update`.
+
+    ``positions_rad`` = (theta1, theta2, theta3 relative), ``velocities_rad_s`` likewise,
+    ``valid`` per joint (theta3 needs both arms), ``lower`` / ``upper`` ArmEstimate
+    (absolute arm angles), ``base`` BaseEstimate, ``t_s``.
+    """
+
+    __slots__ = ('t_s', 'positions_rad', 'velocities_rad_s', 'valid', 'base', 'lower',
+                 'upper')
+    joint_names = JOINT_NAMES
+
+    def __init__(self, t_s, positions_rad, velocities_rad_s, valid, base, lower, upper):
+        self.t_s = t_s
+        self.positions_rad = positions_rad
+        self.velocities_rad_s = velocities_rad_s
+        self.valid = valid
+        self.base = base
+        self.lower = lower
+        self.upper = upper
+
+    @property
+    def arms_valid(self):
+        """Return True if both arm joints (theta2, theta3) are valid."""
+        return self.valid[1] and self.valid[2]
+
+
+class JointEstimator:
+    """Both arms plus the optional base: sensor SI values -> joint states.
+
+    The ``estimator`` node is a thin wrapper: per pair of Imu messages call
+    :meth:`update` and publish ``positions_rad`` / ``velocities_rad_s`` as JointState.
+
+    :param arm_kwargs: keyword arguments for both ArmEstimators (see ArmEstimator).
+    :param lower_kwargs, upper_kwargs: per-arm overrides (Tables 6.1/6.2 list
+        "Gyro 1" and "Gyro 2" separately).
+    :param base_kwargs: keyword arguments for the BaseEstimator.
+    :param nominal_dt_s: step used for the very first sample [s].
+    """
+
+    def __init__(self, arm_kwargs=None, lower_kwargs=None, upper_kwargs=None,
+                 base_kwargs=None, nominal_dt_s=DEFAULT_NOMINAL_DT_S):
+        common = dict(arm_kwargs or {})
+        self.lower = ArmEstimator(**dict(common, **(lower_kwargs or {})))
+        self.upper = ArmEstimator(**dict(common, **(upper_kwargs or {})))
+        base_kwargs = dict(base_kwargs or {})
+        if 'sensor_timeout_s' in common:
+            base_kwargs.setdefault('sensor_timeout_s', common['sensor_timeout_s'])
+        if 'tau_s' in common:
+            base_kwargs.setdefault('tau_s', common['tau_s'])
+        self.base = BaseEstimator(**base_kwargs)
+        self.nominal_dt_s = _check_positive('nominal_dt_s', nominal_dt_s)
+        self._last_t = None
+
+    @property
+    def sensor_timeout_s(self):
+        """Return the validity timeout [s] of all sensors; setting it applies to all."""
+        return self.lower.sensor_timeout_s
+
+    @sensor_timeout_s.setter
+    def sensor_timeout_s(self, value):
+        value = _check_positive('sensor_timeout_s', value)
+        self.lower.sensor_timeout_s = value
+        self.upper.sensor_timeout_s = value
+        self.base.sensor_timeout_s = value
+
+    def reset(self, base_angle_rad=0.0):
+        """Reset both arms and the base (base angle to ``base_angle_rad``)."""
+        self.lower.reset()
+        self.upper.reset()
+        self.base.reset(base_angle_rad)
+        self._last_t = None
+
+    def update(self, t_s, lower_gyro_rad_s, lower_accel_m_s2, upper_gyro_rad_s,
+               upper_accel_m_s2, base_gyro_rad_s=None):
+        """Process one sample of all sensors.
+
+        Every reading may be None (missing or saturated).  Upper-arm readings are
+        absolute (ERRATA 46).
+
+        :param t_s: sample time [s], strictly increasing.
+        :param lower_gyro_rad_s: lower-arm gyro [rad/s].
+        :param lower_accel_m_s2: lower-arm specific force along the arm [m/s^2].
+        :param upper_gyro_rad_s: upper-arm gyro (theta2_dot + theta3_dot + bias) [rad/s].
+        :param upper_accel_m_s2: upper-arm specific force along the arm [m/s^2].
+        :param base_gyro_rad_s: base gyro [rad/s] or None (no base sensor).
+        :returns: JointEstimate.
+        :raises ValueError: non-finite readings or non-increasing time.
+        """
+        t_s = float(t_s)
+        if not math.isfinite(t_s):
+            raise ValueError('t_s must be finite, got %r' % t_s)
+        if self._last_t is None:
+            dt = self.nominal_dt_s
+        else:
+            dt = t_s - self._last_t
+            if dt <= 0.0:
+                raise ValueError('sample time must increase: t_s = %r after %r'
+                                 % (t_s, self._last_t))
+        self._last_t = t_s
+        lower = self.lower.update(t_s, dt, lower_gyro_rad_s, lower_accel_m_s2)
+        upper = self.upper.update(t_s, dt, upper_gyro_rad_s, upper_accel_m_s2)
+        base = self.base.update(t_s, dt, base_gyro_rad_s)
+        positions = (base.angle_rad, lower.angle_rad, upper.angle_rad - lower.angle_rad)
+        velocities = (base.rate_rad_s, lower.rate_rad_s, upper.rate_rad_s - lower.rate_rad_s)
+        valid = (base.valid, lower.valid, lower.valid and upper.valid)
+        return JointEstimate(t_s, positions, velocities, valid, base, lower, upper)

@@ -1,0 +1,166 @@
+"""Tests of the angle/gyro-bias Kalman filter (eqs. 5.6-5.15, ERRATA 48)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from crane_estimation.kalman import DEFAULT_Q_RAD2, DEFAULT_R_RAD2, GyroBiasKalman
+
+DEG = math.pi / 180.0
+
+
+def test_defaults_are_table_6_2_in_rad2():
+    np.testing.assert_allclose(DEFAULT_R_RAD2, 5.0 * DEG ** 2)
+    np.testing.assert_allclose(DEFAULT_Q_RAD2, (1e-4 * DEG ** 2, 3e-4 * DEG ** 2))
+    kf = GyroBiasKalman()
+    np.testing.assert_allclose(kf.covariance, np.eye(2))        # P0 = I
+
+
+@pytest.mark.parametrize('backend', ['filterpy', 'scalar'])
+def test_matches_hand_written_equations_5_6_to_5_15(backend):
+    rng = np.random.default_rng(0)
+    r, q = 2e-3, np.array([[3e-6, 1e-6], [1e-6, 7e-6]])
+    kf = GyroBiasKalman(r, q, initial_angle_rad=0.1, initial_bias_rad_s=0.02,
+                        backend=backend)
+    x = np.array([0.1, 0.02])
+    p = np.eye(2)
+    h = np.array([1.0, 0.0])
+    for k in range(50):
+        dt = 0.01 if k % 3 else 0.012          # varying step
+        u, z = rng.normal(0.0, 0.1), rng.normal(0.1, 0.05)
+        f = np.array([[1.0, -dt], [0.0, 1.0]])                 # F12 = -dt (ERRATA 48)
+        x = f @ x + np.array([dt, 0.0]) * u                     # (5.6)
+        p = f @ p @ f.T + q * dt                                # (5.10): Q scaled by dt
+        innovation = z - h @ x                                  # (5.11)
+        s = h @ p @ h + r                                       # (5.12), scalar
+        gain = p @ h / s                                        # (5.13)
+        x = x + gain * innovation                               # (5.14)
+        p = (np.eye(2) - np.outer(gain, h)) @ p                 # (5.15)
+        got = kf.step(u, z, dt)
+        np.testing.assert_allclose(got, innovation, rtol=1e-9, atol=1e-13)
+        np.testing.assert_allclose([kf.angle_rad, kf.bias_rad_s], x, rtol=1e-9, atol=1e-13)
+        np.testing.assert_allclose(kf.covariance, p, rtol=1e-8, atol=1e-15)
+        if backend == 'filterpy':
+            assert kf._kf.x.shape == (2, 1)      # filterpy column state did not broadcast
+        np.testing.assert_allclose(kf.innovation_variance_rad2, s, rtol=1e-9)
+
+
+@pytest.mark.parametrize('backend', ['filterpy', 'scalar'])
+@pytest.mark.parametrize('bias_deg_s', [0.5, -0.8, 2.0])
+def test_converges_to_a_known_bias(bias_deg_s, backend):
+    # Synthetic signal: theta = 0.5 + 0.2 sin(0.5 t) rad; gyro = theta_dot + b + noise.
+    # The estimate has the bias's sign (gyro = theta_dot + b, F12 = -dt; a +dt model
+    # would converge to -b, ERRATA 48).
+    rng = np.random.default_rng(42)
+    dt, bias = 0.01, bias_deg_s * DEG
+    kf = GyroBiasKalman(backend=backend)
+    kf.reset(initial_angle_rad=0.5)
+    angle_errors, bias_estimates = [], []
+    for k in range(1, 6001):               # 60 s
+        t = k * dt
+        theta = 0.5 + 0.2 * math.sin(0.5 * t)
+        gyro = 0.1 * math.cos(0.5 * t) + bias + rng.normal(0.0, 0.35 * DEG)
+        kf.step(gyro, theta + rng.normal(0.0, 2.0 * DEG), dt)
+        if t >= 30.0:
+            angle_errors.append(kf.angle_rad - theta)
+            bias_estimates.append(kf.bias_rad_s)
+    np.testing.assert_allclose(np.mean(bias_estimates), bias, atol=0.03 * DEG)
+    assert np.abs(np.array(bias_estimates) - bias).max() < 0.1 * DEG
+    assert np.sqrt(np.mean(np.square(angle_errors))) < 0.3 * DEG
+
+
+@pytest.mark.parametrize('backend', ['filterpy', 'scalar'])
+def test_predict_only_propagates_the_model(backend):
+    kf = GyroBiasKalman(initial_angle_rad=1.0, initial_bias_rad_s=0.1, backend=backend)
+    p0 = kf.covariance
+    assert kf.step(0.3, None, 0.5) is None
+    assert kf.innovation_rad is None
+    np.testing.assert_allclose(kf.angle_rad, 1.0 + 0.5 * (0.3 - 0.1))
+    assert kf.bias_rad_s == pytest.approx(0.1)
+    f = np.array([[1.0, -0.5], [0.0, 1.0]])
+    np.testing.assert_allclose(kf.covariance, f @ p0 @ f.T + 0.5 * np.diag(DEFAULT_Q_RAD2))
+
+
+@pytest.mark.parametrize('backend', ['filterpy', 'scalar'])
+def test_runtime_r_and_q_change_without_reset(backend):
+    kf = GyroBiasKalman(backend=backend)
+    for k in range(20):
+        kf.step(0.01, 0.2, 0.01)
+    x, p = (kf.angle_rad, kf.bias_rad_s), kf.covariance
+    kf.measurement_variance_rad2 = 1e-3
+    kf.process_noise_rad2 = [1e-6, 2e-6]
+    assert (kf.angle_rad, kf.bias_rad_s) == x
+    np.testing.assert_array_equal(kf.covariance, p)
+    kf.predict(0.0, 0.01)
+    f = np.array([[1.0, -0.01], [0.0, 1.0]])
+    np.testing.assert_allclose(kf.covariance, f @ p @ f.T + 0.01 * np.diag([1e-6, 2e-6]))
+    kf.update(0.2)
+    np.testing.assert_allclose(kf.innovation_variance_rad2,
+                               (f @ p @ f.T)[0, 0] + 1e-8 + 1e-3)
+
+
+@pytest.mark.parametrize('backend', ['filterpy', 'scalar'])
+def test_reset_restores_state_and_p0(backend):
+    kf = GyroBiasKalman(initial_covariance=np.diag([0.1, 0.2]), backend=backend)
+    kf.step(1.0, 0.5, 0.01)
+    kf.reset(0.3, -0.02)
+    assert (kf.angle_rad, kf.bias_rad_s) == (0.3, -0.02)
+    np.testing.assert_array_equal(kf.covariance, np.diag([0.1, 0.2]))
+    kf.set_bias(0.01)
+    kf.set_angle(-0.2)
+    assert kf.variances == (0.1, 0.2)
+    assert (kf.angle_rad, kf.bias_rad_s) == (-0.2, 0.01)
+
+
+@pytest.mark.parametrize('r', [0.0, -1e-3, float('nan'), float('inf')])
+def test_rejects_bad_r(r):
+    with pytest.raises(ValueError, match=r'R must be a finite variance > 0'):
+        GyroBiasKalman(measurement_variance_rad2=r)
+    kf = GyroBiasKalman()
+    with pytest.raises(ValueError, match=r'R must be a finite variance > 0'):
+        kf.measurement_variance_rad2 = r
+    assert kf.measurement_variance_rad2 == DEFAULT_R_RAD2      # old value kept
+
+
+@pytest.mark.parametrize('q, match', [
+    ([1e-6, -1e-6], 'positive semi-definite'),
+    ([[1e-6, 1e-5], [1e-5, 1e-6]], 'positive semi-definite'),  # symmetric, indefinite
+    ([[1e-6, 1e-7], [0.0, 1e-6]], 'symmetric'),
+    ([float('nan'), 1e-6], 'finite'),
+    ([1e-6, 1e-6, 1e-6], 'shape'),
+    (np.zeros((2, 1)), 'shape'),
+])
+def test_rejects_bad_q(q, match):
+    with pytest.raises(ValueError, match=match):
+        GyroBiasKalman(process_noise_rad2=q)
+    kf = GyroBiasKalman()
+    with pytest.raises(ValueError, match=match):
+        kf.process_noise_rad2 = q
+    np.testing.assert_array_equal(kf.process_noise_rad2, np.diag(DEFAULT_Q_RAD2))
+
+
+@pytest.mark.parametrize('p0, match', [
+    (np.eye(3), 'shape'), (-np.eye(2), 'positive semi-definite'),
+    ([[1.0, 0.5], [0.0, 1.0]], 'symmetric'),
+])
+def test_rejects_bad_p0(p0, match):
+    with pytest.raises(ValueError, match=match):
+        GyroBiasKalman(initial_covariance=p0)
+
+
+@pytest.mark.parametrize('call, match', [
+    (lambda kf: kf.predict(0.0, 0.0), 'dt_s must be finite and > 0'),
+    (lambda kf: kf.predict(float('nan'), 0.01), 'gyro rate must be finite'),
+    (lambda kf: kf.update(float('inf')), 'angle measurement must be finite'),
+    (lambda kf: kf.reset(float('nan')), 'must be finite'),
+    (lambda kf: kf.set_bias(float('nan')), 'must be finite'),
+])
+def test_rejects_bad_calls(call, match):
+    with pytest.raises(ValueError, match=match):
+        call(GyroBiasKalman())
+
+
+def test_rejects_unknown_backend():
+    with pytest.raises(ValueError, match='backend must be one of'):
+        GyroBiasKalman(backend='numba')
