@@ -34,6 +34,7 @@ setup(
     extras_require={'test': ['pytest']},
     entry_points={
         'console_scripts': [
+            'generate_urdf = crane_description.urdf:main',
         ],
     },
 )

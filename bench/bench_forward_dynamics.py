@@ -1,0 +1,54 @@
+"""Benchmark CraneModel.forward_dynamics (scalar and numpy paths).
+
+Prints microseconds per call, min and median over repeats, for the welded and
+the exact actuator Jacobians (ERRATA 7).  Target: <= 8 us per scalar call.
+
+Usage: python bench/bench_forward_dynamics.py [--number N] [--repeat R]
+(with crane_description importable, e.g. PYTHONPATH=crane_description).
+"""
+
+import argparse
+import statistics
+import timeit
+
+import numpy as np
+
+from crane_description.crane_model import CraneModel
+from crane_description.parameters import load_parameters
+
+
+def bench(label, func, number, repeat):
+    """Time ``func`` and print min and median microseconds per call."""
+    times = [t / number * 1e6 for t in timeit.repeat(func, number=number, repeat=repeat)]
+    print('%-44s min %6.2f us   median %6.2f us' % (label, min(times), statistics.median(times)))
+    return min(times)
+
+
+def main():
+    """Run the benchmark."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--number', type=int, default=20000, help='calls per repeat')
+    parser.add_argument('--repeat', type=int, default=7, help='repeats')
+    args = parser.parse_args()
+    q = np.radians([10.0, 45.0, -45.0])
+    dq = np.array([0.1, 0.2, -0.3])
+    u = np.array([1.0, 1700.0, 820.0])
+    for variant in ('welded', 'exact'):
+        params = load_parameters('lab', overrides={'crane': {'actuator_jacobians': variant}})
+        model = CraneModel(params)
+        fd = model.forward_dynamics_scalar
+        args_scalar = (*q.tolist(), *dq.tolist(), *u.tolist(), 16.0)
+        bench('forward_dynamics_scalar (%s)' % variant, lambda: fd(*args_scalar),
+              args.number, args.repeat)
+        bench('forward_dynamics numpy API (%s)' % variant,
+              lambda: model.forward_dynamics(q, dq, u, 16.0), args.number // 4, args.repeat)
+        terms = model.dynamics_terms_scalar
+        bench('dynamics_terms_scalar (%s)' % variant, lambda: terms(*args_scalar[:6], 16.0),
+              args.number, args.repeat)
+        tilted = CraneModel(params, gravity_vector=[0.3, -0.2, -9.8]).forward_dynamics_scalar
+        bench('forward_dynamics_scalar, tilted g (%s)' % variant, lambda: tilted(*args_scalar),
+              args.number, args.repeat)
+
+
+if __name__ == '__main__':
+    main()

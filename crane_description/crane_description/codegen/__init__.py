@@ -1,0 +1,1 @@
+"""Code generators of crane_description (development tools; need sympy)."""
