@@ -7,6 +7,9 @@ Sub-commands:
     with a ``[node]`` prefix, stop them all on Ctrl-C.
 ``crane nodes``
     print the node graph and the command line of every node.
+``crane record OUTPUT`` / ``crane plot FILE SPEC...`` / ``crane replay FILE``
+    record the running lab to MCAP, plot fields of a recording, replay its io/* topics
+    in place of the plant (``crane <command> --help`` for the options).
 """
 
 import argparse
@@ -83,6 +86,13 @@ def build_parser():
     nodes.add_argument('--hardware', action='store_true')
     nodes.add_argument('--lockstep', action='store_true')
     nodes.set_defaults(func=cmd_nodes)
+
+    from crane_bringup import plotting, recording, replay
+    recording.add_arguments(sub.add_parser(
+        'record', help='record topics of the running lab to MCAP / a rosbag2 folder'))
+    plotting.add_arguments(sub.add_parser('plot', help='PNG time plots from a recording'))
+    replay.add_arguments(sub.add_parser(
+        'replay', help='publish the recorded io/* topics in place of the plant'))
     return parser
 
 
