@@ -16,61 +16,18 @@ loads it as a pytest plugin, which provides the ``ros_graph`` fixture):
   then raise with the logs of the node processes.
 """
 
-import fcntl
 import os
 import signal
 import subprocess
 import tempfile
 import time
 
+from crane_bringup.domains import DomainLease, ros_environment  # noqa: F401 (re-export)
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 import yaml
-
-#: Domain ids used by tests.  Below 233 (port formula); above the ids people use by hand.
-DOMAIN_ID_RANGE = range(120, 230)
-_LOCK_DIR = os.path.join(tempfile.gettempdir(), 'crane_lab_ros_domains')
-
-
-class DomainLease:
-    """An exclusive lease on one ROS domain id, held with an flock until released."""
-
-    def __init__(self, preferred=None):
-        os.makedirs(_LOCK_DIR, exist_ok=True)
-        start = preferred if preferred is not None else os.getpid()
-        ids = list(DOMAIN_ID_RANGE)
-        offset = start % len(ids)
-        for domain_id in ids[offset:] + ids[:offset]:
-            handle = open(os.path.join(_LOCK_DIR, '%d.lock' % domain_id), 'w')
-            try:
-                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError:
-                handle.close()
-                continue
-            self.domain_id = domain_id
-            self._handle = handle
-            return
-        raise RuntimeError('no free ROS domain id in %s' % DOMAIN_ID_RANGE)
-
-    def release(self):
-        """Give the domain id back."""
-        if self._handle is not None:
-            fcntl.flock(self._handle, fcntl.LOCK_UN)
-            self._handle.close()
-            self._handle = None
-
-
-def ros_environment(domain_id, base=None):
-    """Return an environment for ROS processes isolated in ``domain_id`` on this host."""
-    env = dict(os.environ if base is None else base)
-    env['ROS_DOMAIN_ID'] = str(domain_id)
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env.pop('ROS_STATIC_PEERS', None)
-    env['PYTHONUNBUFFERED'] = '1'
-    env['RCUTILS_COLORIZED_OUTPUT'] = '0'
-    return env
 
 
 def executable_path(package, executable):

@@ -1,0 +1,57 @@
+"""Private ROS domains on a shared host: leased domain ids and isolated environments.
+
+Used by the test harness (``crane_bringup.testing``) and by ``crane scenario``,
+which run node graphs that must neither see nor disturb other ROS processes on
+the same machine.
+"""
+
+import fcntl
+import os
+import tempfile
+
+#: Domain ids used by tests.  Below 233 (port formula); above the ids people use by hand.
+DOMAIN_ID_RANGE = range(120, 230)
+_LOCK_DIR = os.path.join(tempfile.gettempdir(), 'crane_lab_ros_domains')
+_leases_taken = [0]
+
+
+class DomainLease:
+    """An exclusive lease on one ROS domain id, held with an flock until released."""
+
+    def __init__(self, preferred=None):
+        os.makedirs(_LOCK_DIR, exist_ok=True)
+        # Successive leases of one process move on to the next id, so a test never
+        # meets the discovery ghosts of the previous test's processes.
+        start = preferred if preferred is not None else os.getpid() * 7 + _leases_taken[0]
+        _leases_taken[0] += 1
+        ids = list(DOMAIN_ID_RANGE)
+        offset = start % len(ids)
+        for domain_id in ids[offset:] + ids[:offset]:
+            handle = open(os.path.join(_LOCK_DIR, '%d.lock' % domain_id), 'w')
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                handle.close()
+                continue
+            self.domain_id = domain_id
+            self._handle = handle
+            return
+        raise RuntimeError('no free ROS domain id in %s' % DOMAIN_ID_RANGE)
+
+    def release(self):
+        """Give the domain id back."""
+        if self._handle is not None:
+            fcntl.flock(self._handle, fcntl.LOCK_UN)
+            self._handle.close()
+            self._handle = None
+
+
+def ros_environment(domain_id, base=None):
+    """Return an environment for ROS processes isolated in ``domain_id`` on this host."""
+    env = dict(os.environ if base is None else base)
+    env['ROS_DOMAIN_ID'] = str(domain_id)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env.pop('ROS_STATIC_PEERS', None)
+    env['PYTHONUNBUFFERED'] = '1'
+    env['RCUTILS_COLORIZED_OUTPUT'] = '0'
+    return env
