@@ -34,6 +34,7 @@ setup(
     extras_require={'test': ['pytest']},
     entry_points={
         'console_scripts': [
+            'plant = crane_sim.plant_node:main',
         ],
     },
 )

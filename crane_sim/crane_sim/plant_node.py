@@ -1,0 +1,381 @@
+"""The ``plant`` node: the simulated lab hardware behind the ``io/*`` topics.
+
+A thin ROS wrapper around :class:`crane_sim.plant.Plant` (all physics is there).  It
+owns the parameters, converts messages, enforces the command timeout and the estop,
+and keeps time:
+
+* **Real time** (``lockstep: false``, default): a wall timer at ``frequency`` (100 Hz,
+  the PLC's 10 ms cycle).  Each tick applies the newest valid commands (or the hold
+  state), advances the plant by one period (``period / physics_dt`` physics steps) and
+  publishes one sample.  Sample stamps are ``t_start + k * period`` (node clock at
+  start plus simulated time), so they look like wall-clock stamps to nodes that do not
+  use sim time.
+* **Lockstep** (``lockstep: true``): as fast as possible, in step with ``/clock``.  The
+  node publishes ``/clock = t_k`` and sample ``k`` stamped ``t_k`` (sim time, from 0),
+  then waits until, for every command topic that has a publisher, a command stamped
+  exactly ``t_k`` has arrived (the project convention: a controller stamps its command
+  with the stamp of the sensor sample it was computed from), or until
+  ``lockstep_timeout`` (wall) passes; then it advances one period.  The wait is a
+  single-threaded ``spin_once(timeout)`` loop in :func:`main` (no busy spinning, no
+  MultiThreadedExecutor).  A command that is rejected as invalid still counts as the
+  answer for its stamp (the previous valid command is kept).
+
+Commands older than ``command_timeout`` (simulated time) are replaced by the safe
+state: zero actuator currents, winch brake on; ``estop`` (latched Bool) does the same
+while true, as the lab PLC's hard estop does.
+
+Units: SI, radians; see README.md for topics and parameters.
+"""
+
+import math
+import os
+import signal
+import time
+
+from crane_description.ros_params import (command_qos, declare_parameters, latched_qos,
+                                          ParameterSpec, sensor_qos)
+from crane_msgs.msg import ActuatorCurrents, AdcFrame, DigitalInputs, WinchCommand, WinchFeedback
+from geometry_msgs.msg import PointStamped
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.time import Time
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool, Float64
+
+from crane_sim.plant import DEFAULT_INITIAL_POSITIONS, JOINT_NAMES, Plant
+
+NANOSECONDS = 1000000000
+
+
+def _check_preset(value):
+    if value not in ('lab', 'thesis'):
+        return "preset must be 'lab' or 'thesis', got %r" % (value,)
+    return None
+
+
+def _check_parameter_file(value):
+    if value and not os.path.isfile(value):
+        return 'crane_parameters file %r does not exist' % (value,)
+    return None
+
+
+def parameter_specs():
+    """Return the ParameterSpec list of the plant node (see README.md)."""
+    return [
+        ParameterSpec('preset', 'lab', "physical parameter preset, 'lab' or 'thesis' "
+                      '(ERRATA.md) [-]', check=_check_preset, read_only=True),
+        ParameterSpec('crane_parameters', '', "crane-parameter YAML overriding the preset "
+                      "('' = the preset) [path]", check=_check_parameter_file, read_only=True),
+        ParameterSpec('load_mass', 0.0, 'true load hanging on the wire [kg]', 0.0, 200.0),
+        ParameterSpec('initial_positions', list(DEFAULT_INITIAL_POSITIONS),
+                      'start pose theta1, theta2, theta3 (App. A.2 q0) [rad]', -math.pi,
+                      math.pi, length=3, read_only=True),
+        ParameterSpec('initial_wire_on_reel', 99.5, 'wire on the reel at start, L(0); '
+                      'hanging length = wire_length - L [m]', 0.0, 1000.0, read_only=True),
+        ParameterSpec('ground_height', 0.0, 'z of the landing surface in the base frame [m]',
+                      -10.0, 10.0),
+        ParameterSpec('seed', 0, 'seed of the sensor noise [-]', 0, 2 ** 31 - 1,
+                      read_only=True),
+        ParameterSpec('noise_scale', 1.0, 'multiplier of every sensor noise std '
+                      '(0 = noise free) [-]', 0.0, 100.0, read_only=True),
+        ParameterSpec('lockstep', False, 'run as fast as possible in lockstep with /clock '
+                      '[bool]', read_only=True),
+        ParameterSpec('physics_dt', 0.001, 'physics integration step [s]', 1e-5, 0.01),
+        ParameterSpec('frequency', 100.0, 'sample rate of io/* (the PLC cycle) [Hz]',
+                      1.0, 1000.0),
+        ParameterSpec('command_timeout', 0.5, 'a command older than this (sim time) is '
+                      'replaced by zero currents / brake [s]', 0.001, 3600.0),
+        ParameterSpec('lockstep_timeout', 1.0, 'lockstep: longest wall-clock wait for the '
+                      'commands of one sample [s]', 0.001, 3600.0),
+        ParameterSpec('winch_speed_kp', 40.0, 'winch speed mode: proportional gain '
+                      '[V/(m/s)]', 0.0, 1.0e4),
+        ParameterSpec('winch_speed_ki', 800.0, 'winch speed mode: integral gain [V/m]',
+                      0.0, 1.0e6),
+    ]
+
+
+def _period_steps(frequency, physics_dt):
+    """Return physics steps per period, or None if 1/frequency is no multiple of dt."""
+    period = 1.0 / frequency
+    steps = int(round(period / physics_dt))
+    if steps < 1 or abs(steps * physics_dt - period) > 1e-9:
+        return None
+    return steps
+
+
+def _check_all(values):
+    if _period_steps(values['frequency'], values['physics_dt']) is None:
+        return ('1/frequency = %.9g s must be a whole multiple of physics_dt = %.9g s'
+                % (1.0 / values['frequency'], values['physics_dt']))
+    return None
+
+
+def _stamp_ns(stamp):
+    return stamp.sec * NANOSECONDS + stamp.nanosec
+
+
+class PlantNode(Node):
+    """ROS node ``plant``: publishes the lab I/O of a simulated crane (see module doc)."""
+
+    def __init__(self, **kwargs):
+        super().__init__('plant', **kwargs)
+        self.params = declare_parameters(self, parameter_specs(), on_change=self._on_change,
+                                         check_all=_check_all)
+        p = self.params
+        source = p['crane_parameters'] or p['preset']
+        self.plant = Plant(
+            source, load_mass_kg=p['load_mass'], initial_positions=p['initial_positions'],
+            initial_wire_on_reel=p['initial_wire_on_reel'], ground_height=p['ground_height'],
+            seed=p['seed'], physics_dt=p['physics_dt'], noise_scale=p['noise_scale'],
+            winch_speed_kp=p['winch_speed_kp'],
+            winch_speed_ki=p['winch_speed_ki'])
+        self.lockstep = bool(p['lockstep'])
+        self._set_period()
+
+        # newest valid commands and when (sim time [ns]) they arrived
+        self._currents = [0.0, 0.0, 0.0]
+        self._currents_time_ns = None
+        self._winch = (0, 0.0, 0.0)
+        self._winch_time_ns = None
+        self._estop = False
+        self._holding_reason = None
+        self._reject_loggers = {}
+        # lockstep bookkeeping: stamp [ns] of the last command per topic
+        self._answer_ns = {'currents': None, 'winch': None}
+
+        qos = sensor_qos()
+        self.pub_adc = self.create_publisher(AdcFrame, 'io/adc', qos)
+        self.pub_digital = self.create_publisher(DigitalInputs, 'io/digital', qos)
+        self.pub_winch = self.create_publisher(WinchFeedback, 'io/winch', qos)
+        self.pub_joints = self.create_publisher(JointState, 'sim/joint_states', qos)
+        self.pub_load = self.create_publisher(PointStamped, 'sim/load', qos)
+        self.pub_touchdown = self.create_publisher(Float64, 'sim/touchdown', latched_qos())
+        self.pub_clock = (self.create_publisher(Clock, '/clock', sensor_qos())
+                          if self.lockstep else None)
+        self.sub_currents = self.create_subscription(
+            ActuatorCurrents, 'io/actuator_currents', self._on_currents, command_qos())
+        self.sub_winch = self.create_subscription(
+            WinchCommand, 'io/winch_command', self._on_winch, command_qos())
+        self.sub_estop = self.create_subscription(Bool, 'estop', self._on_estop, latched_qos())
+
+        self._touchdowns_published = self.plant.touchdown_count
+        self._sim_ns = 0
+        if self.lockstep:
+            self._stamp_base_ns = 0
+            self.timer = None
+            self._publish_sample()
+            self._wait_deadline = time.monotonic() + self.params['lockstep_timeout']
+        else:
+            self._stamp_base_ns = self.get_clock().now().nanoseconds
+            self.timer = self.create_timer(self._period_s, self._on_timer)
+        self.get_logger().info(
+            'plant up: preset %s, load %.3g kg, %s at %.6g Hz, physics dt %.3g s' % (
+                self.plant.params.get('preset'), self.plant.load_mass_kg,
+                'lockstep' if self.lockstep else 'real time', p['frequency'], p['physics_dt']))
+
+    # ------------------------------------------------------------------ parameters
+    def _set_period(self):
+        steps = _period_steps(self.params['frequency'], self.params['physics_dt'])
+        self.plant.physics_dt = self.params['physics_dt']
+        self._period_s = steps * self.params['physics_dt']
+        self._period_ns = int(round(self._period_s * NANOSECONDS))
+
+    def _on_change(self, changed):
+        plant = self.plant
+        if 'load_mass' in changed:
+            plant.set_load_mass(changed['load_mass'])
+        if 'ground_height' in changed:
+            plant.set_ground_height(changed['ground_height'])
+        if 'winch_speed_kp' in changed:
+            plant.speed_loop.kp = changed['winch_speed_kp']
+        if 'winch_speed_ki' in changed:
+            plant.speed_loop.ki = changed['winch_speed_ki']
+        if 'frequency' in changed or 'physics_dt' in changed:
+            self._set_period()
+            if self.timer is not None:
+                self.timer.cancel()
+                self.destroy_timer(self.timer)
+                self.timer = self.create_timer(self._period_s, self._on_timer)
+
+    # ------------------------------------------------------------------ commands
+    def _reject(self, what, reason):
+        # one logger per topic: rclpy throttles per logger and call site
+        logger = self._reject_loggers.get(what)
+        if logger is None:
+            logger = self._reject_loggers[what] = self.get_logger().get_child(
+                what.replace('/', '_'))
+        logger.warn('rejected %s: %s (keeping the last valid command)' % (what, reason),
+                    throttle_duration_sec=1.0)
+
+    def _on_currents(self, msg):
+        self._answer_ns['currents'] = _stamp_ns(msg.header.stamp)
+        joints = list(msg.joints)
+        values = list(msg.current)
+        if len(joints) != len(values):
+            return self._reject('io/actuator_currents', '%d joint names but %d currents'
+                                % (len(joints), len(values)))
+        if not joints:
+            return self._reject('io/actuator_currents', 'no joints')
+        if len(set(joints)) != len(joints):
+            return self._reject('io/actuator_currents', 'duplicate joint names %s' % joints)
+        currents = list(self._currents)
+        for name, value in zip(joints, values):
+            if name not in JOINT_NAMES:
+                return self._reject('io/actuator_currents', 'unknown joint %r (known: %s)'
+                                    % (name, ', '.join(JOINT_NAMES)))
+            if not math.isfinite(value):
+                return self._reject('io/actuator_currents', 'current of %s is %r'
+                                    % (name, value))
+            currents[JOINT_NAMES.index(name)] = float(value)
+        self._currents = currents
+        self._currents_time_ns = self._sim_ns
+
+    def _on_winch(self, msg):
+        self._answer_ns['winch'] = _stamp_ns(msg.header.stamp)
+        if msg.mode not in (WinchCommand.MODE_BRAKE, WinchCommand.MODE_VOLTAGE,
+                            WinchCommand.MODE_SPEED):
+            return self._reject('io/winch_command', 'unknown mode %d' % msg.mode)
+        if not (math.isfinite(msg.voltage) and math.isfinite(msg.speed)):
+            return self._reject('io/winch_command', 'voltage %r / speed %r not finite'
+                                % (msg.voltage, msg.speed))
+        self._winch = (int(msg.mode), float(msg.voltage), float(msg.speed))
+        self._winch_time_ns = self._sim_ns
+
+    def _on_estop(self, msg):
+        if bool(msg.data) != self._estop:
+            self.get_logger().warn('estop %s' % ('ENGAGED: zero currents, brake on'
+                                                 if msg.data else 'released'))
+        self._estop = bool(msg.data)
+
+    def _fresh(self, arrival_ns):
+        if arrival_ns is None:
+            return False
+        return (self._sim_ns - arrival_ns) <= self.params['command_timeout'] * NANOSECONDS
+
+    def _apply_commands(self):
+        """Hand the newest valid commands, or the hold state, to the plant."""
+        plant = self.plant
+        currents_ok = not self._estop and self._fresh(self._currents_time_ns)
+        winch_ok = not self._estop and self._fresh(self._winch_time_ns)
+        plant.set_actuator_currents(self._currents if currents_ok else (0.0, 0.0, 0.0))
+        if winch_ok:
+            plant.set_winch_command(*self._winch)
+        else:
+            plant.set_winch_command(0)
+        if self._estop:
+            reason = 'estop: zero currents, brake on'
+        else:
+            expired = []
+            if not currents_ok and self._currents_time_ns is not None:
+                expired.append('io/actuator_currents (currents zero)')
+            if not winch_ok and self._winch_time_ns is not None:
+                expired.append('io/winch_command (brake on)')
+            reason = ('command timeout: ' + ', '.join(expired)) if expired else None
+        if reason != self._holding_reason:
+            if reason:
+                self.get_logger().warn('holding, %s' % reason)
+            elif self._holding_reason:
+                self.get_logger().info('commands fresh again, hold released')
+            self._holding_reason = reason
+
+    # ------------------------------------------------------------------ time
+    def _advance(self):
+        self._apply_commands()
+        self.plant.step(self._period_s)
+        self._sim_ns += self._period_ns
+        self._publish_sample()
+
+    def _on_timer(self):
+        self._advance()
+
+    def lockstep_ready(self):
+        """Return True when every command topic with a publisher answered sample k."""
+        t_k = self._sim_ns
+        for key, sub in (('currents', self.sub_currents), ('winch', self.sub_winch)):
+            if sub.get_publisher_count() > 0 and self._answer_ns[key] != t_k:
+                return False
+        return True
+
+    def lockstep_spin_timeout(self):
+        """Return how long the executor may block before :meth:`lockstep_poll` [s]."""
+        if self.lockstep_ready():
+            return 0.0
+        return min(0.05, max(0.0, self._wait_deadline - time.monotonic()))
+
+    def lockstep_poll(self):
+        """Advance one period if the commands of sample k arrived or the wait timed out."""
+        if self.lockstep_ready():
+            pass
+        elif time.monotonic() >= self._wait_deadline:
+            self.get_logger().warn(
+                'lockstep: no command stamped %.3f s within lockstep_timeout %.3g s; advancing'
+                % (self._sim_ns * 1e-9, self.params['lockstep_timeout']),
+                throttle_duration_sec=1.0)
+        else:
+            return False
+        self._advance()
+        self._wait_deadline = time.monotonic() + self.params['lockstep_timeout']
+        return True
+
+    # ------------------------------------------------------------------ output
+    def _publish_sample(self):
+        plant = self.plant
+        stamp = Time(nanoseconds=self._stamp_base_ns + self._sim_ns).to_msg()
+        if self.pub_clock is not None:
+            self.pub_clock.publish(Clock(clock=stamp))
+        channels, counts = plant.sample_io()
+        adc = AdcFrame(channels=channels, counts=counts)
+        adc.header.stamp = stamp
+        self.pub_adc.publish(adc)
+        names, states = plant.digital_inputs()
+        digital = DigitalInputs(channels=names, state=states)
+        digital.header.stamp = stamp
+        self.pub_digital.publish(digital)
+        fb = plant.winch_feedback()
+        winch = WinchFeedback(**fb)
+        winch.header.stamp = stamp
+        self.pub_winch.publish(winch)
+        joints = JointState(name=list(JOINT_NAMES), position=list(plant.q),
+                            velocity=list(plant.dq),
+                            effort=plant.generalized_actuator_force())
+        joints.header.stamp = stamp
+        self.pub_joints.publish(joints)
+        load = PointStamped()
+        load.header.stamp = stamp
+        load.header.frame_id = 'base_link'
+        load.point.x, load.point.y, load.point.z = plant.load_position
+        self.pub_load.publish(load)
+        if plant.touchdown_count != self._touchdowns_published:
+            self._touchdowns_published = plant.touchdown_count
+            self.pub_touchdown.publish(Float64(data=float(plant.touchdown_speed)))
+            self.get_logger().info('load touched down at %.3f m/s (t = %.3f s)' % (
+                plant.touchdown_speed, plant.touchdown_time))
+
+
+def main(args=None):
+    """Run the plant node: a single-threaded spin_once loop (lockstep or real time)."""
+    rclpy.init(args=args)
+    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    node = None
+    try:
+        node = PlantNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        if node.lockstep:
+            while rclpy.ok():
+                executor.spin_once(timeout_sec=node.lockstep_spin_timeout())
+                node.lockstep_poll()
+        else:
+            executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()
