@@ -12,6 +12,7 @@
     seed: 0                       # seed of the sensor noise RNG [-]; read-only
     noise_scale: 1.0              # multiplier of the sensor noise stds of crane.yaml sensors.noise [-] (0 = noise free); read-only
     lockstep: false               # true: run as fast as possible in lockstep with /clock (others use_sim_time) [bool]; read-only
+    paused: false                 # true: hold the simulation (no physics, no samples); lockstep runs start paused until every node is up [bool]
     physics_dt: 0.001             # physics integration step [s] (RK4 crane, exact winch step); 1/frequency must be a multiple
     frequency: 100.0              # io/* sample rate [Hz]: the lab PLC's 10 ms cycle (§6.1)
     command_timeout: 0.5          # command older than this (sim time) -> zero currents + brake [s]; design choice (50 PLC cycles)

@@ -82,6 +82,9 @@ def parameter_specs():
                       '(0 = noise free) [-]', 0.0, 100.0, read_only=True),
         ParameterSpec('lockstep', False, 'run as fast as possible in lockstep with /clock '
                       '[bool]', read_only=True),
+        ParameterSpec('paused', False, 'hold the simulation: no physics, no samples; '
+                      'lockstep runs start with paused:=true so that every node is up '
+                      'before sample 0 [bool]'),
         ParameterSpec('physics_dt', 0.001, 'physics integration step [s]', 1e-5, 0.01),
         ParameterSpec('frequency', 100.0, 'sample rate of io/* (the PLC cycle) [Hz]',
                       1.0, 1000.0),
@@ -162,10 +165,12 @@ class PlantNode(Node):
 
         self._touchdowns_published = self.plant.touchdown_count
         self._sim_ns = 0
+        self._published_ns = None
         if self.lockstep:
             self._stamp_base_ns = 0
             self.timer = None
-            self._publish_sample()
+            if not p['paused']:
+                self._publish_sample()
             self._wait_deadline = time.monotonic() + self.params['lockstep_timeout']
         else:
             self._stamp_base_ns = self.get_clock().now().nanoseconds
@@ -184,6 +189,10 @@ class PlantNode(Node):
 
     def _on_change(self, changed):
         plant = self.plant
+        if changed.get('paused') is False and self.lockstep and self._published_ns is None:
+            # sample 0 of a run that started paused
+            self._publish_sample()
+            self._wait_deadline = time.monotonic() + self.params['lockstep_timeout']
         if 'load_mass' in changed:
             plant.set_load_mass(changed['load_mass'])
         if 'ground_height' in changed:
@@ -288,7 +297,8 @@ class PlantNode(Node):
         self._publish_sample()
 
     def _on_timer(self):
-        self._advance()
+        if not self.params['paused']:
+            self._advance()
 
     def lockstep_ready(self):
         """Return True when every command topic with a publisher answered sample k."""
@@ -300,12 +310,17 @@ class PlantNode(Node):
 
     def lockstep_spin_timeout(self):
         """Return how long the executor may block before :meth:`lockstep_poll` [s]."""
+        if self.params['paused']:
+            return 0.05
         if self.lockstep_ready():
             return 0.0
         return min(0.05, max(0.0, self._wait_deadline - time.monotonic()))
 
     def lockstep_poll(self):
         """Advance one period if the commands of sample k arrived or the wait timed out."""
+        if self.params['paused'] or self._published_ns is None:
+            self._wait_deadline = time.monotonic() + self.params['lockstep_timeout']
+            return False
         if self.lockstep_ready():
             pass
         elif time.monotonic() >= self._wait_deadline:
@@ -322,6 +337,7 @@ class PlantNode(Node):
     # ------------------------------------------------------------------ output
     def _publish_sample(self):
         plant = self.plant
+        self._published_ns = self._sim_ns
         stamp = Time(nanoseconds=self._stamp_base_ns + self._sim_ns).to_msg()
         if self.pub_clock is not None:
             self.pub_clock.publish(Clock(clock=stamp))

@@ -245,3 +245,21 @@ def test_load_touchdown_reported_on_sim_load(ros_graph):
     ros_graph.spin_for(0.2)
     assert load.last.point.z == pytest.approx(0.8)
     assert winch.last.wire_tension == 0.0
+
+
+def test_paused_lockstep_publishes_sample_zero_only_when_released(ros_graph):
+    adc = ros_graph.collect(AdcFrame, 'io/adc', sensor_qos())
+    clock = ros_graph.collect(Clock, '/clock', sensor_qos())
+    ros_graph.start('crane_sim', 'plant', parameters={'lockstep': True, 'paused': True,
+                                                      'lockstep_timeout': 0.05})
+    ros_graph.wait_for_node('/plant')
+    ros_graph.spin_until(lambda: adc.subscription.get_publisher_count() > 0, 10.0,
+                         'the plant publisher')
+    ros_graph.spin_for(0.5)
+    assert len(adc) == 0 and len(clock) == 0, 'a paused plant must not publish samples'
+    results = ros_graph.set_parameters('/plant', {'paused': False})
+    assert results[0].successful
+    ros_graph.wait_for_messages(adc, 5, timeout=10.0)
+    stamps = [ns(m.header.stamp) for m in adc.messages]
+    assert stamps[0] == 0
+    assert all(b - a == PERIOD_NS for a, b in zip(stamps, stamps[1:]))
