@@ -34,6 +34,7 @@ setup(
     extras_require={'test': ['pytest']},
     entry_points={
         'console_scripts': [
+            'winch_controller = crane_winch.winch_controller_node:main',
         ],
     },
 )

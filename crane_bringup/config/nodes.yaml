@@ -13,3 +13,18 @@ nodes:
     config: plant.yaml
     model: true
     simulation_only: true
+  - name: winch_controller   # manual winch speed mode + winch/soft_land action (crane_winch)
+    package: crane_winch
+    executable: winch_controller
+    config: winch_controller.yaml
+    model: true
+  - name: sensor_driver      # io/adc counts -> imu/* (crane_estimation)
+    package: crane_estimation
+    executable: sensor_driver
+    config: sensor_driver.yaml
+    model: true
+  - name: estimator          # imu/* -> joint_states, estimator/state (crane_estimation)
+    package: crane_estimation
+    executable: estimator
+    config: estimator.yaml
+    model: true

@@ -1,0 +1,28 @@
+# Overrides of the `thesis` preset (ERRATA.md decision table), applied after each node's
+# config/<node>.yaml by bringup (crane_bringup.graph). One `/**/<node>:` block per node;
+# each node's owner edits only its own block.
+
+# position_controller (crane_control): Table 4.1 gains and no reference feed-forward.
+/**/position_controller:
+  ros__parameters:
+    reference_feedforward: false   # ERRATA 16: the thesis' law assumes a constant x_d (App. A.1)
+    gains:
+      p1: [0.01, 0.01, 0.01]       # diagonal of P1 [-]: Table 4.1 (P = 0.01 I)
+      p2: [0.01, 0.01, 0.01]       # diagonal of P2 [-]: Table 4.1
+      q1: [1.0, 1.0, 1.0]          # diagonal of Q1 [-]: Table 4.1 (Q = I) -> A1 = -50 I (lyap, ERRATA 20)
+      q2: [1.0, 1.0, 1.0]          # diagonal of Q2 [-]: Table 4.1 -> A2 = -50 I
+      a1: [0.0, 0.0, 0.0]          # A1 from the Lyapunov equation [1/s]
+      a2: [0.0, 0.0, 0.0]          # A2 from the Lyapunov equation [1/s]
+      k_i: 400.0                   # integral gain K_i [(m/s^2) per unit xi]: Table 4.1
+
+# winch_controller (crane_winch): the appendix soft landing (ERRATA D decision table).
+/**/winch_controller:
+  ros__parameters:
+    load_mass: 16.0               # assumed load [kg]: Table 3.1 m_l, the thesis' soft-landing run (Sec. 4.2.5)
+    soft_landing_law: thesis      # App. A.3 law (ERRATA 41): no 1/(Kt eta_t), no load feed-forward
+    profile:
+      max_speed: 0.5              # u_max [m/s]: A.4 uMax (ERRATA 36)
+      ends: thesis                # A.5 profile ends: v(0) = u_max/4, s saturates at s2 with v(s2) fed (ERRATA 39, 44)
+      thesis_derivatives: true    # A.5 derivative formulas (ERRATA 38)
+    touchdown:
+      detector: false             # the thesis has no touchdown detection (ERRATA 44)

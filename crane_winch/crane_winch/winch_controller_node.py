@@ -1,0 +1,302 @@
+"""The ``winch_controller`` node: manual speed mode and the ``winch/soft_land`` action server.
+
+A thin ROS wrapper around :class:`crane_winch.winch_control.WinchControlCore` (every
+output-affecting decision is there; thesis Sec. 4.2, ERRATA 36-44).  The node
+
+* computes on each ``io/winch`` (crane_msgs/WinchFeedback) sample and publishes
+  ``io/winch_command`` stamped with that sample's stamp (lockstep contract) and
+  ``winch/status``;
+* takes ``winch/speed_reference`` (std_msgs/Float64, m/s, + pays out) and ``estop``
+  (std_msgs/Bool, latched);
+* serves ``winch/soft_land`` (crane_msgs/action/SoftLand).  The execute callback is a
+  coroutine that awaits an rclpy Future resolved from the io/winch callback when the
+  core's landing ends, so the single-threaded executor is never blocked; a second goal
+  is rejected in the goal callback (reason logged and put on winch/status.message);
+* runs a watchdog timer (node clock) that brakes and aborts a landing when io/winch
+  is stale, and keeps sending the brake while there is no feedback.
+
+Parameters, topics and behaviour: README.md.
+"""
+
+import math
+import os
+
+from crane_description.ros_diagnostics import ERROR, NodeDiagnostics, OK, WARN
+from crane_description.ros_params import (command_qos, declare_parameters, latched_qos,
+                                          ParameterSpec, run_node, sensor_qos,
+                                          stamp_to_seconds)
+from crane_msgs.action import SoftLand
+from crane_msgs.msg import WinchCommand, WinchFeedback, WinchStatus
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.node import Node
+from rclpy.task import Future
+from rclpy.time import Time
+from std_msgs.msg import Bool, Float64
+
+from crane_winch.winch_control import (check_settings, default_settings, SETTING_RULES,
+                                       WinchControlCore)
+
+STRUCTURAL = ('preset', 'crane_parameters')
+
+
+def _check_parameter_file(value):
+    if value and not os.path.isfile(value):
+        return 'crane_parameters file %r does not exist' % (value,)
+    return None
+
+
+def _spec(name, default):
+    low, high, check, meaning = SETTING_RULES[name]
+    if isinstance(default, bool) or isinstance(default, str):
+        low = high = None
+    if check is not None:
+        def named_check(value, check=check, name=name):
+            reason = check(value)
+            return None if reason is None else '%s %s' % (name, reason)
+    else:
+        named_check = None
+    if name == 'crane_parameters':
+        named_check = _check_parameter_file
+    return ParameterSpec(name, default, meaning, low=low, high=high, check=named_check,
+                         read_only=name in STRUCTURAL)
+
+
+def parameter_specs(preset='lab'):
+    """Return the ParameterSpecs of the node with the defaults of ``preset``."""
+    defaults = default_settings(preset)
+    return [_spec(name, defaults[name]) for name in SETTING_RULES]
+
+
+class WinchControllerNode(Node):
+    """ROS node ``winch_controller`` (see the module docstring)."""
+
+    def __init__(self, **kwargs):
+        super().__init__('winch_controller', **kwargs)
+        self.diagnostics = NodeDiagnostics(self)
+        # the preset fixes the defaults of the other parameters: declare it first
+        structural = declare_parameters(self, [s for s in parameter_specs('lab')
+                                               if s.name in STRUCTURAL])
+        preset = structural['preset']
+        rest = [s for s in parameter_specs(preset) if s.name not in STRUCTURAL]
+        self.params = declare_parameters(
+            self, rest, on_change=self._on_parameters,
+            check_all=lambda values: check_settings(dict(values, **structural)))
+        self.params.update(structural)
+        self.core = WinchControlCore(dict(self.params))
+
+        self.pub_command = self.create_publisher(WinchCommand, 'io/winch_command',
+                                                 command_qos())
+        self.pub_status = self.create_publisher(WinchStatus, 'winch/status', sensor_qos())
+        self.sub_feedback = self.create_subscription(WinchFeedback, 'io/winch',
+                                                     self._on_feedback, sensor_qos())
+        self.sub_reference = self.create_subscription(Float64, 'winch/speed_reference',
+                                                      self._on_reference, command_qos())
+        self.sub_estop = self.create_subscription(Bool, 'estop', self._on_estop, latched_qos())
+        self.action_server = ActionServer(
+            self, SoftLand, 'winch/soft_land', execute_callback=self._execute,
+            goal_callback=self._on_goal, cancel_callback=self._on_cancel)
+        self._goal_reserved = False
+        self._goal_handle = None
+        self._landing_future = None
+        self._last_action_feedback = None
+        self._last_stamp = None
+        self._stale_counted = False
+        self.timer = self.create_timer(1.0 / self.params['watchdog_frequency'], self._watchdog)
+        self.diagnostics.set_status(OK, 'brake: start-up')
+        self.get_logger().info(
+            'winch_controller up: preset %s, law %s, load %.3g kg, manual %s, u_max %.3g m/s' % (
+                preset, self.params['soft_landing_law'], self.params['load_mass'],
+                self.params['manual.command_mode'], self.params['profile.max_speed']))
+
+    # ------------------------------------------------------------------ helpers
+    def _now(self):
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _publish_command(self, command, stamp):
+        msg = WinchCommand()
+        msg.header.stamp = stamp
+        msg.mode = int(command.mode)
+        voltage, speed = float(command.voltage), float(command.speed)
+        if not (math.isfinite(voltage) and math.isfinite(speed)):   # never reached; belt
+            msg.mode, voltage, speed = WinchCommand.MODE_BRAKE, 0.0, 0.0
+        limit = self.params['voltage_limit']
+        msg.voltage = min(max(voltage, -limit), limit)
+        msg.speed = speed
+        self.pub_command.publish(msg)
+
+    def _publish_status(self, stamp):
+        st = self.core.status
+        msg = WinchStatus()
+        msg.header.stamp = stamp
+        msg.mode = int(st['mode'])
+        msg.mode_name = st['mode_name']
+        for key in ('wire_on_reel', 'wire_speed', 'path_reference', 'speed_reference',
+                    'path_error', 'speed_error', 'voltage'):
+            setattr(msg, key, float(st[key]))
+        msg.brake = bool(st['brake'])
+        msg.estop = bool(self.core.estop)
+        msg.message = self.core.message
+        self.pub_status.publish(msg)
+        self.diagnostics.set_value('mode', st['mode_name'])
+
+    def _update_health(self):
+        if self.core.estop:
+            self.diagnostics.set_status(WARN, 'estop: brake on')
+        elif self.core.stale:
+            self.diagnostics.set_status(ERROR, 'io/winch stale: brake on')
+        else:
+            self.diagnostics.set_status(OK, self.core.message)
+
+    # ------------------------------------------------------------------ callbacks
+    def _on_parameters(self, changed):
+        try:
+            self.core.apply_settings(changed)
+        except ValueError as error:   # check_all validated the merge already
+            self.get_logger().error('could not apply %s: %s' % (sorted(changed), error))
+            return
+        self.params.update(changed)
+        if 'watchdog_frequency' in changed:
+            self.timer.cancel()
+            self.destroy_timer(self.timer)
+            self.timer = self.create_timer(1.0 / changed['watchdog_frequency'], self._watchdog)
+
+    def _on_feedback(self, msg):
+        now = self._now()
+        try:
+            command = self.core.update(
+                now, stamp_to_seconds(msg.header.stamp), msg.wire_on_reel, msg.wire_speed,
+                msg.motor_current, msg.wire_tension, msg.slack_wire, msg.brake_engaged)
+        except ValueError as error:
+            self.diagnostics.reject('io/winch', str(error))
+            command = self.core.command_for_rejected_sample(now)
+        except Exception as error:  # noqa: BLE001 - never raise out of a callback
+            self.get_logger().error('io/winch: %s: braking' % error)
+            command = self.core.command_for_rejected_sample(-math.inf)
+        self._last_stamp = msg.header.stamp
+        self._publish_command(command, msg.header.stamp)
+        self._publish_status(msg.header.stamp)
+        self._action_feedback(msg.header.stamp)
+        self._resolve_landing()
+        self._update_health()
+
+    def _on_reference(self, msg):
+        reason = self.core.set_speed_reference(msg.data, self._now())
+        if reason is not None:
+            if not math.isfinite(msg.data) or 'ignored' in reason:
+                self.diagnostics.reject('winch/speed_reference', reason)
+            else:
+                self.diagnostics.count('saturations')
+                self.get_logger().warn('winch/speed_reference: %s' % reason,
+                                       throttle_duration_sec=1.0)
+
+    def _on_estop(self, msg):
+        was = self.core.estop
+        command = self.core.set_estop(msg.data, self._now())
+        if msg.data and not was:
+            self.get_logger().warn('estop engaged: brake on')
+            stamp = self._last_stamp or self.get_clock().now().to_msg()
+            self._publish_command(command, stamp)
+            self._publish_status(stamp)
+        elif was and not msg.data:
+            self.get_logger().info('estop released: staying braked until a new command')
+        self._resolve_landing()
+        self._update_health()
+
+    def _watchdog(self):
+        now = self._now()
+        command = self.core.watchdog(now)
+        if command is not None:
+            if self.core.stale and not self._stale_counted:
+                self.diagnostics.count('timeouts')
+                self._stale_counted = True
+            stamp = Time(nanoseconds=self.get_clock().now().nanoseconds).to_msg()
+            self._publish_command(command, stamp)
+            if self.core.feedback is not None:
+                self._publish_status(stamp)
+        else:
+            self._stale_counted = False
+        self._resolve_landing()
+        self._update_health()
+
+    # ------------------------------------------------------------------ action
+    def _on_goal(self, goal):
+        if self._goal_reserved:
+            reason = 'a soft landing is already running'
+        else:
+            reason = self.core.check_goal(goal.distance, goal.max_speed, goal.profile_a1,
+                                          goal.profile_a2, goal.profile_a3, self._now())
+        if reason is not None:
+            self.get_logger().warn('winch/soft_land goal rejected: %s' % reason)
+            self.core.message = 'soft_land goal rejected: %s' % reason
+            self.diagnostics.count('rejected_goals')
+            if self._last_stamp is not None:
+                self._publish_status(self._last_stamp)
+            return GoalResponse.REJECT
+        self._goal_reserved = True
+        return GoalResponse.ACCEPT
+
+    def _on_cancel(self, goal_handle):
+        if goal_handle is self._goal_handle and self.core.landing_active:
+            self.get_logger().info('winch/soft_land cancel: decelerating, then brake')
+            self.core.cancel_landing()
+            return CancelResponse.ACCEPT
+        return CancelResponse.REJECT
+
+    async def _execute(self, goal_handle):
+        goal = goal_handle.request
+        reason = self.core.start_landing(goal.distance, goal.max_speed, goal.profile_a1,
+                                         goal.profile_a2, goal.profile_a3, self._now())
+        if reason is not None:
+            self._goal_reserved = False
+            self.get_logger().warn('winch/soft_land goal aborted at start: %s' % reason)
+            goal_handle.abort()
+            return SoftLand.Result(success=False, message='aborted: %s' % reason)
+        self.get_logger().info('soft landing: %.3f m' % goal.distance)
+        self._goal_handle = goal_handle
+        self._landing_future = Future()
+        self._last_action_feedback = None
+        try:
+            result = await self._landing_future
+        finally:
+            self._goal_handle = None
+            self._landing_future = None
+            self._goal_reserved = False
+        if result.state == 'canceled' and goal_handle.is_cancel_requested:
+            goal_handle.canceled()
+        elif result.state == 'succeeded':
+            goal_handle.succeed()
+        else:
+            goal_handle.abort()
+        log = self.get_logger().info if result.success else self.get_logger().warn
+        log('soft landing %s: %s (%.3f m in %.2f s, max path error %.2f mm)' % (
+            result.state, result.message, result.distance_lowered, result.duration,
+            result.max_path_error * 1e3))
+        return SoftLand.Result(**result.as_dict())
+
+    def _action_feedback(self, stamp):
+        handle = self._goal_handle
+        if handle is None or not self.core.landing_active:
+            return
+        t = stamp_to_seconds(stamp)
+        last = self._last_action_feedback
+        if last is not None and t - last < self.params['feedback_period'] - 1e-9:
+            return
+        self._last_action_feedback = t
+        handle.publish_feedback(SoftLand.Feedback(**{
+            k: float(v) for k, v in self.core.landing_feedback().items()}))
+
+    def _resolve_landing(self):
+        if self._landing_future is None or self._landing_future.done():
+            return
+        result = self.core.pop_landing_result()
+        if result is not None:
+            self._landing_future.set_result(result)
+
+
+def main(args=None):
+    """Run the winch_controller node (single-threaded spin)."""
+    run_node(lambda: WinchControllerNode(), args=args)
+
+
+if __name__ == '__main__':
+    main()

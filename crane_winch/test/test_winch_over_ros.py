@@ -1,0 +1,111 @@
+"""winch_controller with the crane_sim plant over ROS, in lockstep (sim time from /clock).
+
+Manual mode follows its speed reference and brakes when it goes to 0; a 1 m soft
+landing in the lab preset touches down softly, checked against the plant's ground
+truth (sim/touchdown, sim/load), which the controller never reads.
+"""
+
+from crane_description.ros_params import command_qos, latched_qos, sensor_qos
+from crane_msgs.action import SoftLand
+from crane_msgs.msg import WinchCommand, WinchFeedback, WinchStatus
+from geometry_msgs.msg import PointStamped
+import numpy as np
+import pytest
+from rclpy.action import ActionClient
+from std_msgs.msg import Float64
+
+from crane_sim.plant import Plant
+
+pytestmark = pytest.mark.ros
+
+STATUS_SUCCEEDED = 4
+
+
+def seconds(stamp):
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def start_lab(graph, load_mass, wire_on_reel, ground_height=-10.0, controller=None):
+    """Start the lockstep plant and the controller; return the io/winch collector."""
+    feedback = graph.collect(WinchFeedback, 'io/winch', sensor_qos())
+    status = graph.collect(WinchStatus, 'winch/status', sensor_qos())
+    graph.start('crane_sim', 'plant', parameters={
+        'preset': 'lab', 'load_mass': load_mass, 'initial_wire_on_reel': wire_on_reel,
+        'ground_height': ground_height, 'lockstep': True, 'noise_scale': 0.0})
+    params = {'use_sim_time': True, 'load_mass': load_mass}
+    params.update(controller or {})
+    graph.start('crane_winch', 'winch_controller', parameters=params)
+    graph.wait_for_node('winch_controller', timeout=20.0)
+    graph.wait_for_messages(status, 5, timeout=20.0, what='winch/status (feedback flowing)')
+    graph.node.destroy_subscription(status.subscription)
+    graph.wait_for_messages(feedback, 5, timeout=20.0)
+    return feedback
+
+
+def sim_time(feedback):
+    return seconds(feedback.last.header.stamp)
+
+
+@pytest.mark.parametrize('mode, load_mass, reference', [
+    ('voltage', 6.0, 0.08), ('voltage', 16.0, -0.05), ('speed', 6.0, 0.08)])
+def test_manual_mode_follows_reference_and_brakes(ros_graph, mode, load_mass, reference):
+    feedback = start_lab(ros_graph, load_mass, 95.0, controller={
+        'manual.command_mode': mode, 'manual.reference_timeout': 0.0})
+    commands = ros_graph.collect(WinchCommand, 'io/winch_command', command_qos())
+    pub = ros_graph.publisher(Float64, 'winch/speed_reference', command_qos())
+    ros_graph.wait_for_subscribers(pub)
+    pub.publish(Float64(data=reference))
+    ros_graph.spin_until(lambda: not feedback.last.brake_engaged, 10.0, 'the brake released')
+    released = sim_time(feedback)
+    ros_graph.spin_until(lambda: sim_time(feedback) > released + 3.0, 60.0, '3 s of sim time')
+    steady = [m.wire_speed for m in feedback.messages
+              if seconds(m.header.stamp) > released + 2.0]
+    assert np.mean(steady) == pytest.approx(reference, rel=0.1)
+    assert max(abs(s - reference) for s in steady) < 0.1 * abs(reference)
+    expected = WinchCommand.MODE_VOLTAGE if mode == 'voltage' else WinchCommand.MODE_SPEED
+    assert commands.last.mode == expected
+    # reference 0: brake engaged within 0.5 s (sim time, from the sample the stop was sent at)
+    stop = sim_time(feedback)
+    pub.publish(Float64(data=0.0))
+    ros_graph.spin_until(lambda: feedback.last.brake_engaged, 20.0, 'the brake')
+    assert sim_time(feedback) - stop < 0.5
+    assert abs(feedback.last.wire_speed) < 1e-9
+
+
+def test_soft_landing_1m_lab_touchdown_against_ground_truth(ros_graph):
+    wire_on_reel = 99.0
+    start_z = Plant('lab', load_mass_kg=16.0, initial_wire_on_reel=wire_on_reel).load_position[2]
+    touchdown = ros_graph.collect(Float64, 'sim/touchdown', latched_qos())
+    load = ros_graph.collect(PointStamped, 'sim/load', sensor_qos())
+    status = ros_graph.collect(WinchStatus, 'winch/status', sensor_qos())
+    feedback = start_lab(ros_graph, 16.0, wire_on_reel, ground_height=start_z - 1.0)
+    client = ActionClient(ros_graph.node, SoftLand, 'winch/soft_land')
+    ros_graph.spin_until(client.server_is_ready, 10.0, 'the winch/soft_land server')
+    progress = []
+    handle = ros_graph.spin_until_future(
+        client.send_goal_async(SoftLand.Goal(distance=1.0),
+                               feedback_callback=lambda m: progress.append(m.feedback)),
+        10.0, 'the goal response')
+    assert handle.accepted
+    start = sim_time(feedback)
+    response = ros_graph.spin_until_future(handle.get_result_async(), 240.0, 'the landing')
+    result = response.result
+    assert response.status == STATUS_SUCCEEDED, result.message
+    assert result.success and result.landed and 'touchdown' in result.message
+    # the plant's ground truth
+    ros_graph.wait_for_messages(touchdown, 1, timeout=5.0)
+    true_speed = touchdown.messages[0].data
+    assert len(touchdown) == 1                                   # landed once, not lifted
+    assert 0.0 < true_speed <= 0.02
+    assert result.touchdown_speed == pytest.approx(true_speed, abs=2e-3)
+    assert result.max_path_error <= 5e-3
+    assert result.distance_lowered == pytest.approx(1.0, abs=0.01)
+    assert 20.0 < result.duration < 30.0                         # 1 m at <= 0.1 m/s
+    assert load.last.point.z == pytest.approx(start_z - 1.0, abs=1e-6)   # still on the ground
+    # limits over the landing: |V| <= 24 V, feedback at >= 10 Hz (sim time), brake at the end
+    during = [m for m in feedback.messages if seconds(m.header.stamp) >= start]
+    assert max(abs(m.motor_voltage) for m in during) <= 24.0
+    times = [p.wire_on_reel for p in progress]
+    assert len(times) >= 10.0 * result.duration * 0.9
+    ros_graph.spin_until(lambda: feedback.last.brake_engaged, 5.0, 'the brake after touchdown')
+    assert status.last.mode_name == 'brake' and 'touchdown' in status.last.message
