@@ -95,9 +95,15 @@ def format_parameter(value):
     return str(value)
 
 
-def ros_arguments(node, namespace, preset, use_sim_time, extra=None):
-    """Return the ``--ros-args`` list that starts ``node`` as the launch files do."""
+def ros_arguments(node, namespace, preset, use_sim_time, extra=None, remaps=None):
+    """Return the ``--ros-args`` list that starts ``node`` as the launch files do.
+
+    :param extra: parameters set after the files (``name -> value``).
+    :param remaps: topic remappings ``from -> to`` (e.g. true-state feedback).
+    """
     args = ['--ros-args', '-r', '__node:=%s' % node.name, '-r', '__ns:=%s' % namespace]
+    for source, target in (remaps or {}).items():
+        args += ['-r', '%s:=%s' % (source, target)]
     for path in node.parameter_files(preset):
         args += ['--params-file', path]
     for name, value in node.parameter_overrides(preset, use_sim_time, extra).items():

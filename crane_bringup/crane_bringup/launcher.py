@@ -104,7 +104,7 @@ class Lab:
     """The set of node processes of one ``crane up``."""
 
     def __init__(self, graph, preset='lab', simulation=True, lockstep=False, env=None,
-                 output=print, log_path=None, extra_parameters=None, skip=()):
+                 output=print, log_path=None, extra_parameters=None, skip=(), remaps=None):
         self.graph = graph
         self.preset = preset
         self.lockstep = lockstep
@@ -114,6 +114,7 @@ class Lab:
         self.output = output
         self.log_file = open(log_path, 'a') if log_path else None
         self.extra_parameters = extra_parameters or {}
+        self.remaps = remaps or {}
         self.processes = []
         self.nodes = graph.select(simulation=simulation, skip=skip)
 
@@ -121,7 +122,7 @@ class Lab:
         """Return the argv that starts ``node``."""
         return [executable_path(node.package, node.executable)] + ros_arguments(
             node, self.graph.namespace, self.preset, self.lockstep,
-            self.extra_parameters.get(node.name))
+            self.extra_parameters.get(node.name), self.remaps.get(node.name))
 
     def start(self):
         """Start every node of the graph (the plant first, then the others)."""
