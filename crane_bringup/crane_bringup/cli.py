@@ -7,6 +7,12 @@ Sub-commands:
     with a ``[node]`` prefix, stop them all on Ctrl-C.
 ``crane nodes``
     print the node graph and the command line of every node.
+``crane scenario NAME [--preset] [--output DIR] [--inprocess]``
+    run a thesis experiment (lift, lower, sine, heave, soft_landing, filters, lab_day)
+    on the live node graph in lockstep (or in-process), print its metric table and write
+    report.md with figures into DIR.
+``crane sweep``
+    soft landings over a grid of load masses, in-process, in parallel.
 ``crane record OUTPUT`` / ``crane plot FILE SPEC...`` / ``crane replay FILE``
     record the running lab to MCAP, plot fields of a recording, replay its io/* topics
     in place of the plant (``crane <command> --help`` for the options).
@@ -64,6 +70,51 @@ def cmd_nodes(args):
     return 0
 
 
+def cmd_scenario(args):
+    """Run a thesis scenario over ROS (default) or in-process; print metrics, write a report."""
+    from crane_bringup import inprocess
+    if args.inprocess:
+        return inprocess.run(args)
+    import os
+
+    from crane_bringup import metrics
+    from crane_bringup import scenarios as scenario_defs
+    from crane_bringup.ros_scenario import print_progress, run_on_ros
+    loads = args.load
+    if loads is None:
+        loads = [16.0, 6.0] if args.name == 'lab_day' else [None]
+    output = args.output or os.path.join('output', args.name)
+    logs, tables, scenario_list, status = [], [], [], 0
+    for load in loads:
+        scenario = scenario_defs.build(args.name, args.preset, load)
+        if args.feedback:
+            scenario.feedback = args.feedback
+        run_dir = os.path.join(output, 'runs', '%s_%s_%gkg' % (
+            scenario.name, args.preset, scenario.load_mass_kg))
+        print('[crane] %s (%s, %g kg) over ROS in lockstep: %.0f s of sim time; node logs '
+              'in %s' % (scenario.name, args.preset, scenario.load_mass_kg,
+                         scenario.duration_s, os.path.join(run_dir, 'nodes.log')), flush=True)
+        log = run_on_ros(scenario, run_dir, seed=args.seed,
+                         progress=None if args.quiet else print_progress(),
+                         isolated=not args.environment_domain)
+        results = metrics.evaluate(scenario, log)
+        print(metrics.table(results, '%s (%s, %g kg): %.1f s simulated in %.1f s (RTF %.1f, '
+                            'lockstep over ROS); recording %s' % (
+                                scenario.name, args.preset, scenario.load_mass_kg,
+                                log.duration_s, log.run_wall_time_s, log.real_time_factor,
+                                os.path.join(run_dir, 'recording'))))
+        print(flush=True)
+        if not metrics.all_ok(results):
+            status = 1
+        logs.append(log)
+        tables.append(results)
+        scenario_list.append(scenario)
+    from crane_bringup.report import write_report
+    path = write_report(logs, tables, output, scenario_list)
+    print('[crane] report: %s' % path)
+    return status
+
+
 def build_parser():
     """Return the argument parser of ``crane``."""
     parser = argparse.ArgumentParser(prog='crane', description=__doc__.split('\n\n')[0])
@@ -87,7 +138,19 @@ def build_parser():
     nodes.add_argument('--lockstep', action='store_true')
     nodes.set_defaults(func=cmd_nodes)
 
-    from crane_bringup import plotting, recording, replay
+    from crane_bringup import inprocess, plotting, recording, replay
+    scenario = sub.add_parser(
+        'scenario', help='run a thesis experiment on the live graph (lockstep) or in-process')
+    inprocess.add_arguments(scenario)
+    scenario.add_argument('--inprocess', action='store_true',
+                          help='run the ROS-free cores wired together (no DDS, fast)')
+    scenario.add_argument('--environment-domain', action='store_true',
+                          help='run in the ROS_DOMAIN_ID of the environment (to watch it '
+                               'with other tools) instead of a private leased domain')
+    scenario.set_defaults(func=cmd_scenario)
+    inprocess.add_sweep_arguments(sub.add_parser(
+        'sweep', help='soft landings over a grid of load masses (in-process)'))
+    sub.choices['sweep'].set_defaults(func=inprocess.run_sweep)
     recording.add_arguments(sub.add_parser(
         'record', help='record topics of the running lab to MCAP / a rosbag2 folder'))
     plotting.add_arguments(sub.add_parser('plot', help='PNG time plots from a recording'))

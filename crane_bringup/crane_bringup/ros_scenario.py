@@ -1,0 +1,425 @@
+"""Run a scenario against the live node graph, in lockstep sim time (``crane scenario``).
+
+The same :class:`~crane_bringup.scenarios.Scenario` definitions as the in-process
+runner (:mod:`crane_bringup.inprocess`), but every core runs inside its node and
+talks over DDS:
+
+1. A private ROS domain is leased (``crane_bringup.domains``) unless the caller
+   asks for the environment's, and the graph of ``config/nodes.yaml`` is started
+   with ``crane_bringup.launcher.Lab`` (the teleop node is left out: nobody holds a
+   joystick): the plant in lockstep, *paused*, every other node with
+   ``use_sim_time``; the plant gets the scenario's load, start pose, wire, ground
+   and seed; the controllers the load mass they assume; with ``true_state``
+   feedback the position controller's ``joint_states`` is remapped to
+   ``sim/joint_states``.
+2. The runner node waits until every node is up (its topics are matched), then
+   un-pauses the plant.  For every ``/clock`` ``t_k`` it publishes the reference
+   sample for ``t_k+1`` (so the controller has the exact sample when
+   ``joint_states`` ``t_k+1`` arrives) and the events due at ``t_k+1`` (shaped
+   targets, SoftLand goals, winch speed references, estop release), as the
+   in-process runner applies them.
+3. Every topic under the namespace is recorded (raw CDR) to a rosbag2 folder
+   ``<output>/recording``; after the run the :class:`ScenarioLog` is built from the
+   recording, so the metrics are computed from what a user could replay.
+"""
+
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+from crane_bringup import scenarios as scenario_defs
+from crane_bringup.inprocess import ScenarioLog, SIGNALS
+
+NS = 1000000000
+
+
+def _node_parameters(scenario, seed):
+    """Return ``{node: {parameter: value}}`` for the scenario's set-up."""
+    plant = {
+        'load_mass': scenario.load_mass_kg,
+        'initial_positions': list(scenario.initial_positions),
+        'ground_height': scenario.ground_height,
+        'seed': int(seed),
+        'paused': True,
+        'lockstep_timeout': 2.0,
+    }
+    if scenario.initial_wire_on_reel is not None:
+        plant['initial_wire_on_reel'] = float(scenario.initial_wire_on_reel)
+    return {
+        'plant': plant,
+        'position_controller': {'load_mass': scenario.controller_load_mass_kg},
+        'winch_controller': {'load_mass': scenario.controller_load_mass_kg},
+    }
+
+
+class _Runner:
+    """The scenario driver node: references, events and the recording."""
+
+    def __init__(self, scenario, context, namespace, recording_path, progress):
+        import rclpy
+        from crane_description.ros_params import command_qos, latched_qos, sensor_qos
+        from crane_msgs.action import SoftLand
+        from crane_msgs.msg import JointReference
+        from rclpy.action import ActionClient
+        from rosgraph_msgs.msg import Clock
+        from std_msgs.msg import Bool, Float64
+
+        from crane_bringup.recording import Recorder
+
+        self.scenario = scenario
+        self.node = rclpy.create_node('crane_scenario', namespace=namespace, context=context)
+        self.namespace = namespace
+        self.progress = progress
+        self.pub_reference = self.node.create_publisher(
+            JointReference, 'position_controller/reference', command_qos())
+        self.pub_speed = self.node.create_publisher(Float64, 'winch/speed_reference',
+                                                    command_qos())
+        self.pub_estop = self.node.create_publisher(Bool, 'estop', latched_qos())
+        self.soft_land = ActionClient(self.node, SoftLand, 'winch/soft_land')
+        self.node.create_subscription(Clock, '/clock', self._on_clock, sensor_qos())
+        self._msg = JointReference
+        self._goal_type = SoftLand.Goal
+        self._float = Float64
+        self._bool = Bool
+        self.events = scenario.events()
+        self.next_event = 0
+        self.sim_ns = None
+        self.goal_futures = []
+        self.rejections = []
+        self.recorder = Recorder(recording_path, node=self.node, namespace=namespace,
+                                 use_sim_time=True, logger=lambda text: None)
+        if scenario.estop_until_s > 0.0:
+            self.pub_estop.publish(Bool(data=True))
+        self._last_progress = -1
+
+    def _stamp(self, t_s):
+        from builtin_interfaces.msg import Time
+        ns = int(round(t_s * NS))
+        return Time(sec=ns // NS, nanosec=ns % NS)
+
+    def publish_for(self, t_s):
+        """Publish what the controllers need at sample time ``t_s`` (events, then stream)."""
+        events = self.events
+        while self.next_event < len(events) and events[self.next_event][0] <= t_s + 1e-9:
+            t_event, kind, payload = events[self.next_event]
+            self.next_event += 1
+            if kind == 'estop_release':
+                self.pub_estop.publish(self._bool(data=False))
+            elif kind == 'target':
+                msg = self._msg(name=['base_joint', 'lower_arm_joint', 'upper_arm_joint'],
+                                position=list(payload.position))
+                msg.header.stamp = self._stamp(t_event)
+                self.pub_reference.publish(msg)
+            elif payload.kind == 'soft_land':
+                goal = self._goal_type(distance=payload.distance_m,
+                                       max_speed=payload.u_max_m_s)
+                self.goal_futures.append((t_event, self.soft_land.send_goal_async(goal)))
+            elif payload.kind == 'speed':
+                self.pub_speed.publish(self._float(data=payload.speed_m_s))
+            else:
+                self.pub_speed.publish(self._float(data=0.0))
+        ref = self.scenario.stream_sample(t_s)
+        if ref is not None:
+            msg = self._msg(name=['base_joint', 'lower_arm_joint', 'upper_arm_joint'],
+                            position=list(ref.position), velocity=list(ref.velocity),
+                            acceleration=list(ref.acceleration))
+            msg.header.stamp = self._stamp(t_s)
+            self.pub_reference.publish(msg)
+
+    def _on_clock(self, msg):
+        ns = msg.clock.sec * NS + msg.clock.nanosec
+        if self.sim_ns is not None and ns <= self.sim_ns:
+            return
+        self.sim_ns = ns
+        period = scenario_defs.CONTROL_PERIOD_S
+        self.publish_for(ns / NS + period)
+        second = int(ns // NS)
+        if self.progress is not None and second != self._last_progress:
+            self._last_progress = second
+            self.progress(ns / NS, self.scenario.duration_s)
+
+    def destroy(self):
+        """Close the recording and the node."""
+        self.recorder.close()
+        self.soft_land.destroy()
+        self.node.destroy_node()
+
+
+def _wait_graph_up(runner, executor, namespace, feedback, timeout_s, lab):
+    """Spin until every node's topics are matched (or raise naming what is missing)."""
+    node = runner.node
+    ns = namespace.rstrip('/')
+    needs = [
+        ('publisher', ns + '/io/actuator_currents'),
+        ('publisher', ns + '/io/winch_command'),
+        ('subscriber', ns + '/io/winch'),
+        ('subscriber', ns + '/position_controller/reference'),
+        ('subscriber', ns + '/winch/speed_reference'),
+    ]
+    if feedback == 'estimator':
+        needs += [('subscriber', ns + '/io/adc'), ('publisher', ns + '/joint_states'),
+                  ('subscriber', ns + '/imu/lower_arm'), ('subscriber', ns + '/joint_states')]
+    deadline = time.monotonic() + timeout_s
+    missing = needs
+    while time.monotonic() < deadline:
+        missing = [(kind, topic) for kind, topic in needs
+                   if (node.count_publishers(topic) if kind == 'publisher'
+                       else node.count_subscribers(topic)) == 0]
+        if not missing and runner.soft_land.server_is_ready() \
+                and runner.pub_reference.get_subscription_count() > 0:
+            return
+        dead = lab.dead()
+        if dead:
+            raise RuntimeError('node %s exited during start-up (exit code %s)' % (
+                dead[0].node.name, dead[0].popen.returncode))
+        executor.spin_once(timeout_sec=0.05)
+    raise RuntimeError('the lab did not come up within %.0f s; missing: %s' % (
+        timeout_s, ', '.join('%s on %s' % m for m in missing) or 'the soft_land server'))
+
+
+def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, output=None,
+               startup_timeout_s=60.0):
+    """Run ``scenario`` on the live graph in lockstep; return its :class:`ScenarioLog`.
+
+    :param output_dir: the rosbag2 recording goes to ``<output_dir>/recording``, the node
+        logs to ``<output_dir>/nodes.log``.
+    :param isolated: lease a private ROS domain (LOCALHOST discovery) so that other ROS
+        processes on the host are neither seen nor disturbed; False = the environment's.
+    :param output: callable for node log lines (None = only the log file).
+    """
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from crane_bringup.domains import DomainLease, ros_environment
+    from crane_bringup.graph import load_graph
+    from crane_bringup.launcher import Lab
+    from rclpy.parameter import Parameter
+
+    os.makedirs(output_dir, exist_ok=True)
+    graph = load_graph()
+    lease = DomainLease() if isolated else None
+    env = ros_environment(lease.domain_id) if lease else dict(os.environ)
+    domain_id = lease.domain_id if lease else int(os.environ.get('ROS_DOMAIN_ID', '0'))
+    remaps = {}
+    if scenario.feedback == 'true_state':
+        remaps['position_controller'] = {'joint_states': 'sim/joint_states'}
+    lab = Lab(graph, preset=scenario.preset, lockstep=True, env=env, output=output,
+              log_path=os.path.join(output_dir, 'nodes.log'),
+              extra_parameters=_node_parameters(scenario, seed), skip=('teleop',),
+              remaps=remaps)
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain_id, args=[])
+    recording_path = os.path.join(output_dir, 'recording')
+    if os.path.exists(recording_path):
+        import shutil
+        shutil.rmtree(recording_path)
+    runner = None
+    executor = SingleThreadedExecutor(context=context)
+    wall0 = time.perf_counter()
+    try:
+        lab.start()
+        runner = _Runner(scenario, context, graph.namespace, recording_path, progress)
+        executor.add_node(runner.node)
+        _wait_graph_up(runner, executor, graph.namespace, scenario.feedback,
+                       startup_timeout_s, lab)
+        # let the recorder discover every topic before sample 0
+        runner.recorder.discover()
+        runner.publish_for(0.0)
+        client = _parameter_client(runner.node, graph.namespace.rstrip('/') + '/plant')
+        future = client.set_parameters([Parameter('paused', value=False)])
+        executor.spin_until_future_complete(future, timeout_sec=10.0)
+        if not future.done() or not future.result().results[0].successful:
+            raise RuntimeError('could not start the plant (set paused:=false)')
+        wall_start = time.perf_counter()
+        end_ns = int(round(scenario.duration_s * NS)) - int(round(
+            scenario_defs.CONTROL_PERIOD_S * NS))
+        last_progress_wall = time.monotonic()
+        last_ns = -1
+        while runner.sim_ns is None or runner.sim_ns < end_ns:
+            executor.spin_once(timeout_sec=0.05)
+            if runner.sim_ns is not None and runner.sim_ns != last_ns:
+                last_ns = runner.sim_ns
+                last_progress_wall = time.monotonic()
+            elif time.monotonic() - last_progress_wall > 20.0:
+                dead = ', '.join(p.node.name for p in lab.dead()) or 'none'
+                raise RuntimeError('simulation stalled at t = %.2f s (dead nodes: %s); see %s'
+                                   % ((runner.sim_ns or 0) / NS, dead,
+                                      os.path.join(output_dir, 'nodes.log')))
+        run_wall = time.perf_counter() - wall_start
+        # drain what is in flight
+        drain = time.monotonic() + 0.5
+        while time.monotonic() < drain:
+            executor.spin_once(timeout_sec=0.02)
+        goals = []
+        for t_goal, fut in runner.goal_futures:
+            handle = fut.result() if fut.done() else None
+            goals.append((t_goal, bool(handle is not None and handle.accepted)))
+    finally:
+        try:
+            lab.stop()
+        finally:
+            if runner is not None:
+                runner.destroy()
+            executor.shutdown()
+            rclpy.shutdown(context=context)
+            if lease is not None:
+                lease.release()
+    log = log_from_recording(recording_path, scenario, graph.namespace)
+    log.wall_time_s = time.perf_counter() - wall0
+    log.run_wall_time_s = run_wall
+    log.real_time_factor = scenario.duration_s / run_wall if run_wall > 0 else float('nan')
+    log.seed = seed
+    log.goals = goals
+    log.backend = 'ros'
+    return log
+
+
+def _parameter_client(node, node_name):
+    from rclpy.parameter_client import AsyncParameterClient
+    client = AsyncParameterClient(node, node_name)
+    client.wait_for_services(timeout_sec=10.0)
+    return client
+
+
+def _ns(stamp):
+    return stamp.sec * NS + stamp.nanosec
+
+
+def _by_name(names, values, order):
+    index = {name: i for i, name in enumerate(names)}
+    return [values[index[n]] if n in index and index[n] < len(values) else float('nan')
+            for n in order]
+
+
+def log_from_recording(path, scenario, namespace='/crane'):
+    """Build a :class:`ScenarioLog` (rows = sample stamps) from a scenario recording."""
+    from crane_bringup.recording import read_messages
+    from crane_description.crane_model import CraneModel
+    from crane_description.parameters import load_parameters
+
+    ns = namespace.rstrip('/')
+    joints = ('base_joint', 'lower_arm_joint', 'upper_arm_joint')
+    nan = float('nan')
+    per_topic = {}
+    touchdown = None
+    for topic, _type, log_ns, msg in read_messages(path):
+        if topic == ns + '/sim/touchdown':
+            touchdown = (log_ns, msg.data)
+            continue
+        header = getattr(msg, 'header', None)
+        if header is None:
+            continue
+        per_topic.setdefault(topic[len(ns) + 1:] if topic.startswith(ns) else topic,
+                             {})[_ns(header.stamp)] = msg
+    truth = per_topic.get('sim/joint_states', {})
+    stamps = sorted(truth)
+    model = CraneModel(load_parameters(scenario.preset))
+    rows = {name: [] for name in SIGNALS}
+    est = per_topic.get('joint_states', {})
+    status = per_topic.get('position_controller/status', {})
+    currents = per_topic.get('io/actuator_currents', {})
+    winch = per_topic.get('io/winch', {})
+    command = per_topic.get('io/winch_command', {})
+    wstatus = per_topic.get('winch/status', {})
+    load = per_topic.get('sim/load', {})
+    estate = per_topic.get('estimator/state', {})
+    imu_l = per_topic.get('imu/lower_arm', {})
+    imu_u = per_topic.get('imu/upper_arm', {})
+    for stamp in stamps:
+        t = stamp / NS
+        true = truth[stamp]
+        q = _by_name(true.name, true.position, joints)
+        rows['t'].append(t)
+        rows['q_true'].append(q)
+        rows['dq_true'].append(_by_name(true.name, true.velocity, joints))
+        e = est.get(stamp)
+        rows['q_est'].append(_by_name(e.name, e.position, joints) if e else [nan] * 3)
+        rows['dq_est'].append(_by_name(e.name, e.velocity, joints) if e else [nan] * 3)
+        s = status.get(stamp)
+        if s is not None:
+            rows['ref'].append(_by_name(s.joints, s.reference, joints))
+            rows['ref_vel'].append(_by_name(s.joints, s.reference_velocity, joints))
+            rows['z1'].append(_by_name(s.joints, s.z1, joints))
+            rows['g_hat'].append(s.gravity_estimate)
+            rows['holding'].append(bool(s.holding))
+            rows['saturated'].append([bool(v) for v in _by_name(
+                s.joints, [float(x) for x in s.saturated], joints)])
+        else:
+            for key in ('ref', 'ref_vel', 'z1'):
+                rows[key].append([nan] * 3)
+            rows['g_hat'].append(nan)
+            rows['holding'].append(True)
+            rows['saturated'].append([False] * 3)
+        c = currents.get(stamp)
+        rows['currents'].append(_by_name(c.joints, c.current, joints) if c else [nan] * 3)
+        rows['tip'].append(list(model.tip_position(np.asarray(q))))
+        w = winch.get(stamp)
+        rows['wire_on_reel'].append(w.wire_on_reel if w else nan)
+        rows['wire_speed'].append(w.wire_speed if w else nan)
+        rows['motor_current'].append(w.motor_current if w else nan)
+        cmd = command.get(stamp)
+        rows['voltage'].append(cmd.voltage if cmd is not None and cmd.mode == 1 else 0.0)
+        rows['winch_mode'].append(cmd.mode if cmd is not None else 0)
+        ws = wstatus.get(stamp)
+        landing = ws is not None and ws.mode == 2
+        rows['path_ref'].append(ws.path_reference if landing else nan)
+        rows['speed_ref'].append(ws.speed_reference if landing else nan)
+        rows['path_error'].append(ws.path_error if landing else nan)
+        rows['speed_error'].append(ws.speed_error if landing else nan)
+        point = load.get(stamp)
+        rows['load_z'].append(point.point.z if point else nan)
+        rows['landed'].append(touchdown is not None and stamp >= touchdown[0])
+        st = estate.get(stamp)
+        if st is not None and len(st.accel_angle) >= 2:
+            rows['raw_tilt'].append(list(st.accel_angle[:2]))
+            rows['rate_lowpass'].append(list(st.rate[:2]))
+            rows['bias_est'].append(list(st.gyro_bias[:2]))
+        else:
+            rows['raw_tilt'].append([nan, nan])
+            rows['rate_lowpass'].append([nan, nan])
+            rows['bias_est'].append([nan, nan])
+        gl, gu = imu_l.get(stamp), imu_u.get(stamp)
+        rows['raw_gyro'].append([_imu_rate(gl), _imu_rate(gu)])
+        rows['bias_true'].append([nan, nan])
+        rows['segment'].append(scenario.segment_at(t))
+    arrays = {}
+    for name in SIGNALS:
+        dtype = bool if name in ('holding', 'saturated', 'landed') else float
+        arrays[name] = np.asarray(rows[name], dtype=dtype)
+    arrays['segment'] = arrays['segment'].astype(int)
+    arrays['winch_mode'] = arrays['winch_mode'].astype(int)
+    return ScenarioLog(
+        arrays, touchdown_speed=None if touchdown is None else touchdown[1],
+        touchdown_time=None if touchdown is None else touchdown[0] / NS,
+        landing_results=[], wall_time_s=float('nan'), scenario=scenario.name,
+        preset=scenario.preset, load_mass_kg=scenario.load_mass_kg, seed=None,
+        feedback=scenario.feedback, duration_s=scenario.duration_s,
+        control_period_s=scenario_defs.CONTROL_PERIOD_S)
+
+
+def _imu_rate(msg):
+    """Return the pitch rate of a sensor_msgs/Imu [rad/s] (NaN if missing/unavailable)."""
+    if msg is None or msg.angular_velocity_covariance[0] == -1.0:
+        return float('nan')
+    # the sensor_driver reports the arm pitch rate on the y axis (crane_estimation README)
+    return msg.angular_velocity.y
+
+
+def print_progress(stream=sys.stderr):
+    """Return a progress callback writing ``scenario t / T (ETA)`` on a terminal only."""
+    if not stream.isatty():
+        return None
+    start = time.monotonic()
+
+    def progress(t_s, duration_s):
+        elapsed = time.monotonic() - start
+        eta = elapsed / t_s * (duration_s - t_s) if t_s > 0 else float('nan')
+        stream.write('\r  sim %6.1f / %.0f s   ETA %s   ' % (
+            t_s, duration_s, '--' if math.isnan(eta) else '%.0f s' % eta))
+        stream.flush()
+        if t_s >= duration_s - 1.0:
+            stream.write('\n')
+    return progress

@@ -1,0 +1,174 @@
+"""In-process lab: every scenario runs with its metrics as documented; determinism; wiring.
+
+"As documented" = each metric passes its bound, or it is a documented known miss
+(scenarios.py: MetricSpec.known_miss / KNOWN_MISSES) and misses, asserted with the value
+it misses by.  lab_day runs once (16 kg); other scenarios are run at full length once.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from crane_bringup import metrics, scenarios
+from crane_bringup.inprocess import InProcessLab, sweep_soft_landing
+
+DEG = math.pi / 180.0
+
+
+def run(name, preset, load=None, **kwargs):
+    scenario = scenarios.build(name, preset, load)
+    log = InProcessLab(preset, **kwargs).run(scenario)
+    return scenario, log, {r.name: r for r in metrics.evaluate(scenario, log)}
+
+
+def assert_as_documented(results):
+    bad = ['%s: %s (%s, bound %s)' % (r.name, r.status, r.value, r.bound)
+           for r in results.values() if not r.ok]
+    assert not bad, 'metrics not as documented:\n' + '\n'.join(bad)
+
+
+@pytest.fixture(scope='module')
+def thesis_runs():
+    return {name: run(name, 'thesis')
+            for name in ('lift', 'lower', 'sine', 'heave', 'soft_landing', 'filters')}
+
+
+@pytest.fixture(scope='module')
+def lab_runs():
+    return {name: run(name, 'lab')
+            for name in ('lift', 'lower', 'sine', 'heave', 'soft_landing', 'filters')}
+
+
+@pytest.mark.parametrize('name', ['lift', 'lower', 'sine', 'heave', 'soft_landing', 'filters'])
+def test_thesis_scenarios_as_documented(thesis_runs, name):
+    assert_as_documented(thesis_runs[name][2])
+
+
+@pytest.mark.parametrize('name', ['lift', 'lower', 'sine', 'heave', 'soft_landing', 'filters'])
+def test_lab_scenarios_as_documented(lab_runs, name):
+    assert_as_documented(lab_runs[name][2])
+
+
+def test_thesis_sine_reproduces_the_thesis_numbers(thesis_runs):
+    """Sec. 4.1.4 / ERRATA 22: 2.1 A / 1.7 A, tip x 1.749-1.904, z 1.131-1.621 (reference)."""
+    _, _, r = thesis_runs['sine']
+    assert r['mean |current| lower'].value == pytest.approx(2.1, rel=0.1)
+    assert r['mean |current| upper'].value == pytest.approx(1.7, rel=0.1)
+    assert r['tip x min'].value == pytest.approx(1.749, abs=0.005)
+    assert r['tip z max'].value == pytest.approx(1.621, abs=0.005)
+
+
+def test_thesis_lift_known_miss_is_the_documented_one(thesis_runs):
+    """Peaks 1.1-1.2e-2 rad (ERRATA 16, 23; crane_control test_closed_loop): not loosened."""
+    _, _, r = thesis_runs['lift']
+    miss = r['max tracking error']
+    assert miss.status == 'KNOWN MISS'
+    assert 1.0e-2 < miss.value < 1.2e-2
+    assert r['max error from 5 s after the ramp'].value < 1e-3
+
+
+def test_thesis_soft_landing_known_miss_is_the_100_hz_chattering(thesis_runs):
+    """At 100 Hz the appendix law saturates most of the time; path error ~10 mm."""
+    _, log, r = thesis_runs['soft_landing']
+    assert r['max |path error| after 1 s'].status == 'KNOWN MISS'
+    assert 5e-3 < r['max |path error| after 1 s'].value < 2e-2
+    landing = np.isfinite(log.path_error) & (log.t > 1.0)
+    saturated = np.mean(np.abs(log.voltage[landing]) >= 24.0 - 1e-9)
+    assert saturated > 0.5
+
+
+def test_thesis_soft_landing_at_1_ms_meets_the_bounds():
+    """The same law and plant with a 1 ms control period: a few mm (ERRATA 41, 44)."""
+    scenario = scenarios.build('soft_landing', 'thesis')
+    log = InProcessLab('thesis', control_period_s=0.001).run(scenario, duration_s=10.0)
+    assert metrics.max_abs_path_error(log, t_from=1.0) < 3e-3
+    assert metrics.max_abs_speed_error(log, t_from=1.0) < 0.025
+
+
+def test_lab_lift_with_a_load_fails_like_the_thesis_lab(lab_runs):
+    """Sec. 6.2.2 / Fig. 6.5: 6 kg, the lower actuator saturates at 7 A and stays low."""
+    _, log, r = lab_runs['lift']
+    assert r['final error by 10 s after the ramp'].status == 'KNOWN MISS'
+    assert r['peak |current| lower'].value == pytest.approx(7.0)
+    assert np.max(log.q_true[:, 1]) < 60.0 * DEG
+
+
+def test_lab_soft_landing_touches_down_softly(lab_runs):
+    scenario, log, r = lab_runs['soft_landing']
+    assert r['touchdown speed'].value == pytest.approx(0.01, abs=2e-3)
+    assert log.touchdowns and log.landed[-1]
+    (result,) = log.landing_results
+    assert result['landed'] and result['success']
+    # the winch braked after the touchdown
+    assert log.winch_mode[-1] == 0
+
+
+def test_filters_compare_raw_and_filtered(lab_runs):
+    _, log, r = lab_runs['filters']
+    assert r['raw tilt / filtered RMS ratio'].value > 3.0
+    standstill = log.window(5.0, 15.0)
+    raw_noise = np.std(log.raw_tilt[standstill, 0])
+    assert 0.5 * DEG < raw_noise < 3.0 * DEG        # ~1.3 deg tilt noise (crane.yaml)
+    # the gyro reads the rate + ~0.5 deg/s bias (Fig. 6.1c/d)
+    assert np.mean(log.raw_gyro[standstill, 0]) == pytest.approx(0.5 * DEG, abs=0.2 * DEG)
+
+
+def test_lab_day_16kg_as_documented():
+    scenario, log, r = run('lab_day', 'lab', 16.0)
+    assert log.duration_s == pytest.approx(scenario.duration_s)
+    assert_as_documented(r)
+    # one bring-up: the soft landing touched down softly and the load was reeled back in
+    assert r['soft_landing: touchdown speed'].value < 0.02
+    assert log.wire_on_reel[-1] == pytest.approx(log.wire_on_reel[0], abs=0.05)
+
+
+def test_same_seed_gives_identical_trajectories():
+    scenario = scenarios.build('sine', 'lab')
+    a = InProcessLab('lab', seed=3).run(scenario, duration_s=5.0)
+    b = InProcessLab('lab', seed=3).run(scenario, duration_s=5.0)
+    c = InProcessLab('lab', seed=4).run(scenario, duration_s=5.0)
+    for name in a.signals:
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    assert not np.array_equal(a.q_est, c.q_est)
+
+
+def test_controller_sees_the_reference_of_its_own_period():
+    """Timing contract: the reference used at t_k is reference(t_k) (stream segments)."""
+    scenario = scenarios.build('sine', 'thesis')
+    log = InProcessLab('thesis').run(scenario, duration_s=2.0)
+    for k in (1, 50, 199):
+        expected = scenario.stream_sample(log.t[k]).position
+        np.testing.assert_allclose(log.ref[k], expected, atol=1e-12)
+    # true-state feedback: z1 = q - x_d of the plant state at t_k
+    np.testing.assert_allclose(log.z1[1:, 1:], (log.q_true - log.ref)[1:, 1:], atol=1e-12)
+
+
+def test_tip_log_matches_the_crane_model():
+    from crane_description.crane_model import CraneModel
+    from crane_description.parameters import load_parameters
+    scenario = scenarios.build('sine', 'thesis')
+    log = InProcessLab('thesis').run(scenario, duration_s=1.0)
+    model = CraneModel(load_parameters('thesis'))
+    for k in (0, 57, 99):
+        np.testing.assert_allclose(log.tip[k], model.tip_position(log.q_true[k]), atol=1e-12)
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError, match='preset'):
+        InProcessLab('ship')
+    with pytest.raises(ValueError, match='feedback'):
+        InProcessLab('lab', feedback='guess')
+    with pytest.raises(ValueError, match='control_period_s'):
+        InProcessLab('lab', control_period_s=0.0)
+    with pytest.raises(ValueError, match='defined for preset'):
+        InProcessLab('lab').run(scenarios.build('sine', 'thesis'))
+
+
+def test_sweep_soft_landing_prints_throughput():
+    lines = []
+    rows = sweep_soft_landing('lab', [2.0, 16.0], processes=2, out=lines.append)
+    assert [row['mass_kg'] for row in rows] == [2.0, 16.0]
+    for row in rows:
+        assert 0.0 < row['touchdown_speed_m_s'] < 0.02
+    assert 'scenarios/s' in lines[-1] and 'core' in lines[-1]
