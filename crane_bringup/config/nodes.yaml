@@ -28,3 +28,12 @@ nodes:
     executable: estimator
     config: estimator.yaml
     model: true
+  - name: position_controller  # backstepping joint control with integral action (crane_control)
+    package: crane_control
+    executable: position_controller
+    config: position_controller.yaml
+    model: true
+  - name: teleop               # joystick (sensor_msgs/Joy on joy) -> references, winch speed, estop
+    package: crane_control
+    executable: teleop
+    config: teleop.yaml

@@ -11,6 +11,7 @@ callback hands the accepted values to the node (``on_change``), so nodes never
 validate and commit in the same place (ros2/demos ``set_parameters_callback``).
 """
 
+import array
 import math
 
 #: Project-wide QoS (DESIGN.md).  Sensor streams are RELIABLE, depth 5, so that
@@ -67,9 +68,10 @@ class ParameterSpec:
 
     def validate(self, value):
         """Return None if ``value`` is acceptable, else the reason it is not."""
-        values = list(value) if isinstance(value, (list, tuple)) else [value]
-        if self.length is not None and isinstance(value, (list, tuple)) \
-                and len(values) != self.length:
+        # rclpy hands array parameters over as list or array.array
+        is_array = isinstance(value, (list, tuple, array.array))
+        values = list(value) if is_array else [value]
+        if self.length is not None and is_array and len(values) != self.length:
             return '%s needs %d elements, got %d' % (self.name, self.length, len(values))
         for element in values:
             if isinstance(element, bool) or not isinstance(element, (int, float)):
@@ -119,6 +121,8 @@ def declare_parameters(node, specs, on_change=None, check_all=None):
         value = param.value
         if isinstance(spec.default, float) and isinstance(value, int):
             value = float(value)
+        if isinstance(value, array.array):
+            value = list(value)
         reason = spec.validate(value)
         if reason is not None:
             raise ValueError('invalid start-up value of parameter %s: %s' % (spec.name, reason))
@@ -157,6 +161,8 @@ def declare_parameters(node, specs, on_change=None, check_all=None):
                 value = param.value
                 if isinstance(by_name[param.name].default, float) and isinstance(value, int):
                     value = float(value)
+                if isinstance(value, array.array):
+                    value = list(value)
                 values[param.name] = value
                 changed[param.name] = value
         if changed and on_change is not None:

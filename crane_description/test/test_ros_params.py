@@ -75,3 +75,20 @@ def test_cross_parameter_check(node):
     assert not result.successful and 'below' in result.reason
     assert values['low'] == 0.0
     assert math.isclose(node.get_parameter('high').value, 1.0)
+
+
+def test_double_array_values_from_rclpy_are_checked(node):
+    """Regression: rclpy passes double arrays as array.array, which skipped every check."""
+    changes = []
+    values = declare_parameters(node, _specs(), on_change=changes.append)
+    result = node.set_parameters([Parameter('gains', Parameter.Type.DOUBLE_ARRAY,
+                                            [1.0, float('nan')])])[0]
+    assert not result.successful and 'finite' in result.reason
+    result = node.set_parameters([Parameter('gains', Parameter.Type.DOUBLE_ARRAY,
+                                            [1.0, 2.0, 3.0])])[0]
+    assert not result.successful and '2 elements' in result.reason
+    assert values['gains'] == [1.0, 2.0]
+    result = node.set_parameters([Parameter('gains', Parameter.Type.DOUBLE_ARRAY,
+                                            [4.0, 5.0])])[0]
+    assert result.successful
+    assert values['gains'] == [4.0, 5.0] and isinstance(values['gains'], list)

@@ -1,0 +1,195 @@
+"""The ``estimator`` node: imu/* -> joint_states and estimator/state (thesis §5.2.3-5.2.4, §6.1).
+
+A thin wrapper of :class:`crane_estimation.pipeline.EstimatorCore` (low-pass eq. 5.5,
+tilt eq. 5.2, Kalman eqs. 5.6-5.15 per arm; ERRATA 46-48).  Event-driven: the
+``imu/lower_arm`` and ``imu/upper_arm`` samples of one stamp (and ``imu/base`` when a
+base gyro reports) are processed together as soon as all have arrived; a part later
+than ``sync_tolerance`` (node clock) counts as missing.  A field with
+``covariance[0] == -1`` is a missing/saturated measurement (the Kalman filter then
+predicts only).
+
+Outputs, stamped with the sample stamp: ``joint_states`` with the *valid* joints only
+(a joint whose sensors had no valid sample within ``sensor_timeout`` is left out, so a
+controller's state timeout trips; nothing is published if no joint is valid), and
+``estimator/state`` (crane_msgs/EstimatorState) for every sample.  Service
+``estimator/reset`` (std_srvs/Trigger) re-initialises the filters.
+"""
+
+import math
+
+from builtin_interfaces.msg import Time
+from crane_description.parameters import load_parameters
+from crane_description.ros_diagnostics import ERROR, NodeDiagnostics, OK, WARN
+from crane_description.ros_params import declare_parameters, run_node, sensor_qos
+from crane_msgs.msg import EstimatorState
+from rclpy.node import Node
+from sensor_msgs.msg import Imu, JointState
+from std_srvs.srv import Trigger
+
+from crane_estimation.pipeline import (ESTIMATOR_DEFAULTS, estimator_parameter_specs,
+                                       EstimatorCore, IMU_PITCH_SIGN, IMU_SLEW_SIGN,
+                                       NOT_AVAILABLE)
+from crane_estimation.sensor_driver_node import model_specs
+
+WATCHDOG_PERIOD_S = 0.05
+"""Watchdog period [s] (node clock): flushes late pairs, detects stale input (20 Hz)."""
+
+
+def _finite(*values):
+    return all(math.isfinite(v) for v in values)
+
+
+class EstimatorNode(Node):
+    """ROS node ``estimator`` (see module docstring)."""
+
+    def __init__(self, **kwargs):
+        super().__init__('estimator', **kwargs)
+        self.diagnostics = NodeDiagnostics(self)
+        model = declare_parameters(self, model_specs())
+        self.crane = load_parameters(model['crane_parameters'] or model['preset'])
+        self.params = declare_parameters(self, estimator_parameter_specs(),
+                                         on_change=self._on_change)
+        values = {k: v for k, v in self.params.items() if k in ESTIMATOR_DEFAULTS}
+        self.core = EstimatorCore.from_parameters(self.crane, values)
+        qos = sensor_qos()
+        self.pub_joints = self.create_publisher(JointState, 'joint_states', qos)
+        self.pub_state = self.create_publisher(EstimatorState, 'estimator/state', qos)
+        self.subs = [
+            self.create_subscription(Imu, 'imu/' + part,
+                                     lambda msg, part=part: self._on_imu(part, msg), qos)
+            for part in ('lower_arm', 'upper_arm', 'base')]
+        self.srv_reset = self.create_service(Trigger, 'estimator/reset', self._on_reset)
+        self.watchdog = self.create_timer(WATCHDOG_PERIOD_S, self._on_watchdog)
+        self._last_arrival_s = None
+        self._stale = False
+        self._invalid = {}
+        self.samples = 0
+        self.diagnostics.set_status(OK, 'waiting for imu/lower_arm and imu/upper_arm')
+
+    def _now_s(self):
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    # ------------------------------------------------------------------ parameters
+    def _on_change(self, changed):
+        changed = {k: v for k, v in changed.items() if k in ESTIMATOR_DEFAULTS}
+        try:
+            self.core.apply(changed)
+        except ValueError as error:  # validated by the specs already; never raise
+            self.get_logger().error('parameter change not applied: %s' % error)
+            return
+        if 'kalman_backend' in changed:
+            self.get_logger().info('kalman_backend changed: filters re-initialised')
+
+    def _on_reset(self, request, response):
+        self.core.reset()
+        self._invalid = {}
+        response.success = True
+        response.message = 'estimator filters re-initialised'
+        self.get_logger().info(response.message)
+        return response
+
+    # ------------------------------------------------------------------ input
+    def _on_imu(self, part, msg):
+        topic = 'imu/' + part
+        stamp_ns = msg.header.stamp.sec * 1000000000 + msg.header.stamp.nanosec
+        gyro_cov = msg.angular_velocity_covariance
+        accel_cov = msg.linear_acceleration_covariance
+        if part == 'base':
+            gyro_ok = gyro_cov[0] != NOT_AVAILABLE
+            raw = msg.angular_velocity.z
+            if not _finite(raw, gyro_cov[8]):
+                self.diagnostics.reject(topic, 'angular_velocity.z not finite: %r' % raw)
+                return
+            gyro = IMU_SLEW_SIGN * raw if gyro_ok else None
+            accel = None
+        else:
+            raw_gyro, raw_accel = msg.angular_velocity.y, msg.linear_acceleration.x
+            if not _finite(raw_gyro, raw_accel, gyro_cov[0], accel_cov[0]):
+                self.diagnostics.reject(topic, 'non-finite angular_velocity.y %r / '
+                                        'linear_acceleration.x %r or covariance' % (
+                                            raw_gyro, raw_accel))
+                return
+            gyro = IMU_PITCH_SIGN * raw_gyro if gyro_cov[0] != NOT_AVAILABLE else None
+            accel = raw_accel if accel_cov[0] != NOT_AVAILABLE else None
+        now = self._now_s()
+        self._last_arrival_s = now
+        late_before = self.core.counters['late_samples']
+        try:
+            outputs = self.core.add(part, stamp_ns, gyro, accel, now)
+        except ValueError as error:
+            self.diagnostics.reject(topic, str(error))
+            return
+        if self.core.counters['late_samples'] != late_before:
+            self.diagnostics.reject(topic, 'stamp %.6f s not after the last processed '
+                                    'sample' % (stamp_ns * 1e-9))
+        self._publish(outputs)
+
+    def _on_watchdog(self):
+        now = self._now_s()
+        self._publish(self.core.poll(now))
+        timeout = self.params['sensor_timeout']
+        if self._last_arrival_s is None:
+            return
+        age = now - self._last_arrival_s
+        if age > timeout and not self._stale:
+            self._stale = True
+            self.diagnostics.count('timeouts')
+            message = 'no imu samples for %.3f s (> sensor_timeout %.3g s): joint_states ' \
+                      'stopped' % (age, timeout)
+            self.get_logger().warn(message)
+            self.diagnostics.set_status(ERROR, message)
+
+    # ------------------------------------------------------------------ output
+    def _publish(self, outputs):
+        for output in outputs:
+            self.samples += 1
+            self._stale = False
+            stamp = _stamp(output.stamp_ns)
+            if output.names:
+                joints = JointState(name=list(output.names), position=list(output.positions),
+                                    velocity=list(output.velocities))
+                joints.header.stamp = stamp
+                self.pub_joints.publish(joints)
+            state = EstimatorState(**EstimatorCore.state_fields(output))
+            state.header.stamp = stamp
+            self.pub_state.publish(state)
+            self._report(output)
+
+    def _report(self, output):
+        invalid = output.invalid
+        if invalid != self._invalid:
+            for joint, reason in sorted(invalid.items()):
+                if self._invalid.get(joint) is None:
+                    self.get_logger().warn('%s not valid, left out of joint_states: %s' % (
+                        joint, reason))
+            for joint in sorted(set(self._invalid) - set(invalid)):
+                self.get_logger().info('%s valid again' % joint)
+            if len(invalid) > len(self._invalid):
+                self.diagnostics.count('timeouts')
+            self._invalid = dict(invalid)
+        if invalid:
+            self.diagnostics.set_status(WARN, '; '.join(
+                '%s invalid (%s)' % item for item in sorted(invalid.items())))
+        else:
+            self.diagnostics.set_status(OK, 'estimating %s' % ', '.join(output.names))
+        est = output.estimate
+        self.diagnostics.set_value('samples', self.samples)
+        self.diagnostics.set_value('lower_arm_gyro_bias_deg_s',
+                                   '%.4f' % math.degrees(est.lower.bias_rad_s))
+        self.diagnostics.set_value('upper_arm_gyro_bias_deg_s',
+                                   '%.4f' % math.degrees(est.upper.bias_rad_s))
+        for key, value in self.core.counters.items():
+            self.diagnostics.set_value(key, value)
+
+
+def _stamp(stamp_ns):
+    return Time(sec=stamp_ns // 1000000000, nanosec=stamp_ns % 1000000000)
+
+
+def main(args=None):
+    """Run the estimator node."""
+    run_node(lambda: EstimatorNode(), args=args)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,216 @@
+"""The ``sensor_driver`` node: io/adc SINT16 counts -> sensor_msgs/Imu per arm (thesis §5.2).
+
+A thin wrapper of :class:`crane_estimation.pipeline.SensorDriverCore` (eq. 5.1,
+Tables 5.1/5.2, ERRATA 45).  On every ``io/adc`` frame it publishes ``imu/lower_arm``,
+``imu/upper_arm`` (and ``imu/base`` when a base gyro is wired) stamped with the frame's
+stamp.  Field convention (see pipeline.py): ``angular_velocity.y = -pitch rate`` (the
+arm frames' joint axis is y and raising is a rotation about -y), base
+``angular_velocity.z = -theta1_dot``, ``linear_acceleration.x`` = specific force along
+the arm; ``orientation_covariance[0] = -1``.  A saturated (ADC rail) or missing
+channel is never converted: its field is 0 with ``covariance[0] = -1`` and it is
+counted in /diagnostics.
+
+Service ``sensor_driver/calibrate`` (std_srvs/Trigger): takes the mean gyro voltages
+of the last ``calibration.samples`` frames, if they show a standstill, as the new
+``<slot>.offset_v`` parameters (so ``ros2 param dump`` saves them).
+"""
+
+import os
+
+from crane_description.parameters import load_parameters
+from crane_description.ros_diagnostics import NodeDiagnostics, OK, WARN
+from crane_description.ros_params import (declare_parameters, ParameterSpec, run_node,
+                                          sensor_qos)
+from crane_msgs.msg import AdcFrame
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import Imu
+from std_srvs.srv import Trigger
+
+from crane_estimation.pipeline import (check_driver_parameters, driver_parameter_specs,
+                                       IMU_PITCH_SIGN, IMU_SLEW_SIGN, NOT_AVAILABLE, OK as
+                                       READING_OK, SensorDriverCore, SLOT_KIND,
+                                       UNMEASURED_AXIS_VARIANCE)
+
+
+def _check_preset(value):
+    if value not in ('lab', 'thesis'):
+        return "preset must be 'lab' or 'thesis', got %r" % (value,)
+    return None
+
+
+def _check_parameter_file(value):
+    if value and not os.path.isfile(value):
+        return 'crane_parameters file %r does not exist' % (value,)
+    return None
+
+
+def model_specs():
+    """Return the preset / crane_parameters specs shared by both estimation nodes."""
+    return [
+        ParameterSpec('preset', 'lab', "physical parameter preset, 'lab' or 'thesis' "
+                      '(ERRATA.md) [-]', check=_check_preset, read_only=True),
+        ParameterSpec('crane_parameters', '', "crane-parameter YAML overriding the preset "
+                      "('' = the preset) [path]", check=_check_parameter_file, read_only=True),
+    ]
+
+
+def _variances(measured_index, variance):
+    cov = [0.0] * 9
+    for i in (0, 4, 8):
+        cov[i] = UNMEASURED_AXIS_VARIANCE
+    cov[measured_index] = variance
+    return cov
+
+
+def _not_available():
+    cov = [0.0] * 9
+    cov[0] = NOT_AVAILABLE
+    return cov
+
+
+class SensorDriverNode(Node):
+    """ROS node ``sensor_driver`` (see module docstring)."""
+
+    def __init__(self, **kwargs):
+        super().__init__('sensor_driver', **kwargs)
+        self.diagnostics = NodeDiagnostics(self)
+        # preset first: the sensor defaults come from crane.yaml (one source of truth)
+        model = declare_parameters(self, model_specs())
+        self.crane = load_parameters(model['crane_parameters'] or model['preset'])
+        sensors = self.crane['sensors']
+        self._specs = driver_parameter_specs(sensors)
+        self.params = declare_parameters(self, self._specs, on_change=self._on_change,
+                                         check_all=check_driver_parameters)
+        self.core = SensorDriverCore.from_parameters(sensors, self.params)
+        self._not_available = _not_available()
+        self._update_covariances()
+        qos = sensor_qos()
+        self._imu_publishers = {
+            'lower_arm': self.create_publisher(Imu, 'imu/lower_arm', qos),
+            'upper_arm': self.create_publisher(Imu, 'imu/upper_arm', qos),
+        }
+        self.pub_base = None
+        self._ensure_base_publisher()
+        self.sub_adc = self.create_subscription(AdcFrame, 'io/adc', self._on_adc, qos)
+        self.srv_calibrate = self.create_service(Trigger, 'sensor_driver/calibrate',
+                                                 self._on_calibrate)
+        self._last_stamp_ns = None
+        self.frames = 0
+        self.diagnostics.set_status(OK, 'waiting for io/adc')
+        self.get_logger().info('sensor_driver up: wired %s' % ', '.join(
+            '%s=%s' % (slot, channel) for slot, channel in self.core.channel_of.items()))
+
+    # ------------------------------------------------------------------ parameters
+    def _update_covariances(self):
+        core = self.core
+        self._cov = {}
+        for slot in core.conversions:
+            variance = core.noise_variance(slot)
+            if slot == 'base_gyro':
+                self._cov[slot] = _variances(8, variance)
+            elif SLOT_KIND[slot] == 'gyro':
+                self._cov[slot] = _variances(4, variance)
+            else:
+                self._cov[slot] = _variances(0, variance)
+
+    def _ensure_base_publisher(self):
+        if self.core.has_base_gyro and self.pub_base is None:
+            self.pub_base = self.create_publisher(Imu, 'imu/base', sensor_qos())
+
+    def _on_change(self, changed):
+        try:
+            self.core.apply(changed)
+        except ValueError as error:  # cannot happen after check_all; keep the node alive
+            self.get_logger().error('parameter change not applied: %s' % error)
+            return
+        self._update_covariances()
+        self._ensure_base_publisher()
+
+    # ------------------------------------------------------------------ input
+    def _on_adc(self, msg):
+        stamp = msg.header.stamp
+        stamp_ns = stamp.sec * 1000000000 + stamp.nanosec
+        if self._last_stamp_ns is not None and stamp_ns <= self._last_stamp_ns:
+            self.diagnostics.reject('io/adc', 'stamp %d ns not after the previous %d ns'
+                                    % (stamp_ns, self._last_stamp_ns))
+            return
+        try:
+            readings, ignored = self.core.process(list(msg.channels), list(msg.counts))
+        except ValueError as error:
+            self.diagnostics.reject('io/adc', str(error))
+            self.diagnostics.set_status(WARN, 'rejecting io/adc: %s' % error)
+            return
+        self._last_stamp_ns = stamp_ns
+        self.frames += 1
+        if ignored:
+            self.diagnostics.count('ignored_channels', len(ignored))
+        problems = []
+        for slot, reading in readings.items():
+            if reading.status != READING_OK:
+                self.diagnostics.count(reading.status + '_' + slot)
+                if reading.status == 'saturated':
+                    self.diagnostics.count('saturations')
+                problems.append('%s %s' % (slot, reading.status))
+        if self.pub_base is not None and 'base_gyro' in readings:
+            self.pub_base.publish(self._imu(stamp, 'base', readings['base_gyro'], None))
+        for arm, publisher in self._imu_publishers.items():
+            publisher.publish(self._imu(stamp, arm, readings.get(arm + '_gyro'),
+                                        readings.get(arm + '_accel')))
+        if problems:
+            self.diagnostics.set_status(WARN, 'not available: %s' % ', '.join(problems))
+        else:
+            self.diagnostics.set_status(OK, 'converting io/adc')
+        self.diagnostics.set_value('frames', self.frames)
+
+    def _imu(self, stamp, arm, gyro, accel):
+        msg = Imu()
+        msg.header.stamp = stamp
+        msg.header.frame_id = self.params['frame_id.' + arm]
+        msg.orientation_covariance[0] = NOT_AVAILABLE
+        if gyro is not None and gyro.status == READING_OK:
+            if arm == 'base':
+                msg.angular_velocity.z = IMU_SLEW_SIGN * gyro.value
+                msg.angular_velocity_covariance = self._cov['base_gyro']
+            else:
+                msg.angular_velocity.y = IMU_PITCH_SIGN * gyro.value
+                msg.angular_velocity_covariance = self._cov[arm + '_gyro']
+        else:
+            msg.angular_velocity_covariance = self._not_available
+        if accel is not None and accel.status == READING_OK:
+            msg.linear_acceleration.x = accel.value
+            msg.linear_acceleration_covariance = self._cov[arm + '_accel']
+        else:
+            msg.linear_acceleration_covariance = self._not_available
+        return msg
+
+    # ------------------------------------------------------------------ calibration
+    def _on_calibrate(self, request, response):
+        try:
+            offsets = self.core.calibrate()
+        except ValueError as error:
+            response.success = False
+            response.message = 'calibration refused: %s' % error
+            self.get_logger().warn(response.message)
+            return response
+        results = self.set_parameters([Parameter(name, value=float(value))
+                                       for name, value in offsets.items()])
+        failed = [r.reason for r in results if not r.successful]
+        if failed:
+            response.success = False
+            response.message = 'calibration offsets rejected: %s' % '; '.join(failed)
+        else:
+            response.success = True
+            response.message = 'zero-rate offsets set: %s (ros2 param dump saves them)' % (
+                ', '.join('%s=%.5f V' % item for item in sorted(offsets.items())))
+        self.get_logger().info(response.message)
+        return response
+
+
+def main(args=None):
+    """Run the sensor_driver node."""
+    run_node(lambda: SensorDriverNode(), args=args)
+
+
+if __name__ == '__main__':
+    main()
