@@ -304,10 +304,10 @@ def log_from_recording(path, scenario, namespace='/crane'):
     joints = ('base_joint', 'lower_arm_joint', 'upper_arm_joint')
     nan = float('nan')
     per_topic = {}
-    touchdown = None
+    touchdowns = []
     for topic, _type, log_ns, msg in read_messages(path):
         if topic == ns + '/sim/touchdown':
-            touchdown = (log_ns, msg.data)
+            touchdowns.append((log_ns, msg.data))
             continue
         header = getattr(msg, 'header', None)
         if header is None:
@@ -328,6 +328,7 @@ def log_from_recording(path, scenario, namespace='/crane'):
     estate = per_topic.get('estimator/state', {})
     imu_l = per_topic.get('imu/lower_arm', {})
     imu_u = per_topic.get('imu/upper_arm', {})
+    touchdown = touchdowns[-1] if touchdowns else None
     for stamp in stamps:
         t = stamp / NS
         true = truth[stamp]
@@ -371,7 +372,7 @@ def log_from_recording(path, scenario, namespace='/crane'):
         rows['speed_error'].append(ws.speed_error if landing else nan)
         point = load.get(stamp)
         rows['load_z'].append(point.point.z if point else nan)
-        rows['landed'].append(touchdown is not None and stamp >= touchdown[0])
+        rows['landed'].append(bool(touchdowns) and stamp >= touchdowns[0][0])
         st = estate.get(stamp)
         if st is not None and len(st.accel_angle) >= 2:
             rows['raw_tilt'].append(list(st.accel_angle[:2]))
@@ -394,7 +395,7 @@ def log_from_recording(path, scenario, namespace='/crane'):
     return ScenarioLog(
         arrays, touchdown_speed=None if touchdown is None else touchdown[1],
         touchdown_time=None if touchdown is None else touchdown[0] / NS,
-        landing_results=[], wall_time_s=float('nan'), scenario=scenario.name,
+        touchdowns=[(t_ns / NS, speed) for t_ns, speed in touchdowns], landing_results=[], wall_time_s=float('nan'), scenario=scenario.name,
         preset=scenario.preset, load_mass_kg=scenario.load_mass_kg, seed=None,
         feedback=scenario.feedback, duration_s=scenario.duration_s,
         control_period_s=scenario_defs.CONTROL_PERIOD_S)
