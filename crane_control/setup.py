@@ -34,6 +34,8 @@ setup(
     extras_require={'test': ['pytest']},
     entry_points={
         'console_scripts': [
+            'position_controller = crane_control.position_controller_node:main',
+            'teleop = crane_control.teleop_node:main',
         ],
     },
 )

@@ -15,15 +15,11 @@ Measures (the thesis reads values off plots; these are our definitions):
 
 import math
 
+from crane_control.backstepping import BacksteppingController
+from crane_control.closed_loop import actuator_friction_effort_fn, simulate
+from crane_control.reference import JointReference, RampReference, SineReference
 import numpy as np
 import pytest
-
-pytest.importorskip('crane_description.crane_model',
-                    reason='crane_description.crane_model not available yet')
-
-from crane_control.backstepping import BacksteppingController  # noqa: E402
-from crane_control.closed_loop import actuator_friction_effort_fn, simulate  # noqa: E402
-from crane_control.reference import JointReference, RampReference, SineReference  # noqa: E402
 
 DEG = math.pi / 180.0
 Q0 = (0.0, 45.0 * DEG, -45.0 * DEG)  # App. A.2 q_0, ERRATA 22 sine offsets

@@ -1,0 +1,28 @@
+# Defaults of the `position_controller` node (crane_control): backstepping joint control with
+# integral action (thesis Sec. 4.1 / App. A.1, ERRATA 14-20). These are the `lab` preset's
+# values (= the code defaults with preset lab); presets/thesis.yaml overrides the gains for
+# `thesis` (Table 4.1). Physical constants (model, eta, K_t, +-7 A limit, joint limits) are NOT
+# here: crane_description/config/crane.yaml. See crane_control/README.md.
+/**/position_controller:
+  ros__parameters:
+    preset: lab                    # physical parameter preset [-]: lab | thesis (ERRATA.md); selects the model and the gain defaults; read-only
+    crane_parameters: ""           # crane-parameter YAML overriding the preset [path]; "" = the preset (DESIGN.md); read-only
+    control_period: 0.01           # nominal joint_states period [s]: the PLC's 10 ms cycle (Sec. 6.1); gains unstable at it are rejected
+    load_mass: 0.0                 # load mass the controller assumes [kg]; thesis runs 16 kg (Table 3.1), lab tests 6 kg (Sec. 6.2.2)
+    reference_feedforward: true    # use x_d', x_d'' in alpha1 [bool]: ERRATA 16 (lab on, thesis off)
+    gains:
+      p1: [0.1, 0.01, 0.001]       # diagonal of P1 [-]: Table 6.3
+      p2: [0.1, 0.1, 0.1]          # diagonal of P2 [-]: Table 6.3
+      q1: [1.0, 1.0, 0.2]          # diagonal of Q1 [-] -> A1 = -Q1/(2 P1) = diag(-5, -50, -100) 1/s (eq. 2.30, ERRATA 20); Table 6.3's upper arm (A1 = -500) is unstable at 100 Hz, README
+      q2: [1.0, 1.0, 5.0]          # diagonal of Q2 [-] -> A2 = diag(-5, -5, -25) 1/s; same stiffness A1 A2 + P1/P2 as Table 6.3, damping 125 instead of 505 1/s (README)
+      a1: [0.0, 0.0, 0.0]          # diagonal of A1 given directly [1/s] (all < 0; q1 then ignored); all 0 = from the Lyapunov equation (design choice)
+      a2: [0.0, 0.0, 0.0]          # diagonal of A2 given directly [1/s]; all 0 = from the Lyapunov equation
+      k_i: 50.0                    # integral gain K_i [(m/s^2) per unit xi]: Table 6.3; K_i xi estimates g (ERRATA 18)
+    gain_transition: 0.5           # new gains are blended in over this time [s] (no command jump); design choice
+    anti_windup: true              # conditional integration while saturated + integral current clamp [bool]: Sec. 6.2 (wind-up observed in the lab)
+    integral_reset_on_crossing: false  # reset K_i xi to g when an arm crosses its reference [bool]: the Sec. 6.2 remedy, off by default
+    max_joint_speed: [0.13962634015954636, 0.13962634015954636, 0.13962634015954636]  # speed limit of shaped (position-only) references [rad/s]: 8 deg/s, the Fig. 4.2 ramp
+    max_joint_acceleration: [0.5, 0.5, 0.5]  # acceleration limit of shaped references and stream braking [rad/s^2]; thesis silent
+    limit_margin: [0.05235987755982989, 0.03490658503988659, 0.03490658503988659]  # references stay this far inside the Table 4.3 limits [rad]: stop-sensor distance (2, 1, 1 deg, crane.yaml) + 1 deg
+    stream_timeout: 0.5            # a reference stream older than this brakes to rest [s]; design choice
+    state_timeout: 0.1             # no valid joint_states for this long (node clock) -> zero current, holding [s]: 10 PLC cycles; design choice

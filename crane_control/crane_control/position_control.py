@@ -1,0 +1,432 @@
+"""Position control cycle of the crane lab: law + references + safety states (ROS-free).
+
+:class:`PositionControlCore` is everything the ``position_controller`` node does
+except message conversion, so the in-process lab and the node give the same
+numbers.  One :meth:`PositionControlCore.update` per measured sample (event
+driven, the node calls it on each ``joint_states`` message):
+
+1. Safety state machine (our choices, the thesis is silent):
+
+   * before the first valid sample: holding, reason ``'no joint_states yet'``;
+   * ``estop`` active: holding, zero current (the self-locking actuators hold
+     the arms, Sec. 6.2), reason ``'estop'``;
+   * no valid sample for ``state_timeout_s`` (node clock,
+     :meth:`PositionControlCore.watchdog`): holding, zero current, reason
+     ``'joint_states stale'``.
+
+   Leaving a hold (and the very first sample) re-holds the reference at the
+   measured position (:meth:`ReferenceGenerator.hold`), so the position error is
+   zero and the command returns to the holding (gravity compensation) level
+   without a step of the reference; the integral state xi is kept.
+
+2. Reference (Sec. 4.1, Table 4.3): :class:`crane_control.reference.ReferenceGenerator`
+   shapes position-only targets (speed / acceleration limited), follows
+   position + velocity + acceleration streams, clamps to the joint limits minus a
+   margin and never moves further into an active stop sensor.
+
+3. Law: :class:`crane_control.backstepping.BacksteppingController` (eqs. 4.3-4.16
+   as App. A.1, ERRATA 14-20; feed-forward per preset, ERRATA 16), currents
+   limited to +-7 A.  The step ``dt`` is the time since the previous sample
+   (the nominal ``control_period_s`` for the first one and after a hold),
+   at most ``max_step_s``.
+
+The base joint (theta1) is controlled only when its state is measured: the lab's
+base gyro is defective (Sec. 5.1.3), so the estimator may publish only the two
+arm joints; then the base current is 0 A and the base reference is held.
+
+Units: SI, rad; times in s (sample stamps and node clock, the caller's).
+"""
+
+import math
+
+from crane_control.backstepping import BacksteppingController
+from crane_control.reference import JointReference, ReferenceGenerator
+
+JOINT_NAMES = ('base_joint', 'lower_arm_joint', 'upper_arm_joint')
+NUM_JOINTS = 3
+
+HOLD_NO_DATA = 'no joint_states yet'
+HOLD_ESTOP = 'estop'
+HOLD_STALE = 'joint_states stale'
+
+#: Default reference margin from each joint limit [rad]: the stop-sensor distance of
+#: crane.yaml (end_stops.sensor_distance_deg = 2, 1, 1 deg) plus 1 deg, so a shaped
+#: reference never asks for a pose inside a stop sensor's band (our choice).
+DEFAULT_LIMIT_MARGIN_RAD = (math.radians(3.0), math.radians(2.0), math.radians(2.0))
+#: Default speed limit of shaped moves [rad/s]: the Fig. 4.2 ramp (8 deg/s).
+DEFAULT_MAX_JOINT_SPEED_RAD_S = (math.radians(8.0),) * NUM_JOINTS
+#: Default acceleration limit of shaped moves [rad/s^2] (thesis silent).
+DEFAULT_MAX_JOINT_ACCELERATION_RAD_S2 = (0.5,) * NUM_JOINTS
+
+
+def parse_joint_state(names, positions, velocities, joint_names=JOINT_NAMES,
+                      required=('lower_arm_joint', 'upper_arm_joint')):
+    """Map a named joint state (sensor_msgs/JointState layout) to the three joints.
+
+    :param names: joint names; each must be one of ``joint_names``, no duplicates.
+    :param positions: one position [rad] per name; ``velocities`` one rate [rad/s]
+        per name (the law needs both).
+    :param required: joints that must be present.
+    :returns: ``(q, dq, present)``: tuples of 3 (absent joints 0.0 / False).
+    :raises ValueError: unknown or duplicate names, wrong lengths, missing required
+        joints, NaN / Inf.
+    """
+    names = list(names)
+    positions = list(positions)
+    velocities = list(velocities)
+    if len(positions) != len(names):
+        raise ValueError('%d names but %d positions' % (len(names), len(positions)))
+    if len(velocities) != len(names):
+        raise ValueError('%d names but %d velocities (the controller needs both)'
+                         % (len(names), len(velocities)))
+    if len(set(names)) != len(names):
+        raise ValueError('duplicate joint names %s' % names)
+    q = [0.0] * NUM_JOINTS
+    dq = [0.0] * NUM_JOINTS
+    present = [False] * NUM_JOINTS
+    for name, p, v in zip(names, positions, velocities):
+        if name not in joint_names:
+            raise ValueError('unknown joint %r (known: %s)' % (name, ', '.join(joint_names)))
+        p = float(p)
+        v = float(v)
+        if not (math.isfinite(p) and math.isfinite(v)):
+            raise ValueError('%s: position %r / velocity %r not finite' % (name, p, v))
+        i = joint_names.index(name)
+        q[i], dq[i], present[i] = p, v, True
+    missing = [name for name in required if not present[joint_names.index(name)]]
+    if missing:
+        raise ValueError('missing joint(s) %s' % ', '.join(missing))
+    return tuple(q), tuple(dq), tuple(present)
+
+
+class CycleOutput:
+    """Result of one control cycle (tuples of 3 floats per joint unless stated).
+
+    Fields: ``stamp_s`` (sample time), ``currents_a`` [A] (zero while holding),
+    ``forces`` (efforts after the limit, [N m, N, N]), ``saturated`` (bools),
+    ``z1`` [rad], ``z2`` [rad/s], ``xi``, ``gravity_estimate_m_s2`` [m/s^2],
+    ``reference`` (:data:`JointReference` used), ``holding`` (bool),
+    ``hold_reason`` (str, '' when controlling), ``present`` (bools: state measured),
+    ``integral_reset`` (bool: the crossing reset fired); as the law's ControlResult
+    also ``forces_requested``, ``lyapunov`` (NaN while holding), ``integral_frozen``.
+    """
+
+    __slots__ = ('stamp_s', 'currents_a', 'forces', 'saturated', 'z1', 'z2', 'xi',
+                 'gravity_estimate_m_s2', 'reference', 'holding', 'hold_reason', 'present',
+                 'integral_reset', 'forces_requested', 'lyapunov', 'integral_frozen')
+
+    def __init__(self, **kwargs):
+        """Store the fields given as keywords."""
+        for key, value in kwargs.items():
+            setattr(self, key, value)
+
+
+class PositionControlCore:
+    """Controller + reference generator + safety state machine (see module docstring).
+
+    :param controller: a :class:`BacksteppingController`.
+    :param generator: a :class:`ReferenceGenerator`.
+    :param state_timeout_s: no valid sample for longer than this -> hold [s], > 0.
+    :param control_period_s: nominal sample period [s]: ``dt`` of the first step and
+        of the first step after a hold, > 0.
+    :param max_step_s: largest ``dt`` handed to the law [s] (a late sample does not
+        integrate xi over the whole gap), >= control_period_s.
+    """
+
+    def __init__(self, controller, generator, state_timeout_s=0.1, control_period_s=0.01,
+                 max_step_s=0.1):
+        self.controller = controller
+        self.generator = generator
+        self.state_timeout_s = self._positive('state_timeout_s', state_timeout_s)
+        self.control_period_s = self._positive('control_period_s', control_period_s)
+        self.max_step_s = self._positive('max_step_s', max_step_s)
+        if self.max_step_s < self.control_period_s:
+            raise ValueError('max_step_s (%g) must be >= control_period_s (%g)'
+                             % (self.max_step_s, self.control_period_s))
+        self.estop = False
+        self.stale = False
+        self.lower_stop = (False,) * NUM_JOINTS
+        self.upper_stop = (False,) * NUM_JOINTS
+        self.started = False
+        self.last_sample_s = None
+        self.last_valid_now_s = None
+        self.last_output = None
+        self._rehold = True
+        self._pending_target = {}
+        self._base_position = None
+
+    @staticmethod
+    def _positive(name, value):
+        value = float(value)
+        if not value > 0.0 or math.isinf(value):
+            raise ValueError('%s must be finite and > 0, got %r' % (name, value))
+        return value
+
+    @classmethod
+    def from_preset(cls, preset='lab', params=None, load_mass_kg=0.0,
+                    limit_margin_rad=DEFAULT_LIMIT_MARGIN_RAD,
+                    max_joint_speed_rad_s=DEFAULT_MAX_JOINT_SPEED_RAD_S,
+                    max_joint_acceleration_rad_s2=DEFAULT_MAX_JOINT_ACCELERATION_RAD_S2,
+                    stream_timeout_s=0.5, state_timeout_s=0.1, control_period_s=0.01,
+                    max_step_s=0.1, **controller_kwargs):
+        """Build the controller (``BacksteppingController.from_preset``) and the generator.
+
+        ``params`` is a parameter dict (``load_parameters``); default: the preset's.
+        ``controller_kwargs`` go to ``BacksteppingController.from_preset`` (gains,
+        feedforward, anti_windup, ...); ``control_period_s`` also makes it reject
+        gains unstable at that period.
+        """
+        controller_kwargs.setdefault('control_period_s', control_period_s)
+        controller = BacksteppingController.from_preset(
+            preset, load_mass_kg=load_mass_kg, params=params, **controller_kwargs)
+        generator = make_generator(controller.model, limit_margin_rad, max_joint_speed_rad_s,
+                                   max_joint_acceleration_rad_s2, stream_timeout_s)
+        return cls(controller, generator, state_timeout_s=state_timeout_s,
+                   control_period_s=control_period_s, max_step_s=max_step_s)
+
+    # ------------------------------------------------------------------ state
+    @property
+    def hold_reason(self):
+        """Return why the core holds ('' when it controls); estop has priority."""
+        if self.estop:
+            return HOLD_ESTOP
+        if not self.started:
+            return HOLD_NO_DATA
+        if self.stale:
+            return HOLD_STALE
+        return ''
+
+    @property
+    def holding(self):
+        """Return True while the output is zero current."""
+        return bool(self.hold_reason)
+
+    def set_estop(self, active):
+        """Engage (True) or release (False) the estop; release re-holds at the next sample."""
+        active = bool(active)
+        if active:
+            self._rehold = True
+        self.estop = active
+
+    def set_stop_sensors(self, lower_active, upper_active):
+        """Set the stop-sensor states per joint (3 bools each, True = active)."""
+        lower = tuple(bool(v) for v in lower_active)
+        upper = tuple(bool(v) for v in upper_active)
+        if len(lower) != NUM_JOINTS or len(upper) != NUM_JOINTS:
+            raise ValueError('stop sensor states need 3 entries each')
+        self.lower_stop, self.upper_stop = lower, upper
+
+    def watchdog(self, now_s):
+        """Check the sample age at clock time ``now_s``; return the hold reason ('' if none).
+
+        Enters the ``'joint_states stale'`` hold (:attr:`stale`) when the last valid
+        sample is older than ``state_timeout_s``; the next valid sample ends it.
+        """
+        if (self.started and not self.stale and self.last_valid_now_s is not None
+                and float(now_s) - self.last_valid_now_s > self.state_timeout_s):
+            self.stale = True
+            self._rehold = True
+        return self.hold_reason
+
+    # ------------------------------------------------------------------ references
+    def _reference_time(self, t):
+        if t is None:
+            return self.last_sample_s if self.last_sample_s is not None else 0.0
+        return float(t)
+
+    def _current_reference_position(self):
+        if self.last_output is not None:
+            return list(self.last_output.reference.position)
+        return list(self.generator.active_target)
+
+    def set_target(self, positions_rad):
+        """Shape a move to ``positions_rad`` ({joint index: rad}); others keep their target.
+
+        Before the first sample the target is kept and applied after the initial
+        hold.  The trapezoid starts at the latest sample time.
+        """
+        positions = self._check_joint_dict('positions_rad', positions_rad)
+        if not self.started:
+            self._pending_target.update(positions)
+            return
+        target = list(self.generator.active_target)
+        for i, p in positions.items():
+            target[i] = p
+        self.generator.set_target(self._reference_time(None), target)
+
+    def set_stream(self, t, positions_rad, velocities_rad_s=None, accelerations_rad_s2=None):
+        """Follow a stream sample given at ``t`` (None = latest sample time).
+
+        The dicts map joint index -> value; velocities / accelerations default to 0.
+        Joints not named are frozen at their present reference position.  Ignored
+        (returns False) before the first sample.
+        """
+        positions = self._check_joint_dict('positions_rad', positions_rad)
+        velocities = self._check_joint_dict('velocities_rad_s', velocities_rad_s or {})
+        accelerations = self._check_joint_dict('accelerations_rad_s2',
+                                               accelerations_rad_s2 or {})
+        if not self.started:
+            return False
+        p = self._current_reference_position()
+        v = [0.0] * NUM_JOINTS
+        a = [0.0] * NUM_JOINTS
+        for i, value in positions.items():
+            p[i] = value
+            v[i] = velocities.get(i, 0.0)
+            a[i] = accelerations.get(i, 0.0)
+        self.generator.set_stream(self._reference_time(t), p, v, a)
+        return True
+
+    @staticmethod
+    def _check_joint_dict(name, values):
+        out = {}
+        for key, value in dict(values).items():
+            i = int(key)
+            if i < 0 or i >= NUM_JOINTS:
+                raise ValueError('%s: joint index %r out of range' % (name, key))
+            value = float(value)
+            if not math.isfinite(value):
+                raise ValueError('%s[%d] must be finite, got %r' % (name, i, value))
+            out[i] = value
+        return out
+
+    def configure_reference(self, limit_margin_rad=None, max_joint_speed_rad_s=None,
+                            max_joint_acceleration_rad_s2=None, stream_timeout_s=None):
+        """Rebuild the reference generator with new limits (validated; None = keep).
+
+        The new generator holds the present reference position (a running move or
+        stream ends there; send the target again).
+        """
+        old = self.generator
+        margin = self._margins(old) if limit_margin_rad is None else limit_margin_rad
+        generator = make_generator(
+            self.controller.model, margin,
+            old.max_velocity_rad_s if max_joint_speed_rad_s is None else max_joint_speed_rad_s,
+            old.max_acceleration_rad_s2 if max_joint_acceleration_rad_s2 is None
+            else max_joint_acceleration_rad_s2,
+            old.stream_timeout_s if stream_timeout_s is None else stream_timeout_s)
+        if self.started:
+            generator.hold(self._reference_time(None), self._current_reference_position())
+        self.generator = generator
+
+    def _margins(self, generator):
+        return tuple(g - float(lo) for g, lo in zip(generator.lower_rad,
+                                                    self.controller.model.joint_lower_limits))
+
+    # ------------------------------------------------------------------ the cycle
+    def _hold_output(self, t, reason, present=(False,) * NUM_JOINTS):
+        controller = self.controller
+        if self.last_output is not None:
+            reference = JointReference(self.last_output.reference.position,
+                                       (0.0,) * NUM_JOINTS, (0.0,) * NUM_JOINTS)
+        else:
+            reference = JointReference(tuple(self.generator.active_target),
+                                       (0.0,) * NUM_JOINTS, (0.0,) * NUM_JOINTS)
+        zero = (0.0,) * NUM_JOINTS
+        return CycleOutput(
+            stamp_s=t, currents_a=zero, forces=zero, saturated=(False,) * NUM_JOINTS,
+            z1=zero, z2=zero, xi=controller.xi,
+            gravity_estimate_m_s2=controller.gravity_estimate_m_s2, reference=reference,
+            holding=True, hold_reason=reason, present=tuple(present), integral_reset=False,
+            forces_requested=zero, lyapunov=float('nan'), integral_frozen=True)
+
+    def hold_output(self, t):
+        """Return the zero-current output for time ``t`` (watchdog / estop publishing)."""
+        return self._hold_output(float(t), self.hold_reason or HOLD_STALE)
+
+    def update(self, t, q, dq, present=(True,) * NUM_JOINTS, now_s=None):
+        """Run one cycle on the sample ``(q, dq)`` measured at ``t`` [s].
+
+        :param q: joint positions (3,) [rad]; ``dq`` rates (3,) [rad/s].
+        :param present: per joint, True if measured; the lower and upper arm must be.
+        :param now_s: clock time of arrival (for the timeout); default ``t``.
+        :returns: :class:`CycleOutput` (zero currents while holding).
+        :raises ValueError: NaN / Inf, wrong lengths, missing arm joints, or ``t`` not
+            after the previous sample's (nothing changes).
+        """
+        t = float(t)
+        q = [float(v) for v in q]
+        dq = [float(v) for v in dq]
+        present = tuple(bool(v) for v in present)
+        if len(q) != NUM_JOINTS or len(dq) != NUM_JOINTS or len(present) != NUM_JOINTS:
+            raise ValueError('q, dq and present need 3 entries each')
+        if not (present[1] and present[2]):
+            raise ValueError('the lower and upper arm joint states are required')
+        for i in range(NUM_JOINTS):
+            if present[i] and not (math.isfinite(q[i]) and math.isfinite(dq[i])):
+                raise ValueError('joint %d: q %r / dq %r not finite' % (i, q[i], dq[i]))
+        if not math.isfinite(t):
+            raise ValueError('sample time must be finite, got %r' % t)
+        if self.last_sample_s is not None and not t > self.last_sample_s:
+            raise ValueError('sample time %.9f s is not after the previous one (%.9f s)'
+                             % (t, self.last_sample_s))
+        now_s = t if now_s is None else float(now_s)
+        previous_t = self.last_sample_s
+        was_holding = self.holding
+        self.last_sample_s = t
+        self.last_valid_now_s = now_s
+        self.stale = False
+        if present[0]:
+            self._base_position = q[0]
+        if not self.started:
+            self.started = True
+            self._rehold = True
+        if self.estop:
+            out = self._hold_output(t, HOLD_ESTOP, present)
+            self.last_output = out
+            return out
+        if not present[0]:
+            q[0] = self._base_position if self._base_position is not None else (
+                self.generator.active_target[0])
+            dq[0] = 0.0
+        if self._rehold:
+            self.generator.hold(t, q)
+            if self._pending_target:
+                target = list(self.generator.active_target)
+                for i, p in self._pending_target.items():
+                    target[i] = p
+                self._pending_target = {}
+                self.generator.set_target(t, target)
+            self._rehold = False
+        if previous_t is None or was_holding:
+            dt = self.control_period_s
+        else:
+            dt = min(t - previous_t, self.max_step_s)
+        ref = self.generator.sample(t, q, self.lower_stop, self.upper_stop)
+        if not present[0]:
+            # Unmeasured base: no error, no current.
+            q[0] = ref.position[0]
+        res = self.controller.step(dt, q, dq, ref)
+        currents = list(res.currents_a)
+        forces = list(res.forces)
+        requested = list(res.forces_requested)
+        saturated = list(res.saturated)
+        if not present[0]:
+            currents[0] = 0.0
+            forces[0] = requested[0] = 0.0
+            saturated[0] = False
+        out = CycleOutput(
+            stamp_s=t, currents_a=tuple(currents), forces=tuple(forces),
+            saturated=tuple(saturated), z1=res.z1, z2=res.z2, xi=res.xi,
+            gravity_estimate_m_s2=res.gravity_estimate_m_s2, reference=ref, holding=False,
+            hold_reason='', present=present, integral_reset=res.integral_reset,
+            forces_requested=tuple(requested), lyapunov=res.lyapunov,
+            integral_frozen=res.integral_frozen)
+        self.last_output = out
+        return out
+
+
+def make_generator(model, limit_margin_rad, max_joint_speed_rad_s,
+                   max_joint_acceleration_rad_s2, stream_timeout_s):
+    """Return a :class:`ReferenceGenerator` on the model's joint limits (Table 4.3)."""
+    return ReferenceGenerator(
+        [float(v) for v in model.joint_lower_limits], [float(v) for v in model.joint_upper_limits],
+        margin_rad=_triple(limit_margin_rad), max_velocity_rad_s=_triple(max_joint_speed_rad_s),
+        max_acceleration_rad_s2=_triple(max_joint_acceleration_rad_s2),
+        stream_timeout_s=stream_timeout_s)
+
+
+def _triple(value):
+    if isinstance(value, (int, float)):
+        return (float(value),) * NUM_JOINTS
+    return tuple(float(v) for v in value)

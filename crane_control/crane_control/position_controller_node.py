@@ -1,0 +1,422 @@
+"""The ``position_controller`` node: backstepping joint control with integral action.
+
+A thin ROS wrapper around :class:`crane_control.position_control.PositionControlCore`
+(law: Sec. 4.1 / App. A.1 with ERRATA 14-20, reference feed-forward on in ``lab``,
+off in ``thesis``, ERRATA 16).  Event driven: each ``joint_states`` message runs one
+cycle and publishes ``io/actuator_currents`` stamped with the joint_states stamp
+(the lockstep contract) and ``position_controller/status``.  A watchdog timer on
+the node clock detects stale joint_states; ``estop`` (latched Bool) and stale
+input give zero current (the self-locking actuators hold the arms).
+
+Parameters, topics and the safety behaviour: crane_control/README.md.
+"""
+
+import math
+import os
+
+from crane_control.backstepping import (BacksteppingGains, check_sampled_stability,
+                                        default_gains)
+from crane_control.position_control import (DEFAULT_LIMIT_MARGIN_RAD,
+                                            DEFAULT_MAX_JOINT_ACCELERATION_RAD_S2,
+                                            DEFAULT_MAX_JOINT_SPEED_RAD_S, JOINT_NAMES,
+                                            parse_joint_state, PositionControlCore)
+from crane_description.parameters import load_parameters
+from crane_description.ros_diagnostics import NodeDiagnostics, OK, WARN
+from crane_description.ros_params import (command_qos, declare_parameters, latched_qos,
+                                          ParameterSpec, run_node, sensor_qos,
+                                          stamp_to_seconds)
+from crane_msgs.msg import ActuatorCurrents, ControllerStatus, DigitalInputs, JointReference
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
+
+GAIN_KEYS = ('p1', 'p2', 'q1', 'q2', 'a1', 'a2', 'k_i')
+
+
+def _check_preset(value):
+    if value not in ('lab', 'thesis'):
+        return "preset must be 'lab' or 'thesis', got %r" % (value,)
+    return None
+
+
+def _check_parameter_file(value):
+    if value and not os.path.isfile(value):
+        return 'crane_parameters file %r does not exist' % (value,)
+    return None
+
+
+def _three(value):
+    # rclpy hands arrays as array.array, which ParameterSpec's length check skips.
+    if len(value) != 3:
+        return 'needs 3 entries (base, lower, upper), got %d' % len(value)
+    return None
+
+
+def _positive_list(value):
+    reason = _three(value)
+    if reason is None and any(not v > 0.0 for v in value):
+        reason = 'all entries must be > 0, got %s' % list(value)
+    return reason
+
+
+def _range_list(low, high):
+    def check(value):
+        reason = _three(value)
+        if reason is None and any(not low <= v <= high for v in value):
+            reason = 'all entries must be finite and in [%g, %g], got %s' % (
+                low, high, list(value))
+        return reason
+    return check
+
+
+def _lyapunov_or_hurwitz(value):
+    reason = _three(value)
+    if reason is not None:
+        return reason
+    if all(v == 0.0 for v in value) or all(v < 0.0 for v in value):
+        return None
+    return ('must be all 0 (A from the Lyapunov equation with P and Q) or all < 0 '
+            '(A given directly), got %s' % list(value))
+
+
+def preset_specs():
+    """Return the parameters declared first: their values select the other defaults."""
+    return [
+        ParameterSpec('preset', 'lab', "parameter preset, 'lab' or 'thesis' (ERRATA.md); "
+                      'selects the model and the defaults of the gains [-]',
+                      check=_check_preset, read_only=True),
+        ParameterSpec('crane_parameters', '', "crane-parameter YAML overriding the preset "
+                      "('' = the preset) [path]", check=_check_parameter_file, read_only=True),
+    ]
+
+
+def parameter_specs(preset):
+    """Return the ParameterSpec list of the node with the defaults of ``preset``."""
+    gains = default_gains(preset)
+    lab = preset == 'lab'
+    return [
+        ParameterSpec('control_period', 0.01, 'nominal joint_states period: dt of the first '
+                      'step, and gains unstable when sampled at it are rejected [s]',
+                      1e-4, 1.0),
+        ParameterSpec('load_mass', 0.0, 'load mass the controller assumes [kg]', 0.0, 200.0),
+        ParameterSpec('reference_feedforward', lab, 'use the reference rate and acceleration '
+                      'in alpha1 (ERRATA 16: lab true, thesis false) [bool]'),
+        ParameterSpec('gains.p1', list(gains['p1']), 'diagonal of P1 (eq. 4.7, Tables 4.1, '
+                      '6.3) [-]', length=3, check=_positive_list),
+        ParameterSpec('gains.p2', list(gains['p2']), 'diagonal of P2 (eq. 4.12) [-]',
+                      length=3, check=_positive_list),
+        ParameterSpec('gains.q1', list(gains['q1']), 'diagonal of Q1: A1 solves A1 P1 + P1 A1 '
+                      '= -Q1 (eq. 2.30, ERRATA 20) [-]', length=3, check=_positive_list),
+        ParameterSpec('gains.q2', list(gains['q2']), 'diagonal of Q2: A2 from P2, Q2 [-]',
+                      length=3, check=_positive_list),
+        ParameterSpec('gains.a1', [0.0, 0.0, 0.0], 'diagonal of A1 given directly (all < 0; '
+                      'gains.q1 is then ignored), all 0 = from the Lyapunov equation [1/s]',
+                      length=3, check=_lyapunov_or_hurwitz),
+        ParameterSpec('gains.a2', [0.0, 0.0, 0.0], 'diagonal of A2 given directly, all 0 = '
+                      'from the Lyapunov equation [1/s]', length=3, check=_lyapunov_or_hurwitz),
+        ParameterSpec('gains.k_i', float(gains['k_i']), 'integral gain K_i; K_i xi estimates '
+                      'g (ERRATA 18) [(m/s^2) per unit xi]', 0.0, 1.0e6),
+        ParameterSpec('gain_transition', 0.5, 'new gains are blended in over this time (no '
+                      'jump in the command) [s]', 0.0, 60.0),
+        ParameterSpec('anti_windup', True, 'stop integrating while a saturated joint would be '
+                      'driven further into its current limit (Sec. 6.2) [bool]'),
+        ParameterSpec('integral_reset_on_crossing', False, 'reset K_i xi to g when an arm '
+                      'joint crosses its reference (Sec. 6.2 remedy) [bool]'),
+        ParameterSpec('max_joint_speed', list(DEFAULT_MAX_JOINT_SPEED_RAD_S), 'speed limit of '
+                      'shaped (position-only) references, base/lower/upper [rad/s]',
+                      1e-6, 10.0, length=3, check=_range_list(1e-6, 10.0)),
+        ParameterSpec('max_joint_acceleration', list(DEFAULT_MAX_JOINT_ACCELERATION_RAD_S2),
+                      'acceleration limit of shaped references and stream braking [rad/s^2]',
+                      1e-6, 100.0, length=3, check=_range_list(1e-6, 100.0)),
+        ParameterSpec('limit_margin', list(DEFAULT_LIMIT_MARGIN_RAD), 'references are clamped '
+                      'to the joint limits (Table 4.3) minus this margin [rad]', 0.0, 0.5,
+                      length=3, check=_range_list(0.0, 0.5)),
+        ParameterSpec('stream_timeout', 0.5, 'a reference stream older than this brakes to '
+                      'rest [s]', 1e-3, 60.0),
+        ParameterSpec('state_timeout', 0.1, 'no valid joint_states for this long (node clock) '
+                      '-> zero current [s]', 1e-3, 60.0),
+    ]
+
+
+def gains_from_values(values):
+    """Return :class:`BacksteppingGains` from the node's parameter values (ValueError if bad)."""
+    a1 = values['gains.a1']
+    a2 = values['gains.a2']
+    direct1 = any(v != 0.0 for v in a1)
+    direct2 = any(v != 0.0 for v in a2)
+    return BacksteppingGains.from_values(
+        p1=values['gains.p1'], p2=values['gains.p2'], k_i=values['gains.k_i'],
+        q1=None if direct1 else values['gains.q1'], a1=a1 if direct1 else None,
+        q2=None if direct2 else values['gains.q2'], a2=a2 if direct2 else None)
+
+
+def _check_all(values):
+    try:
+        gains = gains_from_values(values)
+        check_sampled_stability(gains, values['control_period'])
+    except ValueError as error:
+        return 'invalid gains: %s' % error
+    return None
+
+
+class PositionControllerNode(Node):
+    """ROS node ``position_controller`` (see module docstring)."""
+
+    def __init__(self, **kwargs):
+        super().__init__('position_controller', **kwargs)
+        self.diagnostics = NodeDiagnostics(self)
+        first = declare_parameters(self, preset_specs())
+        self.preset = first['preset']
+        source = first['crane_parameters'] or self.preset
+        self.params = declare_parameters(self, parameter_specs(self.preset),
+                                         on_change=self._on_change, check_all=_check_all)
+        p = self.params
+        gains = gains_from_values(p)
+        self.core = PositionControlCore.from_preset(
+            self.preset, params=load_parameters(source), load_mass_kg=p['load_mass'],
+            limit_margin_rad=p['limit_margin'], max_joint_speed_rad_s=p['max_joint_speed'],
+            max_joint_acceleration_rad_s2=p['max_joint_acceleration'],
+            stream_timeout_s=p['stream_timeout'], state_timeout_s=p['state_timeout'],
+            control_period_s=p['control_period'],
+            max_step_s=max(0.1, p['control_period']),
+            gains=gains, feedforward=p['reference_feedforward'],
+            anti_windup=p['anti_windup'],
+            integral_reset_on_crossing=p['integral_reset_on_crossing'],
+            gain_transition_s=p['gain_transition'])
+        self.controller = self.core.controller
+        self._sample_since_tick = False
+        self._last_answer_stamp = None
+        self._saturated = (False,) * 3
+
+        self.pub_currents = self.create_publisher(ActuatorCurrents, 'io/actuator_currents',
+                                                  command_qos())
+        self.pub_status = self.create_publisher(ControllerStatus, 'position_controller/status',
+                                                sensor_qos())
+        self.create_subscription(JointState, 'joint_states', self._on_joint_states,
+                                 sensor_qos())
+        self.create_subscription(JointReference, 'position_controller/reference',
+                                 self._on_reference, command_qos())
+        self.create_subscription(DigitalInputs, 'io/digital', self._on_digital, sensor_qos())
+        self.create_subscription(Bool, 'estop', self._on_estop, latched_qos())
+        self._watchdog = None
+        self._start_watchdog()
+        self.diagnostics.set_status(WARN, 'holding: %s' % self.core.hold_reason)
+        self.get_logger().info(
+            'position_controller up: preset %s, load %.3g kg, A1 %s, A2 %s, K_i %g, '
+            'feed-forward %s' % (self.preset, p['load_mass'], _fmt(gains.a1), _fmt(gains.a2),
+                                 gains.k_i, p['reference_feedforward']))
+
+    # ------------------------------------------------------------------ parameters
+    def _start_watchdog(self):
+        if self._watchdog is not None:
+            self.destroy_timer(self._watchdog)
+        period = min(0.05, self.params['state_timeout'] / 4.0)
+        self._watchdog = self.create_timer(period, self._on_watchdog)
+
+    def _on_change(self, changed):
+        p = self.params
+        controller = self.controller
+        try:
+            if any(key.startswith('gains.') for key in changed):
+                gains = gains_from_values(p)
+                controller.set_gains(p1=gains.p1, p2=gains.p2, a1=gains.a1, a2=gains.a2,
+                                     k_i=gains.k_i)
+                self.get_logger().info('new gains: A1 %s, A2 %s, K_i %g (blended over %g s)'
+                                       % (_fmt(gains.a1), _fmt(gains.a2), gains.k_i,
+                                          controller.gain_transition_s))
+            if 'control_period' in changed:
+                controller.control_period_s = p['control_period']
+                self.core.control_period_s = p['control_period']
+                self.core.max_step_s = max(0.1, p['control_period'])
+            if 'load_mass' in changed:
+                controller.set_load_mass(p['load_mass'])
+            if 'reference_feedforward' in changed:
+                controller.feedforward = bool(p['reference_feedforward'])
+            if 'anti_windup' in changed:
+                controller.anti_windup = bool(p['anti_windup'])
+            if 'integral_reset_on_crossing' in changed:
+                controller.integral_reset_on_crossing = bool(p['integral_reset_on_crossing'])
+            if 'gain_transition' in changed:
+                controller.gain_transition_s = float(p['gain_transition'])
+            reference_keys = ('limit_margin', 'max_joint_speed', 'max_joint_acceleration',
+                              'stream_timeout')
+            if any(key in changed for key in reference_keys):
+                self.core.configure_reference(p['limit_margin'], p['max_joint_speed'],
+                                              p['max_joint_acceleration'], p['stream_timeout'])
+            if 'state_timeout' in changed:
+                self.core.state_timeout_s = p['state_timeout']
+                self._start_watchdog()
+        except ValueError as error:  # validated before; never raise out of a callback
+            self.get_logger().error('could not apply parameters %s: %s' % (sorted(changed),
+                                                                           error))
+
+    # ------------------------------------------------------------------ inputs
+    def _now_s(self):
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_joint_states(self, msg):
+        now = self._now_s()
+        stamp_s = stamp_to_seconds(msg.header.stamp)
+        t = stamp_s if stamp_s > 0.0 else now
+        try:
+            q, dq, present = parse_joint_state(msg.name, msg.position, msg.velocity)
+            out = self.core.update(t, q, dq, present, now_s=now)
+        except ValueError as error:
+            self.diagnostics.reject('joint_states', str(error))
+            self._answer_rejected(msg.header.stamp, t)
+            return
+        self._sample_since_tick = True
+        self._last_answer_stamp = t
+        self._publish(out, msg.header.stamp)
+
+    def _answer_rejected(self, stamp, t):
+        """Answer a rejected sample (lockstep) with the last command held, or zero current."""
+        if self._last_answer_stamp is not None and not t > self._last_answer_stamp:
+            return
+        last = self.core.last_output
+        if last is None or self.core.holding:
+            if not self.core.started:
+                return
+            out = self.core.hold_output(t)
+        else:
+            out = last
+        self._last_answer_stamp = t
+        self._publish_currents(out.currents_a, stamp)
+
+    def _on_reference(self, msg):
+        names = list(msg.name)
+        positions = list(msg.position)
+        velocities = list(msg.velocity)
+        accelerations = list(msg.acceleration)
+        reason = None
+        if not names:
+            reason = 'no joint names'
+        elif len(set(names)) != len(names):
+            reason = 'duplicate joint names %s' % names
+        elif len(positions) != len(names):
+            reason = '%d names but %d positions' % (len(names), len(positions))
+        elif velocities and len(velocities) != len(names):
+            reason = '%d names but %d velocities' % (len(names), len(velocities))
+        elif accelerations and len(accelerations) != len(names):
+            reason = '%d names but %d accelerations' % (len(names), len(accelerations))
+        elif accelerations and not velocities:
+            reason = 'acceleration given without velocity'
+        else:
+            unknown = [n for n in names if n not in JOINT_NAMES]
+            if unknown:
+                reason = 'unknown joint(s) %s' % unknown
+            elif not all(math.isfinite(v) for v in positions + velocities + accelerations):
+                reason = 'non-finite values'
+        if reason is not None:
+            self.diagnostics.reject('position_controller/reference', reason)
+            return
+        index = [JOINT_NAMES.index(n) for n in names]
+        try:
+            if not velocities:
+                self.core.set_target(dict(zip(index, positions)))
+            else:
+                stamp_s = stamp_to_seconds(msg.header.stamp)
+                accepted = self.core.set_stream(
+                    stamp_s if stamp_s > 0.0 else None, dict(zip(index, positions)),
+                    dict(zip(index, velocities)),
+                    dict(zip(index, accelerations)) if accelerations else None)
+                if not accepted:
+                    self.diagnostics.reject('position_controller/reference',
+                                            'stream sample before the first joint_states')
+        except ValueError as error:
+            self.diagnostics.reject('position_controller/reference', str(error))
+
+    def _on_digital(self, msg):
+        channels = list(msg.channels)
+        states = list(msg.state)
+        if len(channels) != len(states):
+            self.diagnostics.reject('io/digital', '%d channels but %d states'
+                                    % (len(channels), len(states)))
+            return
+        lower = list(self.core.lower_stop)
+        upper = list(self.core.upper_stop)
+        for name, state in zip(channels, states):
+            joint, _, which = name.rpartition('/')
+            if joint in JOINT_NAMES and which in ('lower_stop', 'upper_stop'):
+                target = lower if which == 'lower_stop' else upper
+                target[JOINT_NAMES.index(joint)] = bool(state)
+        self.core.set_stop_sensors(lower, upper)
+
+    def _on_estop(self, msg):
+        active = bool(msg.data)
+        if active != self.core.estop:
+            self.get_logger().warn('estop %s' % ('ENGAGED: zero current' if active else
+                                                 'released: re-holding the measured position'))
+        self.core.set_estop(active)
+        if active and self.core.started:
+            self._publish(self.core.hold_output(self._now_s()), None)
+        self._update_status()
+
+    def _on_watchdog(self):
+        was_stale = self.core.stale
+        self.core.watchdog(self._now_s())
+        if self.core.stale and not was_stale:
+            self.diagnostics.count('timeouts')
+            self.get_logger().warn('joint_states stale (> %g s): zero current, holding'
+                                   % self.core.state_timeout_s)
+        if self.core.holding and self.core.started and not self._sample_since_tick:
+            self._publish(self.core.hold_output(self._now_s()), None)
+        self._sample_since_tick = False
+        self._update_status()
+
+    def _update_status(self):
+        reason = self.core.hold_reason
+        if reason:
+            self.diagnostics.set_status(WARN, 'holding: %s' % reason)
+        else:
+            self.diagnostics.set_status(OK, 'controlling')
+
+    # ------------------------------------------------------------------ outputs
+    def _publish_currents(self, currents, stamp):
+        msg = ActuatorCurrents()
+        if stamp is None:
+            msg.header.stamp = self.get_clock().now().to_msg()
+        else:
+            msg.header.stamp = stamp
+        msg.joints = list(JOINT_NAMES)
+        msg.current = [float(v) for v in currents]
+        self.pub_currents.publish(msg)
+        return msg.header.stamp
+
+    def _publish(self, out, stamp):
+        stamp = self._publish_currents(out.currents_a, stamp)
+        if any(s and not p for s, p in zip(out.saturated, self._saturated)):
+            self.diagnostics.count('saturations')
+        self._saturated = tuple(out.saturated)
+        if out.integral_reset:
+            self.diagnostics.count('integral_resets')
+        status = ControllerStatus()
+        status.header.stamp = stamp
+        status.joints = list(JOINT_NAMES)
+        status.reference = [float(v) for v in out.reference.position]
+        status.reference_velocity = [float(v) for v in out.reference.velocity]
+        status.z1 = [float(v) for v in out.z1]
+        status.z2 = [float(v) for v in out.z2]
+        status.force = [float(v) for v in out.forces]
+        status.current = [float(v) for v in out.currents_a]
+        status.saturated = [bool(v) for v in out.saturated]
+        status.xi = float(out.xi)
+        status.gravity_estimate = float(out.gravity_estimate_m_s2)
+        status.holding = bool(out.holding)
+        status.hold_reason = out.hold_reason
+        self.pub_status.publish(status)
+        self.diagnostics.set_value('gravity_estimate_m_s2', round(out.gravity_estimate_m_s2, 4))
+        self._update_status()
+
+
+def _fmt(values):
+    return '[%s]' % ', '.join('%.4g' % v for v in values)
+
+
+def main(args=None):
+    """Run the position_controller node."""
+    run_node(lambda: PositionControllerNode(), args=args)
+
+
+if __name__ == '__main__':
+    main()

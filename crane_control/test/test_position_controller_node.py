@@ -1,0 +1,308 @@
+"""Tests of the position_controller node over ROS with synthetic joint_states.
+
+The test node plays the estimator: it publishes one joint_states sample and
+spins until the node's io/actuator_currents with that sample's stamp arrives
+(the lockstep contract), so every exchange is deterministic.
+"""
+
+import math
+import os
+import re
+import time
+
+from crane_control.position_controller_node import parameter_specs
+from crane_description.ros_params import command_qos, latched_qos, sensor_qos
+from crane_msgs.msg import ActuatorCurrents, ControllerStatus, DigitalInputs, JointReference
+import pytest
+from rclpy.time import Time
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
+import yaml
+
+pytestmark = pytest.mark.ros
+
+DEG = math.pi / 180.0
+ARMS = ['lower_arm_joint', 'upper_arm_joint']
+JOINTS = ['base_joint'] + ARMS
+Q0 = (45.0 * DEG, -45.0 * DEG)
+NODE = 'position_controller'
+CONFIG_DIR = os.path.join(os.path.dirname(__file__), '..', '..', 'crane_bringup', 'config')
+
+
+class FakeEstimator:
+    """Publishes joint_states with increasing stamps and waits for the answer."""
+
+    def __init__(self, graph, t0=100.0, period=0.01):
+        self.graph = graph
+        self.pub = graph.publisher(JointState, 'joint_states', sensor_qos())
+        self.currents = graph.collect(ActuatorCurrents, 'io/actuator_currents', command_qos())
+        self.status = graph.collect(ControllerStatus, 'position_controller/status',
+                                    sensor_qos())
+        self.t = t0
+        self.period = period
+
+    def wait_ready(self):
+        self.graph.wait_for_subscribers(self.pub, timeout=20.0)
+        self.graph.spin_until(lambda: self.currents.subscription.get_publisher_count() > 0,
+                              20.0, 'the io/actuator_currents publisher')
+
+    def stamp(self):
+        return Time(nanoseconds=int(round(self.t * 1e9))).to_msg()
+
+    def send(self, positions=Q0, velocities=(0.0, 0.0), names=ARMS, wait=True):
+        """Publish one sample at the next stamp; return the answer (or None if not waited)."""
+        self.t += self.period
+        msg = JointState(name=list(names), position=[float(v) for v in positions],
+                         velocity=[float(v) for v in velocities])
+        msg.header.stamp = self.stamp()
+        stamp_ns = int(round(self.t * 1e9))
+        self.pub.publish(msg)
+        if not wait:
+            return None
+        self.graph.spin_until(lambda: any(_ns(m.header.stamp) == stamp_ns
+                                          for m in self.currents.messages[-5:]),
+                              10.0, 'currents stamped %.2f s' % self.t)
+        self.graph.spin_until(lambda: any(_ns(m.header.stamp) == stamp_ns
+                                          for m in self.status.messages[-5:]),
+                              10.0, 'status stamped %.2f s' % self.t)
+        current = next(m for m in reversed(self.currents.messages)
+                       if _ns(m.header.stamp) == stamp_ns)
+        status = next(m for m in reversed(self.status.messages)
+                      if _ns(m.header.stamp) == stamp_ns)
+        return current, status
+
+
+def _ns(stamp):
+    return stamp.sec * 1000000000 + stamp.nanosec
+
+
+def start(graph, **parameters):
+    graph.start('crane_control', 'position_controller', parameters=parameters or None)
+    estimator = FakeEstimator(graph)
+    estimator.wait_ready()
+    return estimator
+
+
+def assert_valid_currents(msg):
+    assert list(msg.joints) == JOINTS
+    assert all(math.isfinite(v) and abs(v) <= 7.0 for v in msg.current), list(msg.current)
+
+
+def test_currents_stamped_bounded_and_base_zero(ros_graph):
+    est = start(ros_graph, load_mass=6.0)
+    first, status = est.send()
+    assert_valid_currents(first)
+    assert not status.holding and status.hold_reason == ''
+    # initial reference = hold the first measured position (no jump at start)
+    assert list(status.reference)[1:] == pytest.approx(list(Q0), abs=1e-12)
+    assert list(status.z1) == pytest.approx([0.0, 0.0, 0.0], abs=1e-12)
+    assert first.current[0] == 0.0  # the base state is not estimated
+    # lab preset: g_hat(0) = g, so the first command already holds the arms (> 0 A lifts)
+    assert first.current[1] > 0.5 and first.current[2] > 0.1
+    # a large error saturates at +-7 A and is reported
+    for _ in range(3):
+        msg, status = est.send(positions=(Q0[0] - 20 * DEG, Q0[1]), velocities=(-1.0, 0.0))
+        assert_valid_currents(msg)
+    assert status.saturated[1] and abs(msg.current[1]) == pytest.approx(7.0)
+    assert len(status.z1) == 3 and len(status.force) == 3 and math.isfinite(status.xi)
+
+
+def test_bad_joint_states_are_rejected_and_node_survives(ros_graph):
+    est = start(ros_graph, state_timeout=5.0)
+    good, _ = est.send()
+    bad_samples = [
+        dict(positions=(float('nan'), Q0[1])),
+        dict(positions=(Q0[0], float('inf'))),
+        dict(names=['lower_arm_joint', 'elbow'], positions=Q0),
+        dict(names=ARMS, positions=(Q0[0],), velocities=(0.0, 0.0)),
+        dict(names=ARMS, positions=Q0, velocities=()),
+        dict(names=['lower_arm_joint'], positions=(Q0[0],), velocities=(0.0,)),
+        dict(names=['lower_arm_joint', 'lower_arm_joint'], positions=Q0),
+    ]
+    for sample in bad_samples:
+        # rejected samples are answered with the last command held (lockstep keeps going)
+        est.send(wait=False, **sample)
+        ros_graph.spin_for(0.03)
+    for msg in est.currents.messages:
+        assert_valid_currents(msg)
+    held = [m for m in est.currents.messages if _ns(m.header.stamp) > _ns(good.header.stamp)]
+    assert held and all(list(m.current) == list(good.current) for m in held)
+    after, status = est.send()
+    assert_valid_currents(after)
+    assert not status.holding
+    assert after.current[1] == pytest.approx(good.current[1], abs=0.05)
+    # stamps going backwards are rejected (no answer with an old stamp)
+    est.t -= 0.05
+    count = len(est.currents)
+    est.send(wait=False)
+    ros_graph.spin_for(0.2)
+    assert all(_ns(m.header.stamp) > _ns(after.header.stamp) or m is after
+               for m in est.currents.messages[count:])
+
+
+def test_stale_joint_states_hold_within_timeout_and_recover_without_jump(ros_graph):
+    est = start(ros_graph, state_timeout=0.1)
+    for _ in range(20):
+        before, _ = est.send()
+    stopped = time.monotonic()
+    ros_graph.spin_until(lambda: est.status.last.holding, 2.0, 'the stale hold')
+    held_after = time.monotonic() - stopped
+    # watchdog period = state_timeout / 4; allow for scheduling on a shared machine
+    assert held_after < 0.1 + 0.025 + 0.15
+    assert est.status.last.hold_reason == 'joint_states stale'
+    ros_graph.spin_until(lambda: list(est.currents.last.current) == [0.0, 0.0, 0.0], 1.0,
+                         'zero current')
+    # zero current keeps coming from the watchdog while there is no input
+    n = len(est.currents)
+    ros_graph.spin_for(0.2)
+    assert len(est.currents) > n and all(list(m.current) == [0.0] * 3
+                                         for m in est.currents.messages[n:])
+    # data returns at a slightly different pose: the reference re-holds there, no jump
+    moved = (Q0[0] + 0.5 * DEG, Q0[1] - 0.3 * DEG)
+    after, status = est.send(positions=moved)
+    assert not status.holding
+    assert list(status.reference)[1:] == pytest.approx(list(moved), abs=1e-12)
+    assert list(status.z1)[1:] == pytest.approx([0.0, 0.0], abs=1e-12)
+    assert after.current[1] == pytest.approx(before.current[1], rel=0.05)
+    assert after.current[2] == pytest.approx(before.current[2], rel=0.05)
+
+
+def test_estop_gives_zero_current_and_release_recovers(ros_graph):
+    est = start(ros_graph)
+    before, _ = est.send()
+    estop = ros_graph.publisher(Bool, 'estop', latched_qos())
+    estop.publish(Bool(data=True))
+    ros_graph.spin_until(lambda: est.status.last.holding, 5.0, 'the estop hold')
+    for _ in range(3):
+        msg, status = est.send()
+        assert list(msg.current) == [0.0, 0.0, 0.0]
+        assert status.holding and status.hold_reason == 'estop'
+    estop.publish(Bool(data=False))
+    ros_graph.spin_until(lambda: est.send()[1].holding is False, 5.0, 'the estop release')
+    msg, status = est.send()
+    assert msg.current[1] == pytest.approx(before.current[1], rel=0.05)
+    assert list(status.z1)[1:] == pytest.approx([0.0, 0.0], abs=1e-9)
+
+
+def test_invalid_gains_rejected_with_reason(ros_graph):
+    start(ros_graph)
+    cases = [
+        ({'gains.p1': [0.1, -0.01, 0.001]}, '> 0|>= 0'),
+        ({'gains.q2': [1.0, 0.0, 5.0]}, '> 0'),
+        ({'gains.k_i': -1.0}, 'range'),  # rclpy's descriptor range check answers first
+        ({'gains.k_i': float('nan')}, 'nan'),
+        ({'gains.p2': [0.1, 0.1]}, '3 (entries|elements)'),
+        ({'max_joint_speed': [0.1, float('nan'), 0.1]}, 'finite'),
+        ({'limit_margin': [0.1, -0.1, 0.1]}, r'in \[0, 0.5\]|>= 0'),
+        # Table 6.3 verbatim: unstable at the 10 ms period (README, backstepping.py)
+        ({'gains.a1': [-5.0, -50.0, -500.0], 'gains.a2': [-5.0, -5.0, -5.0]}, 'unstable'),
+        ({'gains.a1': [-5.0, 0.0, -100.0]}, 'all 0'),
+    ]
+    for values, reason in cases:
+        results = ros_graph.set_parameters(NODE, values)
+        assert not all(r.successful for r in results), values
+        assert any(re.search(reason, r.reason) for r in results), [r.reason for r in results]
+    got = ros_graph.get_parameters(NODE, ['gains.p1', 'gains.k_i', 'gains.a1'])
+    assert got['gains.p1'] == pytest.approx([0.1, 0.01, 0.001])
+    assert got['gains.k_i'] == 50.0 and got['gains.a1'] == pytest.approx([0.0, 0.0, 0.0])
+
+
+def test_gain_change_takes_effect_without_jump(ros_graph):
+    est = start(ros_graph, state_timeout=5.0, **{'gains.k_i': 0.0, 'gain_transition': 0.2})
+    est.send()
+    ref = ros_graph.publisher(JointReference, 'position_controller/reference', command_qos())
+    ros_graph.wait_for_subscribers(ref)
+    # constant stream 1 deg above the lower arm: a constant error
+    msg = JointReference(name=ARMS, position=[Q0[0] + 1.0 * DEG, Q0[1]], velocity=[0.0, 0.0],
+                         acceleration=[0.0, 0.0])
+    msg.header.stamp = est.stamp()
+    ref.publish(msg)
+    ros_graph.spin_for(0.2)
+    currents = [est.send()[0].current[1] for _ in range(5)]
+    assert currents[-1] == pytest.approx(currents[0], abs=1e-9)  # K_i = 0: nothing drifts
+    results = ros_graph.set_parameters(NODE, {'gains.q1': [1.0, 2.0, 0.2]})
+    assert all(r.successful for r in results)
+    for _ in range(40):  # 0.4 s of samples: blend (0.2 s) complete
+        currents.append(est.send()[0].current[1])
+    steps = [abs(b - a) for a, b in zip(currents, currents[1:])]
+    change = currents[-1] - currents[4]
+    assert change > 0.05  # stiffer A1 (-100 instead of -50): more lifting current
+    assert max(steps) < 0.25 * change  # blended over 20 samples, no jump
+    assert ros_graph.get_parameters(NODE, ['gains.q1'])['gains.q1'] == [1.0, 2.0, 0.2]
+
+
+def test_stop_sensor_keeps_reference_from_moving_further(ros_graph):
+    est = start(ros_graph, state_timeout=5.0)  # the test pauses the samples
+    est.send()
+    digital = ros_graph.publisher(DigitalInputs, 'io/digital', sensor_qos())
+    ros_graph.wait_for_subscribers(digital)
+    channels = ['lower_arm_joint/lower_stop', 'lower_arm_joint/upper_stop',
+                'upper_arm_joint/lower_stop', 'upper_arm_joint/upper_stop']
+    digital.publish(DigitalInputs(channels=channels, state=[False, True, False, False]))
+    ros_graph.spin_for(0.2)
+    ref = ros_graph.publisher(JointReference, 'position_controller/reference', command_qos())
+    ros_graph.wait_for_subscribers(ref)
+    # position-only targets 10 deg up on both arms (shaped ramp)
+    ref.publish(JointReference(name=ARMS, position=[Q0[0] + 10 * DEG, Q0[1] + 10 * DEG]))
+    ros_graph.spin_for(0.2)
+    statuses = [est.send()[1] for _ in range(50)]
+    lower_refs = [s.reference[1] for s in statuses]
+    upper_refs = [s.reference[2] for s in statuses]
+    assert max(lower_refs) <= Q0[0] + 1e-12      # upper stop active: not further up
+    assert upper_refs[-1] > Q0[1] + 1.0 * DEG    # the other joint moves
+    # released: the lower arm moves on, starting where it was held (no jump)
+    digital.publish(DigitalInputs(channels=channels, state=[False] * 4))
+    ros_graph.spin_for(0.2)
+    ref.publish(JointReference(name=['lower_arm_joint'], position=[Q0[0] + 10 * DEG]))
+    ros_graph.spin_for(0.2)
+    statuses = [est.send()[1] for _ in range(20)]
+    lower_refs = [s.reference[1] for s in statuses]
+    assert lower_refs[0] == pytest.approx(Q0[0], abs=0.2 * DEG)
+    assert lower_refs[-1] > Q0[0] + 0.2 * DEG
+
+
+def test_position_target_is_clamped_to_limits_minus_margin(ros_graph):
+    est = start(ros_graph, state_timeout=5.0, limit_margin=[0.05, 0.05, 0.05],
+                max_joint_speed=[1.0, 1.0, 1.0], max_joint_acceleration=[10.0, 10.0, 10.0])
+    est.send()
+    ref = ros_graph.publisher(JointReference, 'position_controller/reference', command_qos())
+    ros_graph.wait_for_subscribers(ref)
+    ref.publish(JointReference(name=ARMS, position=[3.0, 0.0]))  # far above the limits
+    ros_graph.spin_for(0.2)
+    statuses = [est.send()[1] for _ in range(150)]
+    assert statuses[-1].reference[1] == pytest.approx(86.0 * DEG - 0.05, abs=1e-9)
+    assert statuses[-1].reference[2] == pytest.approx(-24.4 * DEG - 0.05, abs=1e-9)
+    assert max(s.reference_velocity[1] for s in statuses) <= 1.0 + 1e-9
+
+
+def test_thesis_preset_defaults(ros_graph):
+    start(ros_graph, preset='thesis')
+    got = ros_graph.get_parameters(NODE, ['gains.p1', 'gains.q1', 'gains.k_i',
+                                          'reference_feedforward'])
+    assert got == {'gains.p1': [0.01] * 3, 'gains.q1': [1.0] * 3, 'gains.k_i': 400.0,
+                   'reference_feedforward': False}
+
+
+@pytest.mark.parametrize('preset, path', [
+    ('lab', 'position_controller.yaml'), ('thesis', 'presets/thesis.yaml')])
+def test_config_yaml_equals_code_defaults(preset, path):
+    """config/position_controller.yaml = lab defaults; presets/thesis.yaml = thesis ones."""
+    with open(os.path.join(CONFIG_DIR, path)) as stream:
+        values = yaml.safe_load(stream)['/**/position_controller']['ros__parameters']
+
+    def flatten(tree, prefix=''):
+        out = {}
+        for key, value in tree.items():
+            if isinstance(value, dict):
+                out.update(flatten(value, prefix + key + '.'))
+            else:
+                out[prefix + key] = value
+        return out
+
+    values = flatten(values)
+    defaults = {spec.name: spec.default for spec in parameter_specs(preset)}
+    defaults.update({'preset': 'lab', 'crane_parameters': ''})
+    if preset == 'lab':
+        assert set(values) == set(defaults)
+    for key, value in values.items():
+        assert value == pytest.approx(defaults[key]), key
