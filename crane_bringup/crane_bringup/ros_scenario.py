@@ -268,7 +268,8 @@ def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, outpu
             if lease is not None:
                 lease.release()
     log = log_from_recording(recording_path, scenario, graph.namespace)
-    log.wall_time_s = time.perf_counter() - wall0
+    log.wall_time_s = run_wall
+    log.total_wall_time_s = time.perf_counter() - wall0
     log.run_wall_time_s = run_wall
     log.real_time_factor = scenario.duration_s / run_wall if run_wall > 0 else float('nan')
     log.seed = seed
@@ -315,7 +316,9 @@ def log_from_recording(path, scenario, namespace='/crane'):
         per_topic.setdefault(topic[len(ns) + 1:] if topic.startswith(ns) else topic,
                              {})[_ns(header.stamp)] = msg
     truth = per_topic.get('sim/joint_states', {})
-    stamps = sorted(truth)
+    # the plant runs on while the runner drains and stops the graph: keep the scenario's span
+    end_ns = int(round(scenario.duration_s * NS))
+    stamps = sorted(stamp for stamp in truth if stamp < end_ns)
     model = CraneModel(load_parameters(scenario.preset))
     rows = {name: [] for name in SIGNALS}
     est = per_topic.get('joint_states', {})

@@ -400,7 +400,8 @@ class PositionControllerNode(Node):
         status.force = [float(v) for v in out.forces]
         status.current = [float(v) for v in out.currents_a]
         status.saturated = [bool(v) for v in out.saturated]
-        status.xi = float(out.xi)
+        # xi = g_hat / K_i is undefined for K_i = 0: publish 0 then, never NaN
+        status.xi = float(out.xi) if math.isfinite(out.xi) else 0.0
         status.gravity_estimate = float(out.gravity_estimate_m_s2)
         status.holding = bool(out.holding)
         status.hold_reason = out.hold_reason
