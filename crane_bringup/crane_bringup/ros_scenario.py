@@ -14,10 +14,11 @@ talks over DDS:
    ``sim/joint_states``.
 2. The runner node waits until every node is up (its topics are matched), then
    un-pauses the plant.  For every ``/clock`` ``t_k`` it publishes the reference
-   sample for ``t_k+1`` (so the controller has the exact sample when
-   ``joint_states`` ``t_k+1`` arrives) and the events due at ``t_k+1`` (shaped
-   targets, SoftLand goals, winch speed references, estop release), as the
-   in-process runner applies them.
+   sample for ``t_k+2`` (the controller queues future-stamped samples and applies
+   each with the ``joint_states`` of its instant, so it has the exact sample even
+   when this process is slow) and the events due by then (shaped targets, SoftLand
+   goals, winch speed references, estop release), as the in-process runner applies
+   them.
 3. Every topic under the namespace is recorded (raw CDR) to a rosbag2 folder
    ``<output>/recording``; after the run the :class:`ScenarioLog` is built from the
    recording, so the metrics are computed from what a user could replay.
@@ -34,6 +35,9 @@ from crane_bringup import scenarios as scenario_defs
 from crane_bringup.inprocess import ScenarioLog, SIGNALS
 
 NS = 1000000000
+LOOKAHEAD_PERIODS = 2
+"""Reference samples go out this many periods before their control instant (the
+position controller queues future-stamped samples and applies each at its instant)."""
 
 
 def _node_parameters(scenario, seed):
@@ -73,8 +77,9 @@ class _Runner:
         self.node = rclpy.create_node('crane_scenario', namespace=namespace, context=context)
         self.namespace = namespace
         self.progress = progress
+        # a stream published ahead: KEEP_LAST 5 so that no sample is overwritten in flight
         self.pub_reference = self.node.create_publisher(
-            JointReference, 'position_controller/reference', command_qos())
+            JointReference, 'position_controller/reference', sensor_qos())
         self.pub_speed = self.node.create_publisher(Float64, 'winch/speed_reference',
                                                     command_qos())
         self.pub_estop = self.node.create_publisher(Bool, 'estop', latched_qos())
@@ -89,8 +94,9 @@ class _Runner:
         self.sim_ns = None
         self.goal_futures = []
         self.rejections = []
-        self.recorder = Recorder(recording_path, node=self.node, namespace=namespace,
-                                 use_sim_time=True, logger=lambda text: None)
+        self.recorder = None if recording_path is None else Recorder(
+            recording_path, node=self.node, namespace=namespace, use_sim_time=True,
+            logger=lambda text: None)
         if scenario.estop_until_s > 0.0:
             self.pub_estop.publish(Bool(data=True))
         self._last_progress = -1
@@ -135,7 +141,7 @@ class _Runner:
             return
         self.sim_ns = ns
         period = scenario_defs.CONTROL_PERIOD_S
-        self.publish_for(ns / NS + period)
+        self.publish_for(ns / NS + LOOKAHEAD_PERIODS * period)
         second = int(ns // NS)
         if self.progress is not None and second != self._last_progress:
             self._last_progress = second
@@ -143,7 +149,8 @@ class _Runner:
 
     def destroy(self):
         """Close the recording and the node."""
-        self.recorder.close()
+        if self.recorder is not None:
+            self.recorder.close()
         self.soft_land.destroy()
         self.node.destroy_node()
 
@@ -181,7 +188,7 @@ def _wait_graph_up(runner, executor, namespace, feedback, timeout_s, lab):
 
 
 def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, output=None,
-               startup_timeout_s=60.0):
+               startup_timeout_s=60.0, record=True, on_run_start=None, on_run_end=None):
     """Run ``scenario`` on the live graph in lockstep; return its :class:`ScenarioLog`.
 
     :param output_dir: the rosbag2 recording goes to ``<output_dir>/recording``, the node
@@ -189,6 +196,12 @@ def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, outpu
     :param isolated: lease a private ROS domain (LOCALHOST discovery) so that other ROS
         processes on the host are neither seen nor disturbed; False = the environment's.
     :param output: callable for node log lines (None = only the log file).
+    :param record: record every topic (the log is built from the recording); False =
+        no recording (benchmarks): the returned log then has no signal arrays, only
+        the run's scalars (``real_time_factor``, ``run_wall_time_s``, ``goals``, ...).
+    :param on_run_start, on_run_end: optional ``callable(lab)`` called right after the
+        plant is released and right after the last sample (e.g. to read the CPU time
+        of the node processes, ``lab.processes``).
     """
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -221,19 +234,24 @@ def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, outpu
     wall0 = time.perf_counter()
     try:
         lab.start()
-        runner = _Runner(scenario, context, graph.namespace, recording_path, progress)
+        runner = _Runner(scenario, context, graph.namespace,
+                         recording_path if record else None, progress)
         executor.add_node(runner.node)
         _wait_graph_up(runner, executor, graph.namespace, scenario.feedback,
                        startup_timeout_s, lab)
         # let the recorder discover every topic before sample 0
-        runner.recorder.discover()
-        runner.publish_for(0.0)
+        if runner.recorder is not None:
+            runner.recorder.discover()
+        for k in range(LOOKAHEAD_PERIODS):
+            runner.publish_for(k * scenario_defs.CONTROL_PERIOD_S)
         client = _parameter_client(runner.node, graph.namespace.rstrip('/') + '/plant')
         future = client.set_parameters([Parameter('paused', value=False)])
         executor.spin_until_future_complete(future, timeout_sec=10.0)
         if not future.done() or not future.result().results[0].successful:
             raise RuntimeError('could not start the plant (set paused:=false)')
         wall_start = time.perf_counter()
+        if on_run_start is not None:
+            on_run_start(lab)
         end_ns = int(round(scenario.duration_s * NS)) - int(round(
             scenario_defs.CONTROL_PERIOD_S * NS))
         last_progress_wall = time.monotonic()
@@ -249,6 +267,8 @@ def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, outpu
                                    % ((runner.sim_ns or 0) / NS, dead,
                                       os.path.join(output_dir, 'nodes.log')))
         run_wall = time.perf_counter() - wall_start
+        if on_run_end is not None:
+            on_run_end(lab)
         # drain what is in flight
         drain = time.monotonic() + 0.5
         while time.monotonic() < drain:
@@ -267,7 +287,13 @@ def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, outpu
             rclpy.shutdown(context=context)
             if lease is not None:
                 lease.release()
-    log = log_from_recording(recording_path, scenario, graph.namespace)
+    if record:
+        log = log_from_recording(recording_path, scenario, graph.namespace)
+    else:
+        log = ScenarioLog({}, scenario=scenario.name, preset=scenario.preset,
+                          load_mass_kg=scenario.load_mass_kg, feedback=scenario.feedback,
+                          duration_s=scenario.duration_s,
+                          control_period_s=scenario_defs.CONTROL_PERIOD_S)
     log.wall_time_s = run_wall
     log.total_wall_time_s = time.perf_counter() - wall0
     log.run_wall_time_s = run_wall
@@ -398,7 +424,8 @@ def log_from_recording(path, scenario, namespace='/crane'):
     return ScenarioLog(
         arrays, touchdown_speed=None if touchdown is None else touchdown[1],
         touchdown_time=None if touchdown is None else touchdown[0] / NS,
-        touchdowns=[(t_ns / NS, speed) for t_ns, speed in touchdowns], landing_results=[], wall_time_s=float('nan'), scenario=scenario.name,
+        touchdowns=[(t_ns / NS, speed) for t_ns, speed in touchdowns], landing_results=[],
+        wall_time_s=float('nan'), scenario=scenario.name,
         preset=scenario.preset, load_mass_kg=scenario.load_mass_kg, seed=None,
         feedback=scenario.feedback, duration_s=scenario.duration_s,
         control_period_s=scenario_defs.CONTROL_PERIOD_S)

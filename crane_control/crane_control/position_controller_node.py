@@ -33,6 +33,10 @@ from std_msgs.msg import Bool
 GAIN_KEYS = ('p1', 'p2', 'q1', 'q2', 'a1', 'a2', 'k_i')
 
 
+#: Reference samples for future control instants the node keeps at most.
+MAX_PENDING_REFERENCES = 200
+
+
 def _check_preset(value):
     if value not in ('lab', 'thesis'):
         return "preset must be 'lab' or 'thesis', got %r" % (value,)
@@ -186,6 +190,8 @@ class PositionControllerNode(Node):
         self.controller = self.core.controller
         self._sample_since_tick = False
         self._last_answer_stamp = None
+        # reference samples stamped for later control instants, sorted by stamp
+        self._pending_references = []
         self._saturated = (False,) * 3
 
         self.pub_currents = self.create_publisher(ActuatorCurrents, 'io/actuator_currents',
@@ -195,7 +201,7 @@ class PositionControllerNode(Node):
         self.create_subscription(JointState, 'joint_states', self._on_joint_states,
                                  sensor_qos())
         self.create_subscription(JointReference, 'position_controller/reference',
-                                 self._on_reference, command_qos())
+                                 self._on_reference, sensor_qos())
         self.create_subscription(DigitalInputs, 'io/digital', self._on_digital, sensor_qos())
         self.create_subscription(Bool, 'estop', self._on_estop, latched_qos())
         self._watchdog = None
@@ -260,6 +266,7 @@ class PositionControllerNode(Node):
         t = stamp_s if stamp_s > 0.0 else now
         try:
             q, dq, present = parse_joint_state(msg.name, msg.position, msg.velocity)
+            self._apply_due_references(t)
             out = self.core.update(t, q, dq, present, now_s=now)
         except ValueError as error:
             self.diagnostics.reject('joint_states', str(error))
@@ -311,11 +318,33 @@ class PositionControllerNode(Node):
             self.diagnostics.reject('position_controller/reference', reason)
             return
         index = [JOINT_NAMES.index(n) for n in names]
+        stamp_s = stamp_to_seconds(msg.header.stamp)
+        item = (stamp_s, index, positions, velocities, accelerations)
+        if self._last_answer_stamp is None or stamp_s > self._last_answer_stamp + 1e-9:
+            # A sample for a later control instant (a scenario publishes ahead), or one
+            # that came before the first joint_states: apply it with the joint_states of
+            # its instant, not before.
+            if len(self._pending_references) >= MAX_PENDING_REFERENCES:
+                self.diagnostics.reject('position_controller/reference',
+                                        'more than %d future reference samples queued'
+                                        % MAX_PENDING_REFERENCES)
+                return
+            self._pending_references.append(item)
+            self._pending_references.sort(key=lambda entry: entry[0])
+            return
+        self._apply_reference(*item)
+
+    def _apply_due_references(self, t):
+        """Apply the queued reference samples stamped at or before control time ``t``."""
+        pending = self._pending_references
+        while pending and pending[0][0] <= t + 1e-9:
+            self._apply_reference(*pending.pop(0))
+
+    def _apply_reference(self, stamp_s, index, positions, velocities, accelerations):
         try:
             if not velocities:
                 self.core.set_target(dict(zip(index, positions)))
             else:
-                stamp_s = stamp_to_seconds(msg.header.stamp)
                 accepted = self.core.set_stream(
                     stamp_s if stamp_s > 0.0 else None, dict(zip(index, positions)),
                     dict(zip(index, velocities)),

@@ -169,8 +169,6 @@ class PlantNode(Node):
         if self.lockstep:
             self._stamp_base_ns = 0
             self.timer = None
-            if not p['paused']:
-                self._publish_sample()
             self._wait_deadline = time.monotonic() + self.params['lockstep_timeout']
         else:
             self._stamp_base_ns = self.get_clock().now().nanoseconds
@@ -190,8 +188,8 @@ class PlantNode(Node):
     def _on_change(self, changed):
         plant = self.plant
         if changed.get('paused') is False and self.lockstep and self._published_ns is None:
-            # sample 0 of a run that started paused
-            self._publish_sample()
+            # sample 0 of a run that started paused goes out from lockstep_poll once every
+            # reader this node has discovered is matched (see _readers_matched)
             self._wait_deadline = time.monotonic() + self.params['lockstep_timeout']
         if 'load_mass' in changed:
             plant.set_load_mass(changed['load_mass'])
@@ -308,6 +306,14 @@ class PlantNode(Node):
                 return False
         return True
 
+    def _readers_matched(self):
+        """Return True when each sample publisher matched every reader seen in the graph."""
+        for pub in (self.pub_adc, self.pub_digital, self.pub_winch, self.pub_joints,
+                    self.pub_clock):
+            if pub.get_subscription_count() < self.count_subscribers(pub.topic_name):
+                return False
+        return True
+
     def lockstep_spin_timeout(self):
         """Return how long the executor may block before :meth:`lockstep_poll` [s]."""
         if self.params['paused']:
@@ -318,8 +324,16 @@ class PlantNode(Node):
 
     def lockstep_poll(self):
         """Advance one period if the commands of sample k arrived or the wait timed out."""
-        if self.params['paused'] or self._published_ns is None:
+        if self.params['paused']:
             self._wait_deadline = time.monotonic() + self.params['lockstep_timeout']
+            return False
+        if self._published_ns is None:
+            # Sample 0 is published once: a VOLATILE writer drops what it sends before it
+            # has matched a reader, so wait until every discovered reader is matched.
+            if self._readers_matched() or time.monotonic() >= self._wait_deadline:
+                self._publish_sample()
+                self._wait_deadline = time.monotonic() + self.params['lockstep_timeout']
+                return True
             return False
         if self.lockstep_ready():
             pass
