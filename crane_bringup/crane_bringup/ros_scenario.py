@@ -49,6 +49,7 @@ def _node_parameters(scenario, seed):
         'seed': int(seed),
         'paused': True,
         'lockstep_timeout': 2.0,
+        'lockstep_required_commands': ['io/actuator_currents', 'io/winch_command'],
     }
     if scenario.initial_wire_on_reel is not None:
         plant['initial_wire_on_reel'] = float(scenario.initial_wire_on_reel)
@@ -185,6 +186,20 @@ def _wait_graph_up(runner, executor, namespace, feedback, timeout_s, lab):
         executor.spin_once(timeout_sec=0.05)
     raise RuntimeError('the lab did not come up within %.0f s; missing: %s' % (
         timeout_s, ', '.join('%s on %s' % m for m in missing) or 'the soft_land server'))
+
+
+def _wait_recorder_matched(runner, executor, timeout_s):
+    """Spin until each recorder subscription is matched by a publisher (best effort)."""
+    deadline = time.monotonic() + timeout_s
+    subscriptions = list(getattr(runner.recorder, '_subscriptions', {}).values())
+    while time.monotonic() < deadline:
+        if all(_subscription(entry).get_publisher_count() > 0 for entry in subscriptions):
+            return
+        executor.spin_once(timeout_sec=0.05)
+
+
+def _subscription(entry):
+    return entry[0] if isinstance(entry, tuple) else entry
 
 
 def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, output=None,

@@ -90,6 +90,11 @@ def parameter_specs():
                       1.0, 1000.0),
         ParameterSpec('command_timeout', 0.5, 'a command older than this (sim time) is '
                       'replaced by zero currents / brake [s]', 0.001, 3600.0),
+        ParameterSpec('lockstep_required_commands', [''], "lockstep: command topics "
+                      "('io/actuator_currents', 'io/winch_command') that must have a matched "
+                      "publisher before sample 0 and are then always waited for; [''] = "
+                      "none, wait only for topics that have a publisher [-]",
+                      check=_check_required_commands, read_only=True),
         ParameterSpec('lockstep_timeout', 1.0, 'lockstep: longest wall-clock wait for the '
                       'commands of one sample [s]', 0.001, 3600.0),
         ParameterSpec('winch_speed_kp', 40.0, 'winch speed mode: proportional gain '
@@ -97,6 +102,17 @@ def parameter_specs():
         ParameterSpec('winch_speed_ki', 800.0, 'winch speed mode: integral gain [V/m]',
                       0.0, 1.0e6),
     ]
+
+
+COMMAND_TOPICS = ('io/actuator_currents', 'io/winch_command')
+
+
+def _check_required_commands(value):
+    unknown = [v for v in value if v and v not in COMMAND_TOPICS]
+    if unknown:
+        return 'lockstep_required_commands: unknown topic(s) %s (known: %s)' % (
+            unknown, ', '.join(COMMAND_TOPICS))
+    return None
 
 
 def _period_steps(frequency, physics_dt):
@@ -299,12 +315,22 @@ class PlantNode(Node):
             self._advance()
 
     def lockstep_ready(self):
-        """Return True when every command topic with a publisher answered sample k."""
+        """Return True when every command topic with a publisher (or required) answered k."""
         t_k = self._sim_ns
-        for key, sub in (('currents', self.sub_currents), ('winch', self.sub_winch)):
-            if sub.get_publisher_count() > 0 and self._answer_ns[key] != t_k:
+        required = self.params['lockstep_required_commands']
+        for key, topic, sub in (('currents', COMMAND_TOPICS[0], self.sub_currents),
+                                ('winch', COMMAND_TOPICS[1], self.sub_winch)):
+            if (topic in required or sub.get_publisher_count() > 0) \
+                    and self._answer_ns[key] != t_k:
                 return False
         return True
+
+    def _required_publishers_matched(self):
+        """Return True when every required command topic has a matched publisher."""
+        required = self.params['lockstep_required_commands']
+        return all(sub.get_publisher_count() > 0 for topic, sub in (
+            (COMMAND_TOPICS[0], self.sub_currents), (COMMAND_TOPICS[1], self.sub_winch))
+            if topic in required)
 
     def _readers_matched(self):
         """Return True when each sample publisher matched every reader seen in the graph."""
@@ -330,6 +356,10 @@ class PlantNode(Node):
         if self._published_ns is None:
             # Sample 0 is published once: a VOLATILE writer drops what it sends before it
             # has matched a reader, so wait until every discovered reader is matched.
+            if not self._required_publishers_matched():
+                # the controllers are not matched yet: never start without them
+                self._wait_deadline = time.monotonic() + self.params['lockstep_timeout']
+                return False
             if self._readers_matched() or time.monotonic() >= self._wait_deadline:
                 self._publish_sample()
                 self._wait_deadline = time.monotonic() + self.params['lockstep_timeout']
