@@ -14,7 +14,7 @@ talks over DDS:
    ``sim/joint_states``.
 2. The runner node waits until every node is up (its topics are matched), then
    un-pauses the plant.  For every ``/clock`` ``t_k`` it publishes the reference
-   sample for ``t_k+2`` (the controller queues future-stamped samples and applies
+   sample for ``t_k+4`` (the controller queues future-stamped samples and applies
    each with the ``joint_states`` of its instant, so it has the exact sample even
    when this process is slow) and the events due by then (shaped targets, SoftLand
    goals, winch speed references, estop release), as the in-process runner applies
@@ -35,7 +35,7 @@ from crane_bringup import scenarios as scenario_defs
 from crane_bringup.inprocess import ScenarioLog, SIGNALS
 
 NS = 1000000000
-LOOKAHEAD_PERIODS = 2
+LOOKAHEAD_PERIODS = 4
 """Reference samples go out this many periods before their control instant (the
 position controller queues future-stamped samples and applies each at its instant)."""
 
@@ -245,7 +245,13 @@ def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, outpu
         import shutil
         shutil.rmtree(recording_path)
     runner = None
-    executor = SingleThreadedExecutor(context=context)
+    if os.environ.get('CRANE_EXECUTOR', 'events') == 'single':
+        executor = SingleThreadedExecutor(context=context)
+    else:
+        # 3-5x less CPU per callback; only spin_once / spin_until_future_complete with
+        # timeouts are used (its spin() hangs in this build, ROS_ON_PYPI.md)
+        from rclpy.experimental import EventsExecutor
+        executor = EventsExecutor(context=context)
     wall0 = time.perf_counter()
     try:
         lab.start()

@@ -329,7 +329,7 @@ _PARAMETERS = {}
 
 
 def _parameters(preset):
-    """Return load_parameters(preset), parsed once per process (read-only use here)."""
+    """Return the physical parameters of ``preset``, parsed once per process (read-only)."""
     if preset not in _PARAMETERS:
         from crane_description.parameters import load_parameters
         _PARAMETERS[preset] = load_parameters(preset)

@@ -59,6 +59,12 @@ DEFAULT_MAX_JOINT_SPEED_RAD_S = (math.radians(8.0),) * NUM_JOINTS
 DEFAULT_MAX_JOINT_ACCELERATION_RAD_S2 = (0.5,) * NUM_JOINTS
 
 
+#: Plausibility bounds of a joint state sample: beyond them it is rejected, not used
+#: (a 1e300 rad angle overflowed the law's Lyapunov term; found by input fuzzing).
+MAX_ABS_POSITION_RAD = 2.0 * math.pi
+MAX_ABS_VELOCITY_RAD_S = 20.0
+
+
 def parse_joint_state(names, positions, velocities, joint_names=JOINT_NAMES,
                       required=('lower_arm_joint', 'upper_arm_joint')):
     """Map a named joint state (sensor_msgs/JointState layout) to the three joints.
@@ -69,7 +75,7 @@ def parse_joint_state(names, positions, velocities, joint_names=JOINT_NAMES,
     :param required: joints that must be present.
     :returns: ``(q, dq, present)``: tuples of 3 (absent joints 0.0 / False).
     :raises ValueError: unknown or duplicate names, wrong lengths, missing required
-        joints, NaN / Inf.
+        joints, NaN / Inf, |position| > 2 pi or |velocity| > 20 rad/s.
     """
     names = list(names)
     positions = list(positions)
@@ -91,6 +97,10 @@ def parse_joint_state(names, positions, velocities, joint_names=JOINT_NAMES,
         v = float(v)
         if not (math.isfinite(p) and math.isfinite(v)):
             raise ValueError('%s: position %r / velocity %r not finite' % (name, p, v))
+        if abs(p) > MAX_ABS_POSITION_RAD or abs(v) > MAX_ABS_VELOCITY_RAD_S:
+            raise ValueError('%s: position %r rad / velocity %r rad/s out of range (|q| <= %g, '
+                             '|dq| <= %g)' % (name, p, v, MAX_ABS_POSITION_RAD,
+                                              MAX_ABS_VELOCITY_RAD_S))
         i = joint_names.index(name)
         q[i], dq[i], present[i] = p, v, True
     missing = [name for name in required if not present[joint_names.index(name)]]

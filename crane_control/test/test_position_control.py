@@ -103,6 +103,9 @@ def test_upper_stop_freezes_the_reference():
     (NAMES[:2], [0.0] * 2, [0.0] * 2, 'missing joint'),
     (NAMES, [0.0, float('nan'), 0.0], [0.0] * 3, 'not finite'),
     (['lower_arm_joint'] * 2, [0.0] * 2, [0.0] * 2, 'duplicate'),
+    # regression: 1e300 rad overflowed the law and killed the node (input fuzzing)
+    (NAMES, [0.0, 1e300, 0.0], [0.0] * 3, 'out of range'),
+    (NAMES, [0.0, 0.5, 0.0], [0.0, -1e6, 0.0], 'out of range'),
 ])
 def test_parse_joint_state_rejects(names, positions, velocities, match):
     with pytest.raises(ValueError, match=match):

@@ -32,6 +32,7 @@ import os
 import signal
 import time
 
+from crane_description.ros_diagnostics import NodeDiagnostics, OK, WARN
 from crane_description.ros_params import (command_qos, declare_parameters, latched_qos,
                                           ParameterSpec, sensor_qos)
 from crane_msgs.msg import ActuatorCurrents, AdcFrame, DigitalInputs, WinchCommand, WinchFeedback
@@ -179,6 +180,8 @@ class PlantNode(Node):
             WinchCommand, 'io/winch_command', self._on_winch, command_qos())
         self.sub_estop = self.create_subscription(Bool, 'estop', self._on_estop, latched_qos())
 
+        self.diagnostics = NodeDiagnostics(self)
+        self.diagnostics.set_status(OK, 'lockstep' if self.lockstep else 'real time')
         self._touchdowns_published = self.plant.touchdown_count
         self._sim_ns = 0
         self._published_ns = None
@@ -224,6 +227,7 @@ class PlantNode(Node):
 
     # ------------------------------------------------------------------ commands
     def _reject(self, what, reason):
+        self.diagnostics.count('rejected_' + what.replace('/', '_'))
         # one logger per topic: rclpy throttles per logger and call site
         logger = self._reject_loggers.get(what)
         if logger is None:
@@ -297,6 +301,8 @@ class PlantNode(Node):
                 expired.append('io/winch_command (brake on)')
             reason = ('command timeout: ' + ', '.join(expired)) if expired else None
         if reason != self._holding_reason:
+            self.diagnostics.set_status(WARN if reason else OK,
+                                        ('holding, ' + reason) if reason else 'running')
             if reason:
                 self.get_logger().warn('holding, %s' % reason)
             elif self._holding_reason:
@@ -414,6 +420,24 @@ class PlantNode(Node):
                 plant.touchdown_speed, plant.touchdown_time))
 
 
+EXECUTOR_ENV = 'CRANE_EXECUTOR'
+"""Environment variable choosing the executor: ``events`` (default) or ``single``."""
+
+
+def make_executor():
+    """Return the node's executor: rclpy's EventsExecutor, or SingleThreadedExecutor.
+
+    The EventsExecutor costs 3-5x less CPU per callback; its ``spin()`` without a
+    timeout hangs in this build (../shared/ROS_ON_PYPI.md), so :func:`main` always runs
+    ``spin_once(timeout)`` loops.  ``CRANE_EXECUTOR=single`` selects the
+    SingleThreadedExecutor (for comparisons).
+    """
+    if os.environ.get(EXECUTOR_ENV, 'events') == 'single':
+        return SingleThreadedExecutor()
+    from rclpy.experimental import EventsExecutor
+    return EventsExecutor()
+
+
 def main(args=None):
     """Run the plant node: a single-threaded spin_once loop (lockstep or real time)."""
     rclpy.init(args=args)
@@ -421,14 +445,15 @@ def main(args=None):
     node = None
     try:
         node = PlantNode()
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(node)
         if node.lockstep:
             while rclpy.ok():
                 executor.spin_once(timeout_sec=node.lockstep_spin_timeout())
                 node.lockstep_poll()
         else:
-            executor.spin()
+            while rclpy.ok():
+                executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

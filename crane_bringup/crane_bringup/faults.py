@@ -1,0 +1,802 @@
+"""Fault injection on the full simulated lab (the ``crane up`` graph), with reaction times.
+
+:class:`FaultLab` starts the lab as ``crane up`` does (:class:`crane_bringup.launcher.Lab`
+on :func:`crane_bringup.graph.load_graph`, real time, a leased private ROS domain)
+with one difference at the hardware boundary: the plant publishes ``io/adc`` and
+``io/digital`` on ``io/adc_raw`` / ``io/digital_raw`` (remapped), and an in-process
+man-in-the-middle :class:`Relay` forwards every frame to ``io/adc`` / ``io/digital``,
+corrupting it while a fault is set (a stuck ADC channel, a stuck stop sensor): the
+fault model of a broken sensor or wire at the PLC input.  The plant exposes no
+fault-injection interface of its own; its ``ground_height`` parameter (settable at
+runtime) models a load landing early.  Processes are killed / restarted by process
+group (SIGKILL of the one node's group; never by name).
+
+Every scenario returns a :class:`FaultResult`: the fault, the expected reaction,
+its deadline, the measured reaction time (monotonic clock of this process, from
+the injection to the first message on the topics that shows the reaction) and
+pass/fail.  The relay adds its forwarding latency (~1 ms) to the ADC / digital
+paths; reaction times are measured on messages as this process receives them, so
+they include one DDS hop.
+
+Script mode (writes the report from a real run)::
+
+    python -m crane_bringup.faults --report docs/RELIABILITY.md
+"""
+
+import argparse
+import math
+import os
+import signal
+import sys
+import tempfile
+import threading
+import time
+
+from crane_bringup.domains import DomainLease, ros_environment
+from crane_bringup.graph import load_graph
+from crane_bringup.launcher import Lab
+
+NAMESPACE = '/crane'
+JOINT_NAMES = ('base_joint', 'lower_arm_joint', 'upper_arm_joint')
+ADC_RAIL = 32767
+#: Slack for one DDS hop + this process' scheduling on a loaded 2-core host [s].
+TRANSPORT_MARGIN_S = 0.05
+#: Largest step of a current setpoint between two control periods on resuming [A].
+RESUME_JUMP_LIMIT_A = 1.0
+#: A restarted node must be up and the loop closed again within this time [s].
+RESTART_DEADLINE_S = 15.0
+
+
+class FaultResult:
+    """Outcome of one fault scenario (one row of the report)."""
+
+    def __init__(self, fault, expected, deadline_s, measured_s, passed, detail='',
+                 unit='s', at_least=False):
+        self.fault = fault
+        self.expected = expected
+        self.deadline_s = deadline_s
+        self.measured_s = measured_s
+        self.passed = bool(passed)
+        self.detail = detail
+        self.unit = unit
+        self.at_least = at_least
+
+    def row(self):
+        """Return the markdown table row."""
+        def fmt(value):
+            if value is None:
+                return 'not observed'
+            if self.unit == 's':
+                return '%.3f s' % value
+            return '%.3g %s' % (value, self.unit)
+        bound = ('>= ' if self.at_least else '<= ') + fmt(self.deadline_s)
+        return '| %s | %s | %s | %s | %s | %s |' % (
+            self.fault, self.expected, bound, fmt(self.measured_s),
+            'PASS' if self.passed else 'FAIL', self.detail.replace('|', '/'))
+
+    def __repr__(self):
+        """Return a readable one-liner."""
+        return 'FaultResult(%s: %s, measured %s, deadline %s)' % (
+            self.fault, 'PASS' if self.passed else 'FAIL', self.measured_s, self.deadline_s)
+
+
+def report_markdown(results, header=''):
+    """Return the report table (markdown) of a list of :class:`FaultResult`."""
+    lines = [header] if header else []
+    lines += ['| fault | expected reaction | deadline / bound | measured | result | detail |',
+              '|---|---|---|---|---|---|']
+    lines += [r.row() for r in results]
+    return '\n'.join(lines) + '\n'
+
+
+# ----------------------------------------------------------------------------- ROS side
+class Recorder:
+    """(monotonic arrival time, message) of every message on one topic."""
+
+    def __init__(self, node, msg_type, topic, qos):
+        self.items = []
+        self._lock = threading.Lock()
+        self.subscription = node.create_subscription(msg_type, topic, self._on, qos)
+
+    def _on(self, msg):
+        with self._lock:
+            self.items.append((time.monotonic(), msg))
+
+    def since(self, t):
+        """Return [(time, msg)] received after ``t``."""
+        with self._lock:
+            return [item for item in self.items if item[0] > t]
+
+    @property
+    def last(self):
+        """Return the newest message (None if none)."""
+        with self._lock:
+            return self.items[-1][1] if self.items else None
+
+    def first_after(self, t, predicate):
+        """Return the arrival time of the first message after ``t`` matching, or None."""
+        for arrival, msg in self.since(t):
+            if predicate(msg):
+                return arrival
+        return None
+
+
+class Relay:
+    """Man-in-the-middle forwarder ``src -> dst`` that corrupts frames while ``fault`` is set.
+
+    ``fault`` is None (forward unchanged) or ``fault(msg) -> msg``.
+    """
+
+    def __init__(self, node, msg_type, src, dst, qos):
+        self.fault = None
+        self.forwarded = 0
+        self.corrupted = 0
+        self.publisher = node.create_publisher(msg_type, dst, qos)
+        self.subscription = node.create_subscription(msg_type, src, self._on, qos)
+
+    def _on(self, msg):
+        fault = self.fault
+        if fault is not None:
+            msg = fault(msg)
+            self.corrupted += 1
+        self.publisher.publish(msg)
+        self.forwarded += 1
+
+
+def stuck_adc_channel(channel, counts):
+    """Return a relay fault forcing ADC ``channel`` to ``counts`` (e.g. the rail 32767)."""
+    def fault(msg):
+        values = list(msg.counts)
+        for i, name in enumerate(msg.channels):
+            if name == channel:
+                values[i] = counts
+        msg.counts = values
+        return msg
+    return fault
+
+
+def stuck_digital_input(channel, state):
+    """Return a relay fault forcing digital input ``channel`` to ``state``."""
+    def fault(msg):
+        values = list(msg.state)
+        for i, name in enumerate(msg.channels):
+            if name == channel:
+                values[i] = bool(state)
+        msg.state = values
+        return msg
+    return fault
+
+
+class _RemappedLab(Lab):
+    """A :class:`Lab` whose nodes get extra ``-r from:=to`` remappings."""
+
+    def __init__(self, *args, remaps=None, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.remaps = remaps or {}
+
+    def command(self, node):
+        """Return the argv of ``node`` with its remappings appended (inside --ros-args)."""
+        argv = super().command(node)
+        for source, target in self.remaps.get(node.name, {}).items():
+            argv += ['-r', '%s:=%s' % (source, target)]
+        return argv
+
+
+class FaultLab:
+    """The simulated lab with a fault-injecting relay and recorders (see module doc)."""
+
+    def __init__(self, preset='lab', load_mass_kg=6.0, log_dir=None, output=None):
+        import rclpy
+        from rclpy.executors import MultiThreadedExecutor
+        self.log_dir = log_dir or tempfile.mkdtemp(prefix='crane_faults_')
+        self._lease = DomainLease()
+        self.domain_id = self._lease.domain_id
+        env = ros_environment(self.domain_id)
+        extra = {'plant': {'load_mass': load_mass_kg},
+                 'position_controller': {'load_mass': load_mass_kg},
+                 'winch_controller': {'load_mass': load_mass_kg}}
+        self.lab = _RemappedLab(
+            load_graph(), preset=preset, lockstep=False, env=env, output=output,
+            log_path=os.path.join(self.log_dir, 'lab.log'), extra_parameters=extra,
+            remaps={'plant': {'io/adc': 'io/adc_raw', 'io/digital': 'io/digital_raw'}})
+        self.node_names = [node.name for node in self.lab.nodes]
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=self.domain_id)
+        self.node = rclpy.create_node('crane_fault_injector', context=self.context)
+        self.executor = MultiThreadedExecutor(num_threads=2, context=self.context)
+        self.executor.add_node(self.node)
+        self._make_endpoints()
+        self._spin_thread = threading.Thread(target=self._spin, daemon=True)
+        self._spin_thread.start()
+
+    # -- setup ---------------------------------------------------------------------
+    def _spin(self):
+        try:
+            self.executor.spin()
+        except Exception:  # noqa: BLE001 - context shut down
+            pass
+
+    def topic(self, relative):
+        """Return the absolute name of a lab topic."""
+        return '%s/%s' % (NAMESPACE, relative)
+
+    def _make_endpoints(self):
+        from crane_description.ros_params import command_qos, latched_qos, sensor_qos
+        from crane_msgs.action import SoftLand
+        from crane_msgs.msg import (ActuatorCurrents, AdcFrame, ControllerStatus,
+                                    DigitalInputs, EstimatorState, WinchCommand,
+                                    WinchFeedback, WinchStatus)
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import PointStamped
+        from rclpy.action import ActionClient
+        from sensor_msgs.msg import Imu, JointState
+        from std_msgs.msg import Bool
+        from crane_msgs.msg import JointReference
+        node, t = self.node, self.topic
+        self.adc_relay = Relay(node, AdcFrame, t('io/adc_raw'), t('io/adc'), sensor_qos())
+        self.digital_relay = Relay(node, DigitalInputs, t('io/digital_raw'), t('io/digital'),
+                                   sensor_qos())
+        rec = {}
+        for name, msg_type, qos in (
+                ('io/actuator_currents', ActuatorCurrents, command_qos()),
+                ('io/winch_command', WinchCommand, command_qos()),
+                ('io/winch', WinchFeedback, sensor_qos()),
+                ('joint_states', JointState, sensor_qos()),
+                ('sim/joint_states', JointState, sensor_qos()),
+                ('sim/load', PointStamped, sensor_qos()),
+                ('imu/lower_arm', Imu, sensor_qos()),
+                ('estimator/state', EstimatorState, sensor_qos()),
+                ('position_controller/status', ControllerStatus, sensor_qos()),
+                ('winch/status', WinchStatus, sensor_qos())):
+            rec[name] = Recorder(node, msg_type, t(name), qos)
+        rec['/diagnostics'] = Recorder(node, DiagnosticArray, '/diagnostics', 50)
+        self.rec = rec
+        self.pub_reference = node.create_publisher(JointReference,
+                                                   t('position_controller/reference'),
+                                                   command_qos())
+        self.pub_estop = node.create_publisher(Bool, t('estop'), latched_qos())
+        self.soft_land = ActionClient(node, SoftLand, t('winch/soft_land'))
+        self._param_clients = {}
+
+    # -- processes -----------------------------------------------------------------
+    def start(self, timeout=60.0):
+        """Start the lab and wait until the loop is closed (controller not holding)."""
+        self.lab.start()
+        self.wait_for(lambda: self.rec['joint_states'].last is not None, timeout,
+                      'joint_states from the estimator')
+        self.wait_for(self.controlling, timeout, 'the position controller controlling')
+        self.wait_for(lambda: self.rec['io/winch_command'].last is not None, timeout,
+                      'io/winch_command from the winch controller')
+        self.publish_estop(False)
+        time.sleep(1.0)                  # past the start-up transients of every node
+        return self
+
+    def process(self, name):
+        """Return the LabProcess of node ``name``."""
+        return [p for p in self.lab.processes if p.node.name == name][0]
+
+    def kill(self, name):
+        """SIGKILL node ``name``'s process group; return the monotonic time of the kill."""
+        process = self.process(name)
+        t = time.monotonic()
+        try:
+            os.killpg(os.getpgid(process.pid), signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        process.popen.wait(5.0)
+        return t
+
+    def restart(self, name):
+        """Start node ``name`` again; return the monotonic start time."""
+        process = self.process(name)
+        process.restarts += 1
+        process.start()
+        return time.monotonic()
+
+    def dead(self):
+        """Return the names of lab nodes that are not running."""
+        return [p.node.name for p in self.lab.processes if not p.alive()]
+
+    def close(self):
+        """Stop the lab, the relay node and release the domain."""
+        import rclpy
+        try:
+            self.lab.stop()
+        finally:
+            self.executor.shutdown(timeout_sec=2.0)
+            self.node.destroy_node()
+            rclpy.try_shutdown(context=self.context)
+            self._spin_thread.join(2.0)
+            self._lease.release()
+
+    # -- waiting -------------------------------------------------------------------
+    def wait_for(self, predicate, timeout, what=None):
+        """Poll ``predicate`` until true; return the time, or raise (``what``) / None."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if predicate():
+                return time.monotonic()
+            time.sleep(0.002)
+        if what is not None:
+            raise TimeoutError('timed out after %.1f s waiting for %s (dead nodes: %s)' % (
+                timeout, what, self.dead() or 'none'))
+        return None
+
+    def wait_future(self, future, timeout, what):
+        """Wait for an rclpy future (spun by the background executor); return its result."""
+        self.wait_for(future.done, timeout, what)
+        return future.result()
+
+    # -- state ---------------------------------------------------------------------
+    def controlling(self):
+        """Return True if the newest controller status says it does not hold."""
+        status = self.rec['position_controller/status'].last
+        return status is not None and not status.holding
+
+    def joint(self, name, truth=False):
+        """Return the newest (estimated or true) position of joint ``name`` [rad]."""
+        msg = self.rec['sim/joint_states' if truth else 'joint_states'].last
+        return dict(zip(msg.name, msg.position)).get(name) if msg is not None else None
+
+    def parameters(self, node_name, names):
+        """Return {name: value} of a lab node's parameters."""
+        from rclpy.parameter import parameter_value_to_python
+        client = self._client(node_name)
+        response = self.wait_future(client.get_parameters(list(names)), 10.0,
+                                    'get_parameters of %s' % node_name)
+        return {n: parameter_value_to_python(v) for n, v in zip(names, response.values)}
+
+    def set_parameters(self, node_name, values):
+        """Set parameters of a lab node; return the results."""
+        from rclpy.parameter import Parameter
+        client = self._client(node_name)
+        response = self.wait_future(client.set_parameters(
+            [Parameter(k, value=v) for k, v in values.items()]), 10.0,
+            'set_parameters of %s' % node_name)
+        return list(response.results)
+
+    def _client(self, node_name):
+        from rclpy.parameter_client import AsyncParameterClient
+        if node_name not in self._param_clients:
+            client = AsyncParameterClient(self.node, '%s/%s' % (NAMESPACE, node_name))
+            self.wait_for(client.services_are_ready, 15.0,
+                          'parameter services of %s' % node_name)
+            self._param_clients[node_name] = client
+        return self._param_clients[node_name]
+
+    # -- commands ------------------------------------------------------------------
+    def publish_estop(self, active):
+        """Publish the latched estop."""
+        from std_msgs.msg import Bool
+        self.pub_estop.publish(Bool(data=bool(active)))
+        return time.monotonic()
+
+    def send_reference(self, positions):
+        """Send a position-only reference {joint: rad} (shaped by the controller)."""
+        from crane_msgs.msg import JointReference
+        msg = JointReference(name=list(positions), position=[float(v) for v in
+                                                             positions.values()])
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        self.pub_reference.publish(msg)
+        return time.monotonic()
+
+    def start_soft_landing(self, distance_m, timeout=10.0):
+        """Send a SoftLand goal; return the accepted goal handle."""
+        from crane_msgs.action import SoftLand
+        self.wait_for(lambda: self.soft_land.server_is_ready(), timeout,
+                      'the winch/soft_land action server')
+        handle = self.wait_future(self.soft_land.send_goal_async(
+            SoftLand.Goal(distance=float(distance_m))), timeout, 'the SoftLand goal response')
+        if not handle.accepted:
+            raise RuntimeError('SoftLand goal of %.3g m rejected' % distance_m)
+        return handle
+
+
+def _zero_currents(msg):
+    return len(msg.current) > 0 and all(c == 0.0 for c in msg.current)
+
+
+def _braking(msg):
+    return msg.mode == 0
+
+
+def _max_step(values):
+    return max((abs(b - a) for a, b in zip(values, values[1:])), default=0.0)
+
+
+# ----------------------------------------------------------------------------- scenarios
+def scenario_estimator_kill_and_restart(lab):
+    """Kill the estimator during a lift; restart it.  Returns two results."""
+    params = lab.parameters('position_controller', ['state_timeout'])
+    state_timeout = params['state_timeout']
+    watchdog = min(0.05, state_timeout / 4.0)
+    q = lab.joint('lower_arm_joint')
+    lab.send_reference({'lower_arm_joint': q + math.radians(8.0)})
+    time.sleep(0.6)                                    # lifting (ramp at <= 8 deg/s)
+    lifting = [max(abs(c) for c in m.current)
+               for _, m in lab.rec['io/actuator_currents'].since(time.monotonic() - 0.2)]
+    q_true_before = lab.joint('lower_arm_joint', truth=True)
+    t_kill = lab.kill('estimator')
+    deadline = state_timeout + watchdog + TRANSPORT_MARGIN_S
+    t_hold = lab.wait_for(lambda: lab.rec['io/actuator_currents'].first_after(
+        t_kill, _zero_currents) is not None, 2.0)
+    t_hold = lab.rec['io/actuator_currents'].first_after(t_kill, _zero_currents) \
+        if t_hold else None
+    time.sleep(1.0)
+    between = [t for t, m in lab.rec['io/actuator_currents'].since(t_kill)
+               if t_hold is None or t < t_hold]
+    after = [m for t, m in lab.rec['io/actuator_currents'].since(t_hold or t_kill)]
+    nonzero_after = sum(1 for m in after if not _zero_currents(m))
+    sag = abs(lab.joint('lower_arm_joint', truth=True) - q_true_before)
+    measured = None if t_hold is None else t_hold - t_kill
+    hold = FaultResult(
+        'estimator killed (SIGKILL) during a lift',
+        'position_controller holds: zero current (self-locking actuators) within '
+        'state_timeout %.3g s + watchdog %.3g s' % (state_timeout, watchdog),
+        deadline, measured,
+        measured is not None and measured <= deadline and nonzero_after == 0
+        and max(lifting or [0.0]) > 0.0 and sag < math.radians(1.0),
+        'lifting at up to %.2f A before; %d commands between the kill and the first zero '
+        'one (last %s s after the kill); %d non-zero commands after the hold; arm moved '
+        '%.3f deg in the 1 s after the kill' % (
+            max(lifting or [0.0]), len(between),
+            '%.3f' % (between[-1] - t_kill) if between else '-', nonzero_after,
+            math.degrees(sag)))
+
+    t_restart = lab.restart('estimator')
+    t_js = lab.wait_for(lambda: lab.rec['joint_states'].first_after(
+        t_restart, lambda m: True) is not None, RESTART_DEADLINE_S)
+    t_resume = lab.wait_for(lambda: lab.rec['position_controller/status'].first_after(
+        t_restart, lambda m: not m.holding) is not None, RESTART_DEADLINE_S)
+    if t_resume is not None:
+        t_resume = lab.rec['position_controller/status'].first_after(
+            t_restart, lambda m: not m.holding)
+        time.sleep(1.0)
+    window = lab.rec['io/actuator_currents'].since((t_resume or t_restart) - 0.05)
+    steps = [_max_step([m.current[j] for _, m in window]) for j in range(3)] \
+        if window else [float('inf')]
+    worst = steps.index(max(steps)) if window else 0
+    first = ', '.join('%.2f' % m.current[worst] for _, m in window[:8])
+    measured = None if t_resume is None else t_resume - t_restart
+    resume = FaultResult(
+        'estimator restarted after the kill',
+        'control resumes (controller not holding) without a jump in current '
+        '(<= %.2g A per period)' % RESUME_JUMP_LIMIT_A,
+        RESTART_DEADLINE_S, measured,
+        measured is not None and max(steps) <= RESUME_JUMP_LIMIT_A,
+        'first joint_states %s s after the restart; largest current step in the first '
+        '1 s: %.3f A (base, lower, upper: %s); %s currents on resuming: %s A' % (
+            '%.2f' % (t_js - t_restart) if t_js else 'never', max(steps),
+            ', '.join('%.3f' % s for s in steps), JOINT_NAMES[worst], first))
+    lab.wait_for(lab.controlling, 5.0)
+    return [hold, resume]
+
+
+def scenario_adc_stuck_at_rail(lab, channel='accel_lower_arm'):
+    """Force one ADC channel to the rail; returns three results (flag, predict, hold)."""
+    est = lab.parameters('estimator', ['sensor_timeout'])['sensor_timeout']
+    state_timeout = lab.parameters('position_controller', ['state_timeout'])['state_timeout']
+    lab.wait_for(lab.controlling, 5.0)
+    t0 = time.monotonic()
+    lab.adc_relay.fault = stuck_adc_channel(channel, ADC_RAIL)
+    arm = 'lower_arm' if 'lower' in channel else 'upper_arm'
+    joint = arm + '_joint'
+
+    def flagged(msg):
+        cov = msg.linear_acceleration_covariance if channel.startswith('accel') \
+            else msg.angular_velocity_covariance
+        return cov[0] == -1.0
+
+    def predict_only(msg):
+        names = list(msg.joints)
+        if joint not in names:
+            return False
+        i = names.index(joint)
+        return msg.innovation[i] == 0.0
+
+    time.sleep(est + state_timeout + 1.0)
+    t_flag = lab.rec['imu/' + arm].first_after(t0, flagged) if arm == 'lower_arm' else None
+    t_predict = lab.rec['estimator/state'].first_after(t0, predict_only)
+    t_hold = lab.rec['io/actuator_currents'].first_after(t0, _zero_currents)
+    saturations = 0
+    for _, array in lab.rec['/diagnostics'].since(t0):
+        for status in array.status:
+            if status.name == NAMESPACE + '/sensor_driver':
+                for kv in status.values:
+                    if kv.key == 'saturations':
+                        saturations = int(kv.value)
+    lab.adc_relay.fault = None
+    period = 0.01
+    results = [
+        FaultResult('ADC channel %s stuck at the rail (%d counts)' % (channel, ADC_RAIL),
+                    'sensor_driver flags it saturated (imu covariance[0] = -1, '
+                    'diagnostics saturations counter)', period + TRANSPORT_MARGIN_S,
+                    None if t_flag is None else t_flag - t0,
+                    t_flag is not None and t_flag - t0 <= period + TRANSPORT_MARGIN_S
+                    and saturations > 0,
+                    'sensor_driver saturations counter: %d' % saturations),
+        FaultResult('  (same fault)', 'estimator predicts only for %s (innovation 0)' % joint,
+                    period + TRANSPORT_MARGIN_S, None if t_predict is None else t_predict - t0,
+                    t_predict is not None and t_predict - t0 <= period + TRANSPORT_MARGIN_S),
+        FaultResult('  (same fault)', 'position_controller holds (zero current) after the '
+                    'estimator sensor_timeout %.3g s + state_timeout %.3g s' % (
+                        est, state_timeout),
+                    est + state_timeout + 0.05 + TRANSPORT_MARGIN_S,
+                    None if t_hold is None else t_hold - t0,
+                    t_hold is not None and t_hold - t0 <= est + state_timeout + 0.05
+                    + TRANSPORT_MARGIN_S),
+    ]
+    t_clear = time.monotonic()
+    t_back = lab.wait_for(lambda: lab.rec['position_controller/status'].first_after(
+        t_clear, lambda m: not m.holding) is not None, 5.0)
+    results[-1].detail = 'control resumed %s after the channel recovered' % (
+        '%.3f s' % (t_back - t_clear) if t_back else 'NOT within 5 s')
+    return results
+
+
+def scenario_estop_during_soft_landing(lab, distance_m=0.3):
+    """Estop while the winch pays out in a soft landing."""
+    from action_msgs.msg import GoalStatus
+    lab.publish_estop(False)
+    handle = lab.start_soft_landing(distance_m)
+    lab.wait_for(lambda: (lab.rec['io/winch'].last is not None
+                          and lab.rec['io/winch'].last.wire_speed > 0.01), 5.0)
+    paying = lab.rec['io/winch'].last.wire_speed
+    t_estop = lab.publish_estop(True)
+    t_brake = lab.wait_for(lambda: lab.rec['io/winch_command'].first_after(
+        t_estop, _braking) is not None, 2.0)
+    t_brake = lab.rec['io/winch_command'].first_after(t_estop, _braking) if t_brake else None
+    result = lab.wait_future(handle.get_result_async(), 10.0, 'the SoftLand result')
+    later = [m for _, m in lab.rec['io/winch_command'].since(t_brake or t_estop)]
+    released_after = sum(1 for m in later if m.mode != 0)
+    period = 0.01
+    deadline = period + TRANSPORT_MARGIN_S
+    measured = None if t_brake is None else t_brake - t_estop
+    aborted = result.status == GoalStatus.STATUS_ABORTED and bool(result.result.message)
+    lab.publish_estop(False)
+    time.sleep(0.3)
+    return [FaultResult(
+        'estop during a soft landing (paying out at %.3f m/s)' % paying,
+        'winch brakes within one control period (%.3g s); the action aborts with a reason'
+        % period, deadline, measured,
+        measured is not None and measured <= deadline and aborted and released_after == 0,
+        'action status %d, message %r; %d non-brake commands after' % (
+            result.status, result.result.message, released_after))]
+
+
+def scenario_early_touchdown(lab, distance_m=2.0):
+    """Raise the ground under the load during a soft landing: slack wire -> stop paying out.
+
+    The winch controller pays out ``touchdown.landing_slack`` after a detected touchdown
+    (a design choice of crane_winch) and then brakes: the bound is on the wire paid out
+    after the slack flag (<= that slack + 2 mm) and the brake must be on; the time to
+    the stop is reported.
+    """
+    slack_m = lab.parameters('winch_controller', ['touchdown.landing_slack'])[
+        'touchdown.landing_slack']
+    handle = lab.start_soft_landing(distance_m)
+    lab.wait_for(lambda: (lab.rec['io/winch'].last is not None
+                          and lab.rec['io/winch'].last.wire_speed > 0.01), 5.0,
+                 'the winch paying out')
+    time.sleep(0.3)
+    load_z = lab.rec['sim/load'].last.point.z
+    t_inject = time.monotonic()
+    lab.set_parameters('plant', {'ground_height': load_z - 0.005})
+    lab.wait_for(lambda: lab.rec['io/winch'].first_after(
+        t_inject, lambda m: m.slack_wire) is not None, 3.0)
+    slack = [(t, m) for t, m in lab.rec['io/winch'].since(t_inject) if m.slack_wire]
+    t_slack, at_slack = slack[0] if slack else (None, None)
+
+    def stopped(msg):
+        return msg.brake_engaged or abs(msg.wire_speed) <= 0.001
+    t_stop = lab.wait_for(lambda: t_slack is not None and lab.rec['io/winch'].first_after(
+        t_slack, stopped) is not None, 5.0)
+    t_stop = lab.rec['io/winch'].first_after(t_slack, stopped) if t_stop else None
+    try:
+        result = lab.wait_future(handle.get_result_async(), 10.0, 'the SoftLand result')
+        outcome = 'action status %d, landed %s, %r' % (
+            result.status, result.result.landed, result.result.message)
+    except TimeoutError:
+        outcome = 'no action result within 10 s'
+    time.sleep(0.5)
+    last = lab.rec['io/winch'].last
+    paid = None if at_slack is None else at_slack.wire_on_reel - last.wire_on_reel
+    lab.set_parameters('plant', {'ground_height': 0.0})
+    limit = slack_m + 0.002
+    brake_after = None if t_stop is None or t_slack is None else t_stop - t_slack
+    return [FaultResult(
+        'load lands early (ground raised under it) during a soft landing of %.1f m'
+        % distance_m,
+        'winch stops paying out after the slack-wire flag: at most landing_slack %.3g m '
+        '(+ 2 mm) more wire, then brake' % slack_m,
+        limit, paid,
+        paid is not None and paid <= limit and last.brake_engaged,
+        'slack flagged %s after the injection; reel stopped / brake %s after the flag; '
+        'brake engaged %s; %s' % ('%.3f s' % (t_slack - t_inject) if t_slack else 'never',
+                                  '%.3f s' % brake_after if brake_after is not None
+                                  else 'never', last.brake_engaged, outcome),
+        unit='m')]
+
+
+def scenario_stop_sensor_stuck_off(lab, joint='lower_arm_joint', which='lower'):
+    """Stick a stop sensor 'off' while the reference drives past the joint's end stop."""
+    from crane_description.parameters import load_parameters
+    crane = load_parameters('lab')['crane']
+    index = JOINT_NAMES.index(joint)
+    limits = crane['joint_%s_limits_deg' % which]
+    hard_stop = math.radians(limits[index])
+    margin = lab.parameters('position_controller', ['limit_margin'])['limit_margin'][index]
+    channel = '%s/%s_stop' % (joint, which)
+    lab.digital_relay.fault = stuck_digital_input(channel, False)
+    q_start = lab.joint(joint)
+    beyond = hard_stop + (-1 if which == 'lower' else 1) * math.radians(10.0)
+    t0 = lab.send_reference({joint: beyond})
+    travel = abs(q_start - hard_stop) / math.radians(8.0) + 2.0
+    time.sleep(travel)
+
+    def settled():
+        status = lab.rec['position_controller/status'].last
+        q = lab.joint(joint)
+        return (status is not None and q is not None
+                and abs(abs(status.reference[index] - hard_stop) - margin) < math.radians(0.05)
+                and abs(status.reference[index] - q) < math.radians(0.3)
+                and abs(status.reference_velocity[index]) < 1e-3)
+    t_settled = lab.wait_for(settled, 20.0)
+    time.sleep(0.5)
+    travel = time.monotonic() - t0
+    positions = [dict(zip(m.name, m.position))[joint]
+                 for _, m in lab.rec['sim/joint_states'].since(t0)]
+    closest = min(abs(p - hard_stop) for p in positions) if positions else None
+    estimated = [dict(zip(m.name, m.position)).get(joint)
+                 for _, m in lab.rec['joint_states'].since(t0)]
+    estimated = [p for p in estimated if p is not None]
+    closest_estimate = min(abs(p - hard_stop) for p in estimated) if estimated else None
+    references = [m.reference[index] for _, m in lab.rec['position_controller/status'].since(t0)]
+    closest_reference = min(abs(r - hard_stop) for r in references) if references else None
+    lab.digital_relay.fault = None
+    lab.send_reference({joint: q_start})
+    time.sleep(abs(q_start - hard_stop) / math.radians(8.0) + 1.5)
+    return [FaultResult(
+        'stop sensor %s stuck off while the reference drives %.0f deg past the end stop'
+        % (channel, 10.0),
+        'software joint limits keep the joint >= limit_margin %.2f deg from the hard stop '
+        '(%.1f deg)' % (math.degrees(margin), limits[index]),
+        math.degrees(margin) * 0.95, None if closest is None else math.degrees(closest),
+        closest is not None and closest >= 0.95 * margin and t_settled is not None,
+        'closest approach to the hard stop: true %s deg, estimated %s deg, controller '
+        'reference %s deg (%.1f s of driving%s)' % tuple(
+            ['%.2f' % math.degrees(v) if v is not None else '?'
+             for v in (closest, closest_estimate, closest_reference)] + [
+                travel, '' if t_settled else '; NEVER settled at the clamped reference']),
+        unit='deg', at_least=True)]
+
+
+def scenario_plant_kill_and_restart(lab):
+    """Kill the plant (the lab I/O vanishes), then restart it."""
+    state_timeout = lab.parameters('position_controller', ['state_timeout'])['state_timeout']
+    feedback_timeout = lab.parameters('winch_controller', ['feedback_timeout'])[
+        'feedback_timeout']
+    watchdog = min(0.05, state_timeout / 4.0)
+    lab.wait_for(lab.controlling, 5.0)
+    t_kill = lab.kill('plant')
+    time.sleep(max(state_timeout, feedback_timeout) + 0.5)
+    t_hold = lab.rec['io/actuator_currents'].first_after(t_kill, _zero_currents)
+    t_brake = lab.rec['io/winch_command'].first_after(t_kill, _braking)
+    hold_deadline = state_timeout + watchdog + TRANSPORT_MARGIN_S
+    brake_deadline = feedback_timeout + 0.05 + TRANSPORT_MARGIN_S
+    results = [FaultResult(
+        'plant killed (SIGKILL): no io/* any more',
+        'position_controller holds (zero current) within state_timeout; winch_controller '
+        'brakes within feedback_timeout %.3g s' % feedback_timeout, hold_deadline,
+        None if t_hold is None else t_hold - t_kill,
+        t_hold is not None and t_hold - t_kill <= hold_deadline and t_brake is not None
+        and t_brake - t_kill <= brake_deadline,
+        'winch brake command after %s (deadline %.3f s)' % (
+            '%.3f s' % (t_brake - t_kill) if t_brake else 'never', brake_deadline))]
+    # the hardware does not teleport: restart the simulated crane where it stopped
+    pose = list(lab.rec['sim/joint_states'].last.position)
+    wire = lab.rec['io/winch'].last.wire_on_reel
+    process = lab.process('plant')
+    argv = list(process.argv)
+    process.argv = argv + ['-p', 'initial_positions:=[%s]' % ','.join(repr(float(v))
+                                                                      for v in pose),
+                           '-p', 'initial_wire_on_reel:=%r' % float(wire)]
+    t_restart = lab.restart('plant')
+    process.argv = argv
+    t_resume = lab.wait_for(lambda: lab.rec['position_controller/status'].first_after(
+        t_restart, lambda m: not m.holding) is not None, RESTART_DEADLINE_S)
+    t_resume = lab.rec['position_controller/status'].first_after(
+        t_restart, lambda m: not m.holding) if t_resume else None
+    if t_resume:
+        time.sleep(1.0)
+    window = lab.rec['io/actuator_currents'].since((t_resume or t_restart) - 0.05)
+    steps = [_max_step([m.current[j] for _, m in window]) for j in range(3)] \
+        if window else [float('inf')]
+    results.append(FaultResult(
+        'plant restarted (at the pose where it stopped)',
+        'the loop closes again (io/* -> joint_states -> controller not holding), no '
+        'current jump (<= %.2g A per period)' % RESUME_JUMP_LIMIT_A,
+        RESTART_DEADLINE_S, None if t_resume is None else t_resume - t_restart,
+        t_resume is not None and max(steps) <= RESUME_JUMP_LIMIT_A,
+        'largest current step in the first 1 s: %.3f A' % max(steps)))
+    return results
+
+
+SCENARIOS = (scenario_estimator_kill_and_restart, scenario_adc_stuck_at_rail,
+             scenario_estop_during_soft_landing, scenario_early_touchdown,
+             scenario_stop_sensor_stuck_off, scenario_plant_kill_and_restart)
+
+
+def run_scenarios(scenarios=SCENARIOS, log_dir=None, output=None):
+    """Start a :class:`FaultLab`, run ``scenarios`` in order; return [FaultResult]."""
+    missing = [name for name in ('plant', 'sensor_driver', 'estimator', 'position_controller',
+                                 'winch_controller')
+               if name not in [node.name for node in load_graph().nodes]]
+    if missing:
+        raise RuntimeError('nodes.yaml lacks %s: the fault scenarios need the whole lab'
+                           % ', '.join(missing))
+    lab = FaultLab(log_dir=log_dir, output=output)
+    results = []
+    try:
+        lab.start()
+        for scenario in scenarios:
+            try:
+                results.extend(scenario(lab))
+            except Exception as error:  # noqa: BLE001 - report it as a failed scenario
+                results.append(FaultResult(scenario.__name__, 'scenario runs', None, None,
+                                           False, '%s: %s' % (type(error).__name__, error)))
+            dead = [n for n in lab.dead()]
+            if dead:
+                results.append(FaultResult('after %s' % scenario.__name__,
+                                           'every node alive', None, None, False,
+                                           'dead: %s' % ', '.join(dead)))
+                for name in dead:
+                    lab.restart(name)
+                lab.wait_for(lab.controlling, RESTART_DEADLINE_S)
+    finally:
+        lab.close()
+    return results
+
+
+def main(argv=None):
+    """``python -m crane_bringup.faults [--report PATH]``: run every scenario, print the table."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--report', help='write the markdown report to this file')
+    args = parser.parse_args(argv)
+    started = time.strftime('%Y-%m-%d %H:%M:%S')
+    t0 = time.monotonic()
+    results = run_scenarios()
+    table = report_markdown(results)
+    print(table)
+    if args.report:
+        with open(args.report, 'w') as stream:
+            stream.write(REPORT_TEMPLATE % {
+                'date': started, 'duration': time.monotonic() - t0, 'table': table,
+                'passed': sum(r.passed for r in results), 'total': len(results)})
+    return 0 if all(r.passed for r in results) else 1
+
+
+REPORT_TEMPLATE = """# Reliability report: fault injection on the simulated lab
+
+Generated by `python -m crane_bringup.faults --report docs/RELIABILITY.md`
+(crane_bringup/crane_bringup/faults.py) on %(date)s UTC; run time %(duration).0f s.
+%(passed)d of %(total)d checks passed.
+
+Setup: the `crane up` graph (crane_bringup/config/nodes.yaml, preset `lab`, real time,
+6 kg load) in a private ROS domain; the plant's `io/adc` and `io/digital` pass through
+a man-in-the-middle relay in the test process (the fault injector), which corrupts
+frames while a fault is active. Reaction times are measured in the test process from
+the injection (kill, estop publish, relay switch, parameter set) to the first message
+that shows the reaction; they include one DDS hop and the relay's forwarding
+(TRANSPORT_MARGIN_S = 50 ms is granted on top of each node's own deadline).
+Deadlines come from the nodes' parameters (position_controller `state_timeout`,
+estimator `sensor_timeout`, winch_controller `feedback_timeout`) read at run time.
+
+%(table)s
+The same scenarios run in the test suite (crane_bringup/test/test_fault_injection.py),
+each case asserting its reaction and deadline.
+"""
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,58 @@
+"""Fault injection on the full simulated lab (the ``crane up`` graph, real time).
+
+The scenarios of :mod:`crane_bringup.faults` run once per module on one
+:class:`~crane_bringup.faults.FaultLab` (starting the lab costs seconds); each
+reaction is then one test case asserting the reaction and its deadline.  The table
+is printed (and ``python -m crane_bringup.faults --report docs/RELIABILITY.md``
+keeps it in the docs).
+"""
+
+from crane_bringup import faults
+from crane_bringup.graph import load_graph
+import pytest
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+NEEDED = ('plant', 'sensor_driver', 'estimator', 'position_controller', 'winch_controller')
+
+#: (test id, substring of the FaultResult.fault / expected text that identifies it)
+CASES = [
+    ('estimator_kill_holds', 'estimator killed'),
+    ('estimator_restart_resumes_without_jump', 'estimator restarted'),
+    ('adc_rail_flagged_saturated', 'sensor_driver flags it saturated'),
+    ('adc_rail_estimator_predicts_only', 'estimator predicts only'),
+    ('adc_rail_controller_holds_after_timeout', 'holds (zero current) after the estimator'),
+    ('estop_during_soft_landing_brakes_and_aborts', 'estop during a soft landing'),
+    ('early_touchdown_stops_paying_out', 'load lands early'),
+    ('stuck_stop_sensor_software_limits', 'stop sensor'),
+    ('plant_kill_holds_and_brakes', 'plant killed'),
+    ('plant_restart_closes_the_loop', 'plant restarted'),
+]
+
+
+@pytest.fixture(scope='module')
+def fault_results(tmp_path_factory):
+    """Run every fault scenario once; return the list of FaultResult."""
+    names = [node.name for node in load_graph().nodes]
+    missing = [name for name in NEEDED if name not in names]
+    if missing:
+        pytest.skip('nodes.yaml lacks %s' % ', '.join(missing))
+    results = faults.run_scenarios(log_dir=str(tmp_path_factory.mktemp('faults')),
+                                   output=None)
+    print('\n' + faults.report_markdown(results))
+    return results
+
+
+@pytest.mark.parametrize('case', [c for c, _ in CASES])
+def test_fault_reaction_within_deadline(fault_results, case):
+    key = dict(CASES)[case]
+    matching = [r for r in fault_results if key in r.fault or key in r.expected]
+    assert matching, 'scenario %s did not report (results: %s)' % (case, fault_results)
+    result = matching[0]
+    assert result.passed, '%s: expected %s within %s, measured %s (%s)' % (
+        result.fault, result.expected, result.deadline_s, result.measured_s, result.detail)
+
+
+def test_no_scenario_crashed_and_every_node_survived(fault_results):
+    broken = [r for r in fault_results if r.expected in ('scenario runs', 'every node alive')]
+    assert not broken, '\n'.join('%s: %s' % (r.fault, r.detail) for r in broken)

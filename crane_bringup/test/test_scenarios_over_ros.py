@@ -1,0 +1,45 @@
+"""Scenarios on the live node graph in lockstep (issue 7 acceptance).
+
+* the same scenario in-process and over ROS (same cores, same seed) gives the same
+  trajectory to a stated tolerance;
+* thesis scenarios complete over ROS with their metrics as documented.
+"""
+
+import numpy as np
+import pytest
+
+from crane_bringup import metrics, scenarios
+from crane_bringup.inprocess import InProcessLab
+from crane_bringup.ros_scenario import run_on_ros
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+#: Agreement of in-process and ROS runs of the thesis sine.  Both run the same cores on
+#: the same inputs; what differs is float formatting of nothing (CDR carries float64)
+#: and the order of events within a period, measured 1.6e-6 rad.
+Q_TOLERANCE_RAD = 1e-4
+CURRENT_TOLERANCE_A = 0.05
+
+
+def test_in_process_and_ros_runs_agree(tmp_path):
+    scenario = scenarios.build('sine', 'thesis', 16.0, periods=0.5)
+    local = InProcessLab('thesis', seed=5).run(scenario)
+    remote = run_on_ros(scenario, str(tmp_path), seed=5)
+    assert len(remote.t) == len(local.t) == scenario.steps
+    np.testing.assert_allclose(remote.t, local.t, atol=1e-9)
+    assert not np.isnan(remote.currents).any(), 'every control period must be recorded'
+    q_error = np.abs(remote.q_true - local.q_true).max()
+    current_error = np.abs(remote.currents - local.currents).max()
+    assert q_error < Q_TOLERANCE_RAD, q_error
+    assert current_error < CURRENT_TOLERANCE_A, current_error
+    # and the runs did something: the arms followed a 5 deg sine
+    assert np.ptp(remote.q_true[:, 1]) > np.radians(4.0)
+
+
+@pytest.mark.parametrize('name', ['lower', 'heave'])
+def test_thesis_scenarios_complete_over_ros_with_their_metrics(tmp_path, name):
+    scenario = scenarios.build(name, 'thesis')
+    log = run_on_ros(scenario, str(tmp_path), seed=0)
+    results = metrics.evaluate(scenario, log)
+    assert results, 'the scenario defines metrics'
+    assert metrics.all_ok(results), metrics.table(results)
