@@ -25,4 +25,5 @@
     max_joint_acceleration: [0.5, 0.5, 0.5]  # acceleration limit of shaped references and stream braking [rad/s^2]; thesis silent
     limit_margin: [0.05235987755982989, 0.03490658503988659, 0.03490658503988659]  # references stay this far inside the Table 4.3 limits [rad]: stop-sensor distance (2, 1, 1 deg, crane.yaml) + 1 deg
     stream_timeout: 0.5            # a reference stream older than this brakes to rest [s]; design choice
+    resume_ramp: 0.5               # after a hold (stale joint_states, estop) the currents fade in over this time [s] (0 = at once): no jolt on recovery; design choice
     state_timeout: 0.1             # no valid joint_states for this long (node clock) -> zero current, holding [s]: 10 PLC cycles; design choice

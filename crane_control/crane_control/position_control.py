@@ -141,15 +141,25 @@ class PositionControlCore:
         of the first step after a hold, > 0.
     :param max_step_s: largest ``dt`` handed to the law [s] (a late sample does not
         integrate xi over the whole gap), >= control_period_s.
+    :param resume_ramp_s: after a hold that interrupted control (stale data, estop) the
+        currents are faded in linearly over this time [s] (0 = at once), so that the
+        step from zero to the holding current and the transient of a restarted
+        estimator do not jolt the arms ("recovery without a jump").  Not applied at
+        the very first start.
     """
 
     def __init__(self, controller, generator, state_timeout_s=0.1, control_period_s=0.01,
-                 max_step_s=0.1):
+                 max_step_s=0.1, resume_ramp_s=0.5):
         self.controller = controller
         self.generator = generator
         self.state_timeout_s = self._positive('state_timeout_s', state_timeout_s)
         self.control_period_s = self._positive('control_period_s', control_period_s)
         self.max_step_s = self._positive('max_step_s', max_step_s)
+        self.resume_ramp_s = float(resume_ramp_s)
+        if not (math.isfinite(self.resume_ramp_s) and self.resume_ramp_s >= 0.0):
+            raise ValueError('resume_ramp_s must be finite and >= 0, got %r' % resume_ramp_s)
+        self._controlled = False
+        self._resume_start_s = None
         if self.max_step_s < self.control_period_s:
             raise ValueError('max_step_s (%g) must be >= control_period_s (%g)'
                              % (self.max_step_s, self.control_period_s))
@@ -178,7 +188,7 @@ class PositionControlCore:
                     max_joint_speed_rad_s=DEFAULT_MAX_JOINT_SPEED_RAD_S,
                     max_joint_acceleration_rad_s2=DEFAULT_MAX_JOINT_ACCELERATION_RAD_S2,
                     stream_timeout_s=0.5, state_timeout_s=0.1, control_period_s=0.01,
-                    max_step_s=0.1, **controller_kwargs):
+                    max_step_s=0.1, resume_ramp_s=0.5, **controller_kwargs):
         """Build the controller (``BacksteppingController.from_preset``) and the generator.
 
         ``params`` is a parameter dict (``load_parameters``); default: the preset's.
@@ -192,7 +202,8 @@ class PositionControlCore:
         generator = make_generator(controller.model, limit_margin_rad, max_joint_speed_rad_s,
                                    max_joint_acceleration_rad_s2, stream_timeout_s)
         return cls(controller, generator, state_timeout_s=state_timeout_s,
-                   control_period_s=control_period_s, max_step_s=max_step_s)
+                   control_period_s=control_period_s, max_step_s=max_step_s,
+                   resume_ramp_s=resume_ramp_s)
 
     # ------------------------------------------------------------------ state
     @property
@@ -400,8 +411,11 @@ class PositionControlCore:
             self._rehold = False
         if previous_t is None or was_holding:
             dt = self.control_period_s
+            if self._controlled and self.resume_ramp_s > 0.0:
+                self._resume_start_s = t
         else:
             dt = min(t - previous_t, self.max_step_s)
+        self._controlled = True
         ref = self.generator.sample(t, q, self.lower_stop, self.upper_stop)
         if not present[0]:
             # Unmeasured base: no error, no current.
@@ -415,6 +429,13 @@ class PositionControlCore:
             currents[0] = 0.0
             forces[0] = requested[0] = 0.0
             saturated[0] = False
+        if self._resume_start_s is not None:
+            weight = (t - self._resume_start_s + self.control_period_s) / self.resume_ramp_s
+            if weight >= 1.0:
+                self._resume_start_s = None
+            else:
+                currents = [c * weight for c in currents]
+                forces = [f * weight for f in forces]
         out = CycleOutput(
             stamp_s=t, currents_a=tuple(currents), forces=tuple(forces),
             saturated=tuple(saturated), z1=res.z1, z2=res.z2, xi=res.xi,

@@ -139,6 +139,8 @@ def parameter_specs(preset):
                       'rest [s]', 1e-3, 60.0),
         ParameterSpec('state_timeout', 0.1, 'no valid joint_states for this long (node clock) '
                       '-> zero current [s]', 1e-3, 60.0),
+        ParameterSpec('resume_ramp', 0.5, 'after a hold (stale data, estop) the currents fade '
+                      'in over this time (0 = at once) [s]', 0.0, 10.0),
     ]
 
 
@@ -182,7 +184,7 @@ class PositionControllerNode(Node):
             max_joint_acceleration_rad_s2=p['max_joint_acceleration'],
             stream_timeout_s=p['stream_timeout'], state_timeout_s=p['state_timeout'],
             control_period_s=p['control_period'],
-            max_step_s=max(0.1, p['control_period']),
+            max_step_s=max(0.1, p['control_period']), resume_ramp_s=p['resume_ramp'],
             gains=gains, feedforward=p['reference_feedforward'],
             anti_windup=p['anti_windup'],
             integral_reset_on_crossing=p['integral_reset_on_crossing'],
@@ -249,6 +251,8 @@ class PositionControllerNode(Node):
             if any(key in changed for key in reference_keys):
                 self.core.configure_reference(p['limit_margin'], p['max_joint_speed'],
                                               p['max_joint_acceleration'], p['stream_timeout'])
+            if 'resume_ramp' in changed:
+                self.core.resume_ramp_s = p['resume_ramp']
             if 'state_timeout' in changed:
                 self.core.state_timeout_s = p['state_timeout']
                 self._start_watchdog()

@@ -123,3 +123,19 @@ def test_sample_time_must_increase():
     core.update(1.0, Q0, (0.0,) * 3)
     with pytest.raises(ValueError, match='not after'):
         core.update(1.0, Q0, (0.0,) * 3)
+
+
+def test_currents_fade_in_after_a_stale_hold():
+    """Recovery without a jump: after a hold the currents ramp over resume_ramp_s."""
+    # lab: the gravity estimate starts at g, so holding needs current at once
+    core = PositionControlCore.from_preset('lab', load_mass_kg=16.0, resume_ramp_s=0.5)
+    q = (0.0, math.radians(45.0), math.radians(-45.0))
+    for k in range(50):
+        steady = core.update(0.01 * k, q, (0.0,) * 3)
+    assert not steady.holding and abs(steady.currents_a[1]) > 1.0
+    assert core.watchdog(0.49 + 0.2) == 'joint_states stale'
+    resumed = [core.update(0.7 + 0.01 * k, q, (0.0,) * 3) for k in range(60)]
+    lower = [out.currents_a[1] for out in resumed]
+    steps = [abs(b - a) for a, b in zip([0.0] + lower, lower)]
+    assert max(steps) <= abs(steady.currents_a[1]) * 0.03, 'the current must not jump'
+    assert lower[-1] == pytest.approx(steady.currents_a[1], rel=0.05)

@@ -157,14 +157,19 @@ def test_stale_joint_states_hold_within_timeout_and_recover_without_jump(ros_gra
     ros_graph.spin_for(0.2)
     assert len(est.currents) > n and all(list(m.current) == [0.0] * 3
                                          for m in est.currents.messages[n:])
-    # data returns at a slightly different pose: the reference re-holds there, no jump
+    # data returns at a slightly different pose: the reference re-holds there, and the
+    # currents fade in from zero over resume_ramp (0.5 s): no jump either way
     moved = (Q0[0] + 0.5 * DEG, Q0[1] - 0.3 * DEG)
     after, status = est.send(positions=moved)
     assert not status.holding
     assert list(status.reference)[1:] == pytest.approx(list(moved), abs=1e-12)
     assert list(status.z1)[1:] == pytest.approx([0.0, 0.0], abs=1e-12)
-    assert after.current[1] == pytest.approx(before.current[1], rel=0.05)
-    assert after.current[2] == pytest.approx(before.current[2], rel=0.05)
+    ramp = [after.current[1]]
+    for _ in range(55):
+        ramp.append(est.send(positions=moved)[0].current[1])
+    steps = [abs(b - a) for a, b in zip([0.0] + ramp, ramp)]
+    assert max(steps) <= 0.05 * abs(before.current[1])
+    assert ramp[-1] == pytest.approx(before.current[1], rel=0.05)
 
 
 def test_estop_gives_zero_current_and_release_recovers(ros_graph):
