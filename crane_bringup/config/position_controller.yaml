@@ -13,8 +13,8 @@
     gains:
       p1: [0.1, 0.01, 0.001]       # diagonal of P1 [-]: Table 6.3
       p2: [0.1, 0.1, 0.1]          # diagonal of P2 [-]: Table 6.3
-      q1: [1.0, 1.0, 0.2]          # diagonal of Q1 [-] -> A1 = -Q1/(2 P1) = diag(-5, -50, -100) 1/s (eq. 2.30, ERRATA 20); Table 6.3's upper arm (A1 = -500) is unstable at 100 Hz, README
-      q2: [1.0, 1.0, 5.0]          # diagonal of Q2 [-] -> A2 = diag(-5, -5, -25) 1/s; same stiffness A1 A2 + P1/P2 as Table 6.3, damping 125 instead of 505 1/s (README)
+      q1: [1.0, 1.0, 0.1]          # diagonal of Q1 [-] -> A1 = -Q1/(2 P1) = diag(-5, -50, -50) 1/s (eq. 2.30, ERRATA 20); Table 6.3's upper arm (A1 = -500) is unstable at 100 Hz, README
+      q2: [1.0, 4.0, 10.0]         # diagonal of Q2 [-] -> A2 = diag(-5, -20, -50) 1/s; upper arm: Table 6.3's stiffness (2500 1/s^2) with damping 100 1/s; lower arm stiffer (1000) against self-locking (README)
       a1: [0.0, 0.0, 0.0]          # diagonal of A1 given directly [1/s] (all < 0; q1 then ignored); all 0 = from the Lyapunov equation (design choice)
       a2: [0.0, 0.0, 0.0]          # diagonal of A2 given directly [1/s]; all 0 = from the Lyapunov equation
       k_i: 50.0                    # integral gain K_i [(m/s^2) per unit xi]: Table 6.3; K_i xi estimates g (ERRATA 18)

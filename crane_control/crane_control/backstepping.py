@@ -53,10 +53,12 @@ Implementation choices (the thesis is silent; see README_cores.md):
   removed, the nominal gravity compensation stays).
 * The integration of xi is forward Euler at the controller rate, the command
   uses the value at the start of the step.
-* ``lab`` default gains (``LAB_GAINS``) keep Table 6.3's P1, P2, K_i and
-  per-joint stiffness but give the upper arm A1 = -100, A2 = -25 instead of
-  -500, -5: Table 6.3's upper arm is unstable with a 100 Hz zero-order hold
-  (:func:`sampled_spectral_radius`); ``TABLE_6_3_GAINS`` keeps the table.
+* ``lab`` default gains (``LAB_GAINS``) keep Table 6.3's P1, P2, K_i and the
+  upper arm's stiffness A1 A2 + P1/P2 but give it A1 = A2 = -50 instead of
+  -500, -5 (Table 6.3's upper arm is unstable with a 100 Hz zero-order hold,
+  :func:`sampled_spectral_radius`), and the lower arm A2 = -20 instead of -5
+  (stiffer against the actuator friction); see the comment at ``LAB_GAINS``.
+  ``TABLE_6_3_GAINS`` keeps the table.
 """
 
 import math
@@ -72,17 +74,25 @@ THESIS_GAINS = {'p1': (0.01, 0.01, 0.01), 'p2': (0.01, 0.01, 0.01),
 # Table 6.3 (lab tuning) verbatim: A1 = diag(-5, -50, -500), A2 = -5 I.
 TABLE_6_3_GAINS = {'p1': (0.1, 0.01, 0.001), 'p2': (0.1, 0.1, 0.1),
                    'q1': (1.0, 1.0, 1.0), 'q2': (1.0, 1.0, 1.0), 'k_i': 50.0}
-# ``lab`` default: Table 6.3's P1, P2 and K_i, with Q1 = diag(1, 1, 0.2), Q2 = diag(1, 1, 5),
-# so A1 = diag(-5, -50, -100), A2 = diag(-5, -5, -25).  Each joint's error obeys
-# e'' = (A1 + A2) e' - (A1 A2 + P1/P2) e; the stiffness kp = A1 A2 + P1/P2 equals Table
-# 6.3's on every joint (upper arm 2500.01 1/s^2), but the upper arm's damping
-# kd = -(A1 + A2) drops from 505 to 125 1/s: with a 10 ms zero-order hold the loop needs
-# kd T < 2 (sampled_spectral_radius: Table 6.3 gives 4.13 on the upper arm, this 0.78).
-# The thesis does not state its lab loop rate.  The stiffness matters with the
-# self-locking actuators: a scalar xi cannot remove both arms' stuck offsets, the
-# proportional term must break the upper actuator loose within about 1 deg.
+# ``lab`` default: Table 6.3's P1, P2 and K_i, with Q1 = diag(1, 1, 0.1), Q2 = diag(1, 4, 10),
+# so A1 = diag(-5, -50, -50), A2 = diag(-5, -20, -50).  Each joint's error obeys
+# e'' = (A1 + A2) e' - (A1 A2 + P1/P2) e (kd = -(A1 + A2), kp = A1 A2 + P1/P2):
+# * upper arm: kp = 2500.01 1/s^2 as Table 6.3 (the stiffness that breaks the self-locking
+#   upper actuator loose within about 1 deg: a scalar xi cannot remove both arms' stuck
+#   offsets), kd = 100 1/s (Table 6.3: 505, unstable with a 10 ms zero-order hold, kd T < 2;
+#   sampled_spectral_radius 4.13 there, 0.70 here).  The previous lab choice A1 = -100,
+#   A2 = -25 (kd 125, radius 0.78) has the same stiffness, but in the loop with the
+#   estimator its sampled damping is at most 0.35, and it was unstable with the Table 6.1
+#   low-pass lag in the feedback (kd < tau kp, crane_estimation.pipeline.ESTIMATOR_DEFAULTS).
+# * lower arm: A2 = -20 instead of -5 (kp 1000.1 instead of 250.1 1/s^2, kd 70): with
+#   estimator feedback and friction the lower arm otherwise stays stuck 1.2 deg short after
+#   the lift ramp (the scalar xi balances the upper arm's opposite offset).
+# Closed-loop damping with the estimator (raw-gyro Kalman input, rate low-pass 0.02 s,
+# crane_estimation.pipeline.ESTIMATOR_DEFAULTS; per-joint linear model at 10 ms): lower
+# 0.38, upper 0.25, both 1.0 with the rate low-pass off (tau <= dt).
+# crane_control/test/test_lab_estimator_loop.py runs the lab with the estimator.
 LAB_GAINS = {'p1': (0.1, 0.01, 0.001), 'p2': (0.1, 0.1, 0.1),
-             'q1': (1.0, 1.0, 0.2), 'q2': (1.0, 1.0, 5.0), 'k_i': 50.0}
+             'q1': (1.0, 1.0, 0.1), 'q2': (1.0, 4.0, 10.0), 'k_i': 50.0}
 
 
 def default_gains(preset):

@@ -128,14 +128,17 @@ def test_default_gains_match_tables():
     thesis = BacksteppingGains.from_values(**default_gains('thesis'))
     assert thesis.a1 == (-50.0,) * 3 and thesis.a2 == (-50.0,) * 3 and thesis.k_i == 400.0
     lab = BacksteppingGains.from_values(**default_gains('lab'))
-    np.testing.assert_allclose(lab.a1, (-5.0, -50.0, -100.0))
-    np.testing.assert_allclose(lab.a2, (-5.0, -5.0, -25.0))
+    np.testing.assert_allclose(lab.a1, (-5.0, -50.0, -50.0))
+    np.testing.assert_allclose(lab.a2, (-5.0, -20.0, -50.0))
     table = BacksteppingGains.from_values(**TABLE_6_3_GAINS)
-    # same stiffness kp = A1 A2 + P1/P2 as Table 6.3 on every joint
+    # stiffness kp = A1 A2 + P1/P2: Table 6.3's on the base and the upper arm; the lower
+    # arm is 4x stiffer against its self-locking friction (LAB_GAINS docstring)
 
     def stiffness(g):
         return [a1 * a2 + p1 / p2 for a1, a2, p1, p2 in zip(g.a1, g.a2, g.p1, g.p2)]
-    np.testing.assert_allclose(stiffness(lab), stiffness(table))
+    lab_kp, table_kp = stiffness(lab), stiffness(table)
+    np.testing.assert_allclose([lab_kp[0], lab_kp[2]], [table_kp[0], table_kp[2]])
+    assert lab_kp[1] == pytest.approx(1000.1)
     assert lab.p1 == table.p1 and lab.p2 == table.p2
     assert lab.k_i == 50.0
     with pytest.raises(ValueError, match='preset'):

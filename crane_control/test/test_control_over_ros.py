@@ -210,10 +210,6 @@ def test_thesis_sine_tracking_with_true_state_over_ros(ros_graph):
                                              np.round(mean_abs, 3)))
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    'estimator in the loop not yet consistent with a moving arm: from the first 0.25 s the '
-    'estimated upper-arm rate/angle move opposite to the truth (noise_scale 0 too) and the '
-    'loop runs away; at standstill the estimate is exact (see crane_control README)'))
 def test_lab_sine_tracking_with_estimator_over_ros(ros_graph, tmp_path):
     """Estimator in the loop: settle at q0 first (shaped target), then the sine for 16 s.
 

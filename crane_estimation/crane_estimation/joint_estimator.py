@@ -8,7 +8,26 @@ One :class:`ArmEstimator` per arm chains, per sample:
    low-pass output (ERRATA 48: the reference feeds the low-pass output; the thesis is
    silent; ``kalman_gyro_input='raw'`` feeds the raw rate instead) and updated with
    theta_m when the accelerometer sample is valid (predict-only otherwise);
-4. rate output = low-pass output - bias estimate (what Fig. 6.1 shows).
+4. rate output = low-pass output - bias estimate (what Fig. 6.1 shows), or, with
+   ``rate_output_tau_s``, a separate low-pass (eq. 5.5) of the raw gyro - bias.
+
+Two options beyond the thesis (both off by default here, so the class reproduces
+§5.2 / Tables 6.1-6.2; the ``estimator`` node's lab defaults switch them on, see
+``crane_estimation.pipeline.ESTIMATOR_DEFAULTS`` and the README):
+
+* ``tilt_gate_rate_rad_s``: eq. 5.2 holds only quasi-statically (ERRATA 46); while the
+  raw gyro rate exceeds the gate (raw, not bias-corrected: a wrong bias estimate must
+  not lock the tilt out for good; for the upper arm also the lower arm's gyro, since
+  the upper accelerometer rides on the lower arm), or the gyro sample is missing/saturated
+  (within ``sensor_timeout_s``), the tilt update is skipped and the filter only
+  predicts with the gyro.  The arm accelerations of a fast motion (e.g. an arm falling
+  onto an end stop, or a large reference step) otherwise put tens of degrees of tilt
+  error into the slow Table 6.2 filter, which then needs ~20 s to recover.
+* ``missing_rate_std_rad_s``: while the gyro sample is missing or saturated the
+  prediction holds the last rate (ZOH), which is wrong by an unknown amount (above the
+  +-300 deg/s rail); the angle variance then grows by (std * dt)^2 per sample, so the
+  filter re-locks on the tilt within a few samples once the motion has ended instead
+  of trusting a lost angle.
 
 The arm sensors read *absolute* inclination and rate (ERRATA 46): the upper-arm
 estimator tracks theta_u = theta2 + theta3, and :class:`JointEstimator` returns the
@@ -103,13 +122,26 @@ class ArmEstimator:
     :param gravity_m_s2: g used by the tilt (eq. 5.2) [m/s^2].
     :param sensor_timeout_s: validity timeout [s].
     :param kalman_backend: 'filterpy' (default) or 'scalar' (same equations, faster).
+    :param rate_output_tau_s: time constant [s] of a separate low-pass (eq. 5.5, gain
+        ``lowpass_gain``) of the raw gyro for the rate output; None (default) = the rate
+        output is the Kalman-input low-pass (``tau_s``) minus the bias, as Fig. 6.1.
+    :param tilt_gate_rate_rad_s: skip the tilt update while |raw gyro| exceeds this
+        [rad/s] or the gyro sample is missing (module docstring); inf (default) = never.
+    :param missing_rate_std_rad_s: angle process noise std [rad/s] added while the gyro
+        sample is missing: P00 += (std dt)^2 per sample; 0 (default) = none.
     """
 
     def __init__(self, tau_s=0.1, lowpass_gain=1.0, measurement_variance_rad2=DEFAULT_R_RAD2,
                  process_noise_rad2=DEFAULT_Q_RAD2, initial_covariance=None,
                  initial_bias_rad_s=0.0, kalman_gyro_input='lowpass', gravity_m_s2=9.81,
-                 sensor_timeout_s=DEFAULT_SENSOR_TIMEOUT_S, kalman_backend='filterpy'):
+                 sensor_timeout_s=DEFAULT_SENSOR_TIMEOUT_S, kalman_backend='filterpy',
+                 rate_output_tau_s=None, tilt_gate_rate_rad_s=math.inf,
+                 missing_rate_std_rad_s=0.0):
         self.lowpass = LowPassFilter(tau_s, lowpass_gain)
+        self.rate_lowpass = None
+        self.rate_output_tau_s = rate_output_tau_s
+        self.tilt_gate_rate_rad_s = tilt_gate_rate_rad_s
+        self.missing_rate_std_rad_s = missing_rate_std_rad_s
         self.kalman = GyroBiasKalman(measurement_variance_rad2, process_noise_rad2,
                                      initial_covariance, 0.0, initial_bias_rad_s,
                                      backend=kalman_backend)
@@ -140,6 +172,49 @@ class ArmEstimator:
     @sensor_timeout_s.setter
     def sensor_timeout_s(self, value):
         self._sensor_timeout_s = _check_positive('sensor_timeout_s', value)
+
+    @property
+    def rate_output_tau_s(self):
+        """Rate-output low-pass time constant [s], or None (= the Kalman-input low-pass).
+
+        Runtime-changeable; switching from None starts the new filter at the present
+        rate-output low-pass value.
+        """
+        return None if self.rate_lowpass is None else self.rate_lowpass.tau_s
+
+    @rate_output_tau_s.setter
+    def rate_output_tau_s(self, value):
+        if value is None:
+            self.rate_lowpass = None
+        elif self.rate_lowpass is None:
+            self.rate_lowpass = LowPassFilter(value, self.lowpass.gain,
+                                              initial_value=self.lowpass.value)
+        else:
+            self.rate_lowpass.tau_s = value
+
+    @property
+    def tilt_gate_rate_rad_s(self):
+        """Return the tilt-update gate [rad/s] (> 0, inf = off; settable)."""
+        return self._tilt_gate
+
+    @tilt_gate_rate_rad_s.setter
+    def tilt_gate_rate_rad_s(self, value):
+        value = float(value)
+        if not value > 0.0:
+            raise ValueError('tilt_gate_rate_rad_s must be > 0 (inf = off), got %r' % value)
+        self._tilt_gate = value
+
+    @property
+    def missing_rate_std_rad_s(self):
+        """Return the angle process noise std while the gyro is missing [rad/s] (>= 0)."""
+        return self._missing_rate_std
+
+    @missing_rate_std_rad_s.setter
+    def missing_rate_std_rad_s(self, value):
+        value = float(value)
+        if not (math.isfinite(value) and value >= 0.0):
+            raise ValueError('missing_rate_std_rad_s must be finite and >= 0, got %r' % value)
+        self._missing_rate_std = value
 
     @property
     def tau_s(self):
@@ -174,13 +249,15 @@ class ArmEstimator:
         if initial_bias_rad_s is not None:
             self._initial_bias_rad_s = float(initial_bias_rad_s)
         self.lowpass.reset()
+        if self.rate_lowpass is not None:
+            self.rate_lowpass.reset()
         self.kalman.reset(0.0, self._initial_bias_rad_s)
         self.initialized = False
         self._last_gyro_t = None
         self._last_accel_t = None
         self._last_raw_rate = None
 
-    def update(self, t_s, dt_s, gyro_rate_rad_s, specific_force_m_s2):
+    def update(self, t_s, dt_s, gyro_rate_rad_s, specific_force_m_s2, carrier_gyro_rad_s=None):
         """Process one sample.
 
         :param t_s: sample time [s].
@@ -189,6 +266,9 @@ class ArmEstimator:
             or saturated.
         :param specific_force_m_s2: accelerometer reading along the arm [m/s^2], or
             None if missing or saturated.
+        :param carrier_gyro_rad_s: gyro reading of the arm this one is mounted on (the
+            upper arm rides on the lower one, whose motion also accelerates the upper
+            accelerometer) or None; only the tilt gate uses it.
         :returns: ArmEstimate.
         """
         gyro = _check_optional_sample('gyro_rate_rad_s', gyro_rate_rad_s)
@@ -198,6 +278,8 @@ class ArmEstimator:
             self._last_gyro_t = t_s
             self._last_raw_rate = gyro
             self.lowpass.step(gyro, dt_s)
+            if self.rate_lowpass is not None:
+                self.rate_lowpass.step(gyro, dt_s)
         gyro_fresh = self._last_gyro_t is not None and t_s - self._last_gyro_t <= timeout
         accel_angle = None
         if accel is not None:
@@ -219,10 +301,27 @@ class ArmEstimator:
                     u = self._last_raw_rate
             else:
                 u = kalman.bias_rad_s          # no (fresh) gyro: assume zero rate
-            innovation = kalman.step(u, accel_angle, dt_s)
+            measurement = accel_angle
+            if measurement is not None and self._tilt_gate < math.inf and gyro_fresh and (
+                    gyro is None or abs(gyro) > self._tilt_gate or (
+                        carrier_gyro_rad_s is not None
+                        and abs(carrier_gyro_rad_s) > self._tilt_gate)):
+                measurement = None             # not quasi-static: eq. 5.2 invalid
+            if gyro is None and self._missing_rate_std > 0.0:
+                # the held rate is wrong by an unknown amount: inflate the angle variance
+                nominal = kalman.process_noise_rad2
+                inflated = nominal.copy()
+                inflated[0, 0] += self._missing_rate_std ** 2 * dt_s
+                kalman.process_noise_rad2 = inflated
+                try:
+                    innovation = kalman.step(u, measurement, dt_s)
+                finally:
+                    kalman.process_noise_rad2 = nominal
+            else:
+                innovation = kalman.step(u, measurement, dt_s)
 
         bias = kalman.bias_rad_s
-        filtered = self.lowpass.value
+        filtered = self.lowpass.value if self.rate_lowpass is None else self.rate_lowpass.value
         rate = filtered - bias if (filtered is not None and gyro_fresh) else 0.0
         angle_var, bias_var = kalman.variances
         return ArmEstimate(kalman.angle_rad, rate, bias, angle_var, bias_var, innovation,
@@ -409,7 +508,8 @@ class JointEstimator:
                                  % (t_s, self._last_t))
         self._last_t = t_s
         lower = self.lower.update(t_s, dt, lower_gyro_rad_s, lower_accel_m_s2)
-        upper = self.upper.update(t_s, dt, upper_gyro_rad_s, upper_accel_m_s2)
+        upper = self.upper.update(t_s, dt, upper_gyro_rad_s, upper_accel_m_s2,
+                                  carrier_gyro_rad_s=lower_gyro_rad_s)
         base = self.base.update(t_s, dt, base_gyro_rad_s)
         positions = (base.angle_rad, lower.angle_rad, upper.angle_rad - lower.angle_rad)
         velocities = (base.rate_rad_s, lower.rate_rad_s, upper.rate_rad_s - lower.rate_rad_s)

@@ -389,24 +389,59 @@ class SensorDriverCore:
 
 
 # ----------------------------------------------------------------------------- estimator
+LAB_RATE_TAU_S = 0.02
+"""Default rate-output low-pass tau [s] (departure from Table 6.1, see ESTIMATOR_DEFAULTS)."""
+
+LAB_INITIAL_COVARIANCE = [DEFAULT_R_RAD2, (2.0 * DEG_TO_RAD) ** 2]
+"""Default P0 diagonal [rad^2, (rad/s)^2]: the angle is set from one tilt sample (variance R,
+Table 6.2), the bias is within about 2 deg/s (Fig. 6.1: 0.5 deg/s)."""
+
 ESTIMATOR_DEFAULTS = {
     'lowpass_gain': 1.0,
     'lower_arm.tau': 0.1,
     'upper_arm.tau': 0.1,
     'base.tau': 0.1,
+    'lower_arm.rate_tau': LAB_RATE_TAU_S,
+    'upper_arm.rate_tau': LAB_RATE_TAU_S,
+    'tilt_gate_rate': 0.5,
+    'missing_gyro_rate_std': 5.0,
     'lower_arm.measurement_variance': DEFAULT_R_RAD2,
     'upper_arm.measurement_variance': DEFAULT_R_RAD2,
     'lower_arm.process_noise': list(DEFAULT_Q_RAD2),
     'upper_arm.process_noise': list(DEFAULT_Q_RAD2),
-    'initial_covariance': [1.0, 1.0],
-    'kalman_gyro_input': 'lowpass',
+    'initial_covariance': list(LAB_INITIAL_COVARIANCE),
+    'kalman_gyro_input': 'raw',
     'kalman_backend': 'filterpy',
     'sensor_timeout': DEFAULT_SENSOR_TIMEOUT_S,
     'sync_tolerance': 0.05,
     'base.gyro_bias': 0.0,
     'base.initial_angle': 0.0,
 }
-"""Estimator parameter defaults: Tables 6.1 (tau, K) and 6.2 (R, Q in rad^2, ERRATA 48)."""
+"""Estimator parameter defaults: Table 6.1 (tau, K) and 6.2 (R, Q in rad^2, ERRATA 48), with
+four departures for closed-loop use (the controller feeds back theta and theta_dot):
+
+* ``kalman_gyro_input: raw`` and ``<arm>.rate_tau: 0.02`` s (Table 6.1 / the reference:
+  the low-pass output feeds the Kalman filter and is the published rate, tau = 0.1 s).
+  tau = 0.1 s puts a 10 rad/s lag into *both* fed-back signals (the Kalman angle
+  integrates the low-pass output): per joint the loop becomes tau s^3 + s^2 + kd s + kp,
+  unstable for kd < tau kp, which the lab's upper arm (kd 125, kp 2500 1/s^2) was
+  (measured in-process: sine RMS 16.7 deg, currents at 7 A); even the lower arm rings
+  (damping 0.12).  The raw rate drives the prediction (no angle lag) and the rate is a
+  short low-pass (8 Hz) of the raw gyro minus the bias; the Table 6.1 low-pass (tau) is
+  still computed (estimator/state, Fig. 6.1 comparison) but feeds nothing by default.
+* ``initial_covariance: [R, (2 deg/s)^2]`` (reference: I): the angle is initialised from
+  one tilt sample, so its variance is R, not 1 rad^2; with P0 = I the next noisy tilts
+  move the angle by degrees per sample and the bias estimate swings by tens of deg/s in
+  the first 0.5 s, which a closed loop turns into 7 A kicks (the upper arm then bangs
+  between its end stops).
+* ``tilt_gate_rate: 0.5`` rad/s (29 deg/s, above every scenario's reference rate) and
+  ``missing_gyro_rate_std: 5`` rad/s (the +-300 deg/s rail): eq. 5.2 is quasi-static
+  (ERRATA 46); see crane_estimation.joint_estimator.
+
+Thesis filter (Tables 6.1/6.2 as the reference reads them): ``kalman_gyro_input: lowpass``,
+``<arm>.rate_tau: 0``, ``initial_covariance: [1, 1]``, ``tilt_gate_rate: 0``,
+``missing_gyro_rate_std: 0``.
+"""
 
 
 def _check_choice(name, choices):
@@ -457,6 +492,21 @@ def estimator_parameter_specs():
                                    'low-pass time constant of the %s (eq. 5.5, Table 6.1, '
                                    'ERRATA 47: 0.1 s = 1.59 Hz) [s]' % label, 0.0, 100.0,
                                    check=_check_positive(arm + '.tau')))
+    for arm in ARMS:
+        specs.append(ParameterSpec(
+            arm + '.rate_tau', d[arm + '.rate_tau'],
+            'time constant of a separate low-pass (eq. 5.5) of the raw %s gyro for the '
+            'published rate (rate = that - bias); 0 = the rate is the Kalman-input low-pass '
+            '(tau) - bias, as Fig. 6.1 [s]' % arm.replace('_', ' '), 0.0, 100.0))
+    specs += [
+        ParameterSpec('tilt_gate_rate', d['tilt_gate_rate'],
+                      'skip the accelerometer-tilt update while |raw gyro rate| exceeds this or '
+                      'the gyro sample is saturated (eq. 5.2 is quasi-static, ERRATA 46); '
+                      '0 = never skip [rad/s]', 0.0, 100.0),
+        ParameterSpec('missing_gyro_rate_std', d['missing_gyro_rate_std'],
+                      'angle process noise std while a gyro sample is missing or saturated: '
+                      'P00 += (std dt)^2 per sample; 0 = none [rad/s]', 0.0, 1000.0),
+    ]
     for arm in ARMS:
         specs += [
             ParameterSpec(arm + '.measurement_variance', d[arm + '.measurement_variance'],
@@ -578,7 +628,10 @@ class EstimatorCore:
                     process_noise_rad2=list(v[arm + '.process_noise']),
                     initial_covariance=[[p0[0], 0.0], [0.0, p0[1]]],
                     kalman_gyro_input=v['kalman_gyro_input'], gravity_m_s2=self.gravity_m_s2,
-                    sensor_timeout_s=v['sensor_timeout'], kalman_backend=v['kalman_backend'])
+                    sensor_timeout_s=v['sensor_timeout'], kalman_backend=v['kalman_backend'],
+                    rate_output_tau_s=v[arm + '.rate_tau'] or None,
+                    tilt_gate_rate_rad_s=v['tilt_gate_rate'] or math.inf,
+                    missing_rate_std_rad_s=v['missing_gyro_rate_std'])
 
     def _build(self):
         v = self.values
@@ -634,10 +687,18 @@ class EstimatorCore:
                 estimator.measurement_variance_rad2 = changed[arm + '.measurement_variance']
             if arm + '.process_noise' in changed:
                 estimator.process_noise_rad2 = list(changed[arm + '.process_noise'])
+            if arm + '.rate_tau' in changed:
+                estimator.rate_output_tau_s = changed[arm + '.rate_tau'] or None
             if 'lowpass_gain' in changed:
                 estimator.lowpass.gain = changed['lowpass_gain']
+            if 'lowpass_gain' in changed and estimator.rate_lowpass is not None:
+                estimator.rate_lowpass.gain = changed['lowpass_gain']
             if 'kalman_gyro_input' in changed:
                 estimator.kalman_gyro_input = changed['kalman_gyro_input']
+            if 'tilt_gate_rate' in changed:
+                estimator.tilt_gate_rate_rad_s = changed['tilt_gate_rate'] or math.inf
+            if 'missing_gyro_rate_std' in changed:
+                estimator.missing_rate_std_rad_s = changed['missing_gyro_rate_std']
         if 'lowpass_gain' in changed:
             joint.base.lowpass.gain = changed['lowpass_gain']
         if 'base.tau' in changed:

@@ -13,8 +13,8 @@ from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 
 from crane_description.ros_params import sensor_qos
-from crane_estimation.pipeline import (EstimatorCore, IMU_PITCH_SIGN, NOT_AVAILABLE,
-                                       UNMEASURED_AXIS_VARIANCE)
+from crane_estimation.pipeline import (ESTIMATOR_DEFAULTS, EstimatorCore, IMU_PITCH_SIGN,
+                                       NOT_AVAILABLE, UNMEASURED_AXIS_VARIANCE)
 
 pytestmark = pytest.mark.ros
 
@@ -115,9 +115,10 @@ def test_standstill_joint_states_and_stamps(ros_graph):
                          == h.stamp_ns, 5.0, 'joint_states of the last sample')
     js = h.joints.last
     assert list(js.name) == ['lower_arm_joint', 'upper_arm_joint']   # no base gyro
-    # theta3 is relative: absolute upper (20 deg) minus lower (50 deg) (ERRATA 46)
-    assert js.position[0] == pytest.approx(50.0 * DEG, abs=0.02 * DEG)
-    assert js.position[1] == pytest.approx(-30.0 * DEG, abs=0.02 * DEG)
+    # theta3 is relative: absolute upper (20 deg) minus lower (50 deg) (ERRATA 46); within
+    # 0.1 deg: the 0.5 deg/s gyro bias is not learnt yet after 0.2 s (P0 bias (2 deg/s)^2)
+    assert js.position[0] == pytest.approx(50.0 * DEG, abs=0.1 * DEG)
+    assert js.position[1] == pytest.approx(-30.0 * DEG, abs=0.1 * DEG)
     assert list(js.position) == pytest.approx(list(expected.positions), rel=1e-12)
     assert list(js.velocity) == pytest.approx(list(expected.velocities), rel=1e-12)
     assert all(math.isfinite(v) for v in list(js.position) + list(js.velocity))
@@ -129,9 +130,10 @@ def test_parameter_changes_take_effect_without_reset(ros_graph):
     lower, upper = still()
     for _ in range(10):
         h.send(lower, upper)
-    changes = {'lower_arm.tau': 0.5, 'upper_arm.measurement_variance': 1e-2,
+    changes = {'lower_arm.tau': 0.5, 'lower_arm.rate_tau': 0.5,
+               'upper_arm.measurement_variance': 1e-2,
                'lower_arm.process_noise': [1e-6, 1e-6], 'lowpass_gain': 1.0,
-               'kalman_gyro_input': 'raw', 'sensor_timeout': 0.2}
+               'kalman_gyro_input': 'lowpass', 'sensor_timeout': 0.2}
     results = ros_graph.set_parameters('estimator', changes)
     assert all(r.successful for r in results), [r.reason for r in results]
     h.reference.apply(changes)
@@ -146,7 +148,7 @@ def test_parameter_changes_take_effect_without_reset(ros_graph):
         fresh_out = fresh.step((h.stamp_ns - (9 - k) * DT_NS) * 1e-9, moving[0][0],
                                moving[0][1], moving[1][0], moving[1][1])
     assert abs(h.state.last.gyro_bias[0] - fresh_out.estimate.lower.bias_rad_s) > 1e-4
-    # the tau change is visible: after 10 samples the lower rate is far from the step
+    # the rate_tau change is visible: after 10 samples the lower rate is far from the step
     assert h.state.last.rate[0] < 0.5 * 3.0 * DEG
 
 
@@ -185,10 +187,12 @@ def test_reset_service_reinitialises(ros_graph):
     expected = h.send(lower, upper)
     assert_matches(h.state.last, expected)
     state = h.state.last
-    # re-initialised: angle = this sample's tilt, bias 0, P0 = I (propagated one step)
+    # re-initialised: angle = this sample's tilt, bias 0, P0 = initial_covariance
+    # (propagated one step)
     assert list(state.angle) == pytest.approx([45.0 * DEG, 0.0], abs=1e-12)
     assert list(state.gyro_bias) == [0.0, 0.0]
-    assert state.bias_variance[0] == pytest.approx(1.0, abs=1e-6)
+    assert state.bias_variance[0] == pytest.approx(ESTIMATOR_DEFAULTS['initial_covariance'][1],
+                                                   rel=1e-3)
 
 
 def test_sensor_timeout_stops_joint_states(ros_graph):
