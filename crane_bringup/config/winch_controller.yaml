@@ -58,5 +58,5 @@
       filter_time: 0.005          # tension estimate low-pass time constant [s]; design choice
       min_tension: 10.0           # detector off for an assumed weight below this [N]; design choice
       overrun: 0.05               # wire paid out past s2 waiting for touchdown (lab ends) [m]; design choice
-      landing_slack: 0.005        # slack paid out after a detected touchdown [m]; design choice
+      landing_slack: 0.03         # slack paid out after a detected touchdown [m]; design choice: 5 mm let the arm tip, moving by mm with estimator noise, lift the load off again
       brake_speed: 0.002          # landed: brake once |wire speed| < this [m/s]; design choice

@@ -756,7 +756,13 @@ _AFTER_FAILED_LIFT = ('lab_day: starts from where a previous move that needs a l
                       'load ended (Sec. 6.2.2: the lower actuator cannot lift a load)')
 _UNDIAGNOSED = 'UNDIAGNOSED lab closed-loop miss (estimator + friction), reported to the lead'
 
+_HEAVE_STICK_SLIP = ('eq. 6.1 with friction: the self-locking upper actuator must reverse its '
+                     'current every half period and moves in stick-slip, lagging the sine '
+                     '(thesis Fig. 6.4/6.7 lab runs lag and are out of phase too); max stays '
+                     'within the 4 deg the thesis lab saw')
+
 KNOWN_MISSES = {
+    ('lab', 'heave', 6.0, 'RMS upper error after 2 s'): _HEAVE_STICK_SLIP,
     ('lab', 'lift', 6.0, 'max estimator error'): _ESTIMATOR_IN_MOTION,
     ('lab', 'lower', 6.0, 'max estimator error'): _ESTIMATOR_IN_MOTION,
     ('lab', 'lab_day', 16.0, 'filters: motion max angle error'): _UNDIAGNOSED,

@@ -36,20 +36,42 @@ Safety behaviour (thesis silent; see README.md):
   once |wire speed| < ``brake.engage_speed`` or after ``brake.max_delay``.
 * Cancel of a landing: decelerate at ``stop_deceleration`` with the speed loop, then brake.
 * Touchdown: the feedback's ``slack_wire`` flag rising during the landing, or the soft-landing
-  core's tension-based detector: the winch pays out ``touchdown.landing_slack`` (5 mm) of
+  core's tension-based detector: the winch pays out ``touchdown.landing_slack`` (30 mm) of
   slack at the touchdown speed, stops and brakes; the result reports the wire speed of the
   last sample with a taut wire.
 * A rejected (non-finite, time-reversed) feedback sample is answered with the previous
   command while the last valid sample is fresh, else with the brake; it never reaches a law.
 """
 
+import copy
 import math
+import os
 
-from crane_description.parameters import load_parameters
+from crane_description.parameters import default_parameter_file, load_parameters
 from crane_description.winch_model import WinchModel
 from crane_winch.soft_landing import LAWS, CURRENT_LOOPS, SoftLandingController
 from crane_winch.speed_loop import SpeedLoop
 from crane_winch.speed_profile import ENDS
+
+_PARAMETER_CACHE = {}
+
+
+def _parameters(source, overrides=None):
+    """Return the parameters of ``source`` with ``overrides``, parsed once per file version.
+
+    Parsing crane.yaml takes ~70 ms (pure-Python YAML) and the core needs it at every
+    construction and settings check; the memo is keyed by the source, the overrides and
+    the modification times of crane.yaml and of a source file, and hands out deep copies.
+    """
+    files = [default_parameter_file()]
+    if os.path.isfile(source):
+        files.append(source)
+    key = (source, repr(overrides), tuple(os.stat(f).st_mtime_ns for f in files))
+    params = _PARAMETER_CACHE.get(key)
+    if params is None:
+        params = _PARAMETER_CACHE[key] = load_parameters(source, overrides=overrides)
+    return copy.deepcopy(params)
+
 
 #: WinchStatus modes
 MODE_BRAKE, MODE_MANUAL, MODE_SOFT_LANDING = 0, 1, 2
@@ -163,7 +185,7 @@ def default_settings(preset='lab'):
         'touchdown.filter_time': 0.005,
         'touchdown.min_tension': 10.0,
         'touchdown.overrun': 0.05,
-        'touchdown.landing_slack': 0.005,
+        'touchdown.landing_slack': 0.03,
         'touchdown.brake_speed': 0.002,
         'path_end_timeout': 10.0,
     }
@@ -288,7 +310,7 @@ def check_settings(settings):
             settings['profile.touchdown_speed'] > settings['profile.max_speed']:
         return 'profile.touchdown_speed must be <= profile.max_speed'
     try:
-        model = WinchModel(load_parameters(settings['crane_parameters'] or settings['preset']))
+        model = WinchModel(_parameters(settings['crane_parameters'] or settings['preset']))
         _make_landing_controller(model, settings, distance_m=1.0)
     except (ValueError, KeyError, TypeError, OSError) as error:
         return str(error)
@@ -378,9 +400,9 @@ class WinchControlCore:
     # ------------------------------------------------------------------ settings
     def _build_model(self):
         s = self.settings
-        params = load_parameters(s['crane_parameters'] or s['preset'],
-                                 overrides={'winch': {'safety_wraps': s['limits.safety_wraps'],
-                                                      'voltage_limit_v': s['voltage_limit']}})
+        params = _parameters(s['crane_parameters'] or s['preset'],
+                             overrides={'winch': {'safety_wraps': s['limits.safety_wraps'],
+                                                  'voltage_limit_v': s['voltage_limit']}})
         self.model = WinchModel(params)
         self.min_wire_on_reel = self.model.minimum_wire_on_reel_m
         self.max_wire_on_reel = self.model.wire_length_m - s['limits.top_hanging_length']

@@ -294,10 +294,12 @@ def test_lab_soft_landing_from_the_brake(mass, distance, mass_factor):
     if mass > 0.0:
         assert result.landed and 'slack wire' in result.message
         assert result.touchdown_speed == pytest.approx(sim.touchdown_speed, abs=1e-3)
-        assert result.distance_lowered == pytest.approx(distance + 0.005, abs=0.002)
-        assert result.duration == pytest.approx(sim.t - 0.5, abs=0.1)   # + 5 mm of slack
+        slack = default_settings('lab')['touchdown.landing_slack']
+        assert result.distance_lowered == pytest.approx(distance + slack, abs=0.002)
+        # the result's duration ends at touchdown; the run goes on while the slack pays out
+        assert sim.t - result.duration == pytest.approx(slack / 0.01, abs=0.6)
         contact = 99.0 - distance
-        assert contact - 0.007 < sim.L < contact - 0.004                 # slack, not lifted
+        assert contact - slack - 0.002 < sim.L < contact - slack + 0.001  # slack, not lifted
     else:                                # no tension and no slack edge: the path end
         assert not result.landed and 'without touchdown' in result.message
         assert distance < result.distance_lowered <= distance + 0.06
@@ -309,7 +311,8 @@ def test_touchdown_by_the_tension_detector_without_slack_flag():
     result, _ = run_landing(core, sim, 1.0, 60.0)
     assert result.landed and 'tension detector' in result.message
     assert result.touchdown_speed == pytest.approx(sim.touchdown_speed, abs=2e-3)
-    assert 95.0 - 1.0 - 0.01 < sim.L < 95.0 - 1.0          # a few mm of slack, then brake
+    slack = default_settings('lab')['touchdown.landing_slack']
+    assert 95.0 - 1.0 - slack - 0.01 < sim.L < 95.0 - 1.0   # the landing slack, then brake
 
 
 def test_goal_profile_overrides():
