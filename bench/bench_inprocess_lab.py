@@ -1,84 +1,164 @@
 """Benchmark the in-process lab: real-time factor of the full loop vs bare physics.
 
-Full lab = plant (crane RK4 at 1 ms + actuators/friction + winch + sensor emulation) +
+Full lab = plant (crane at 1 ms + actuators/friction + winch + sensor emulation) +
 sensor driver + estimator + position controller + winch controller at 10 ms, running
-``lab_day`` (issue target: RTF >= 50, i.e. 60 s of lab_day in < 1.2 s wall).  Bare
-physics = the same Plant stepped 10 ms at a time with constant commands (no cores):
-near-holding currents and a winch voltage, so in ``lab`` the self-locking arms rest (the
-plant skips RK4 for a crane at rest) and in ``thesis`` they move (RK4 every step).
+the first ``--seconds`` of ``lab_day`` (issue target: RTF >= 50, i.e. 60 s of lab_day in
+< 1.2 s wall).  Bare physics = the same Plant (same scenario set-up) replaying the very
+commands the full run sent, period by period (``step(0.01)`` only, and ``step`` +
+``sample_io``), so the overhead of the cores is the difference of the two on the same
+trajectory.  The RTF is that of the closed loop (``ScenarioLog.wall_time_s``, what
+``crane scenario`` prints); the RTF including the construction of the cores is printed
+beside it.  Every variant is repeated, interleaved; min and median are printed, and the
+figure is the best run (the least disturbed by other load on the shared host), with the
+median beside it.
 
-Prints the RTF of every repeat, min and median.  ``--profile`` prints the cProfile top
-functions of one full-lab run.
+``--profile`` prints the cProfile top functions of one full-lab run.
 
 Usage: python bench/bench_inprocess_lab.py [--seconds 60] [--repeat 3] [--preset lab]
-       [--profile]   (with the workspace environment: source env.sh)
+       [--profile] [--json PATH]   (with the workspace environment: source env.sh)
 """
 
 import argparse
 import cProfile
+import os
 import pstats
 import statistics
+import sys
 import time
 
 from crane_bringup import scenarios
 from crane_bringup.inprocess import InProcessLab
 from crane_sim.plant import Plant
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from benchlib import add_json_argument, describe, figure  # noqa: E402
 
-def full_lab(preset, seconds, load):
-    """Return the RTF of ``seconds`` of lab_day through the whole in-process lab."""
+
+class RecordingLab(InProcessLab):
+    """InProcessLab that records the commands handed to the plant (for the replay)."""
+
+    def build(self, scenario):
+        """Build the cores and wrap the plant's command setters."""
+        cores = super().build(scenario)
+        plant = cores['plant']
+        self.commands = commands = []
+        set_currents, set_winch = plant.set_actuator_currents, plant.set_winch_command
+
+        def currents(values):
+            commands.append([list(values), None])
+            set_currents(values)
+
+        def winch(mode, voltage=0.0, speed=0.0):
+            commands[-1][1] = (mode, voltage, speed)
+            set_winch(mode, voltage, speed)
+
+        plant.set_actuator_currents = currents
+        plant.set_winch_command = winch
+        return cores
+
+
+def full_lab(preset, seconds, load, with_setup=False):
+    """Return the RTF of ``seconds`` of lab_day through the whole in-process lab.
+
+    RTF of the closed loop (``log.wall_time_s``, as ``crane scenario`` prints it), or with
+    ``with_setup`` of the whole ``run`` call (building the cores included).
+    """
     scenario = scenarios.build('lab_day', preset, load)
     start = time.perf_counter()
     log = InProcessLab(preset).run(scenario, duration_s=seconds)
-    return log.duration_s / (time.perf_counter() - start)
+    total = time.perf_counter() - start
+    return log.duration_s / (total if with_setup else log.wall_time_s)
 
 
-def bare_physics(preset, seconds, load, sample):
-    """Return the RTF of the plant alone (constant commands), optionally with sample_io."""
-    plant = Plant(preset, load_mass_kg=load)
-    plant.set_actuator_currents((0.0, 2.3, 1.7))
-    plant.set_winch_command(1, -2.0)
-    steps = int(round(seconds / 0.01))
+def record_commands(preset, seconds, load):
+    """Run the full lab once and return (scenario, the per-period plant commands)."""
+    scenario = scenarios.build('lab_day', preset, load)
+    lab = RecordingLab(preset)
+    lab.run(scenario, duration_s=seconds)
+    return scenario, lab.commands
+
+
+def bare_physics(preset, scenario, commands, sample):
+    """Return the RTF of the plant alone replaying ``commands`` (optionally + sample_io)."""
+    plant = Plant(preset, load_mass_kg=scenario.load_mass_kg,
+                  initial_positions=scenario.initial_positions,
+                  initial_wire_on_reel=scenario.initial_wire_on_reel,
+                  ground_height=scenario.ground_height, seed=0)
+    period = scenarios.CONTROL_PERIOD_S
     start = time.perf_counter()
-    for _ in range(steps):
+    for currents, winch in commands:
         if sample:
             plant.sample_io()
-        plant.step(0.01)
-    return seconds / (time.perf_counter() - start)
+        plant.set_actuator_currents(currents)
+        plant.set_winch_command(*winch)
+        plant.step(period)
+    return len(commands) * period / (time.perf_counter() - start)
 
 
 def report(label, values):
     """Print every value, min and median."""
-    print('%-46s %s   min %6.1f   median %6.1f' % (
+    print('%-50s %s   min %6.1f   median %6.1f' % (
         label, ' '.join('%6.1f' % v for v in values), min(values), statistics.median(values)))
 
 
-def main():
+def measure(preset, seconds, load, repeat):
+    """Return {variant: [RTF per repeat]} (interleaved, so all see the same host load)."""
+    scenario, commands = record_commands(preset, seconds, load)
+    out = {'full': [], 'full_setup': [], 'bare': [], 'bare_io': []}
+    for _ in range(repeat):
+        out['full'].append(full_lab(preset, seconds, load))
+        out['full_setup'].append(full_lab(preset, seconds, load, with_setup=True))
+        out['bare'].append(bare_physics(preset, scenario, commands, False))
+        out['bare_io'].append(bare_physics(preset, scenario, commands, True))
+    return out
+
+
+def main(argv=None):
     """Run the benchmark."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--seconds', type=float, default=60.0, help='simulated seconds')
     parser.add_argument('--repeat', type=int, default=3, help='repeats')
-    parser.add_argument('--preset', default='lab', choices=scenarios.PRESETS)
+    parser.add_argument('--preset', default='lab', choices=scenarios.PRESETS,
+                        help='preset with the target (the other is printed too, '
+                             'unless --only)')
+    parser.add_argument('--only', action='store_true', help='only --preset')
     parser.add_argument('--load', type=float, default=16.0, help='load [kg]')
     parser.add_argument('--profile', action='store_true', help='cProfile one full-lab run')
-    args = parser.parse_args()
-    print('real-time factor (simulated s / wall s), %g s, preset %s, %g kg; target >= 50'
-          % (args.seconds, args.preset, args.load))
-    report('full in-process lab (lab_day)',
-           [full_lab(args.preset, args.seconds, args.load) for _ in range(args.repeat)])
-    report('bare physics: Plant.step, constant commands',
-           [bare_physics(args.preset, args.seconds, args.load, False)
-            for _ in range(args.repeat)])
-    report('bare physics + sample_io (sensor emulation)',
-           [bare_physics(args.preset, args.seconds, args.load, True)
-            for _ in range(args.repeat)])
+    add_json_argument(parser)
+    args = parser.parse_args(argv)
+    presets = [args.preset] if args.only else [args.preset] + [
+        p for p in scenarios.PRESETS if p != args.preset]
+    for preset in presets:
+        print('real-time factor (simulated s / wall s), first %g s of lab_day, preset %s, '
+              '%g kg' % (args.seconds, preset, args.load))
+        runs = measure(preset, args.seconds, args.load, args.repeat)
+        report('full in-process lab (lab_day), closed loop', runs['full'])
+        report('full in-process lab incl. building the cores', runs['full_setup'])
+        report('bare physics: Plant.step, same commands', runs['bare'])
+        report('bare physics + sample_io (sensor emulation)', runs['bare_io'])
+        ratio = [b / f for b, f in zip(runs['bare'], runs['full'])]
+        best = max(runs['full'])
+        target = (50.0, '>=') if preset == args.preset else (None, None)
+        figure('inprocess_rtf_%s' % preset,
+               'in-process full lab, %g s lab_day (%s): RTF' % (args.seconds, preset),
+               best, 'x', target[0], target[1],
+               'closed loop %s; incl. building the cores %s; bare physics (same commands) '
+               '%s; bare + sensor emulation %s; bare/full %s' % (
+                   describe(runs['full']), describe(runs['full_setup']),
+                   describe(runs['bare']), describe(runs['bare_io']),
+                   describe(ratio, '%.2f')),
+               args.json)
+        figure('inprocess_bare_rtf_%s' % preset,
+               'bare physics of the same run (%s, Plant.step only): RTF' % preset,
+               max(runs['bare']), 'x', json_path=args.json)
     if args.profile:
         profiler = cProfile.Profile()
         profiler.enable()
         full_lab(args.preset, args.seconds, args.load)
         profiler.disable()
-        pstats.Stats(profiler).sort_stats('tottime').print_stats(18)
+        pstats.Stats(profiler).sort_stats('tottime').print_stats(25)
+    return 0
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

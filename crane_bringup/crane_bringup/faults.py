@@ -656,18 +656,26 @@ def scenario_stop_sensor_stuck_off(lab, joint='lower_arm_joint', which='lower'):
     lab.digital_relay.fault = None
     lab.send_reference({joint: q_start})
     time.sleep(abs(q_start - hard_stop) / math.radians(8.0) + 1.5)
+    # The case must have driven towards the stop: the reference reached its clamp and the
+    # joint covered most of the way there (with the lab's self-locking friction it may
+    # stop short of the clamped reference, which is fine for this check).
+    drove = (closest_reference is not None and closest is not None
+             and abs(closest_reference - margin) < math.radians(0.05)
+             and abs(q_start - hard_stop) - closest >= 0.5 * (abs(q_start - hard_stop)
+                                                              - margin))
     return [FaultResult(
         'stop sensor %s stuck off while the reference drives %.0f deg past the end stop'
         % (channel, 10.0),
         'software joint limits keep the joint >= limit_margin %.2f deg from the hard stop '
         '(%.1f deg)' % (math.degrees(margin), limits[index]),
         math.degrees(margin) * 0.95, None if closest is None else math.degrees(closest),
-        closest is not None and closest >= 0.95 * margin and t_settled is not None,
+        closest is not None and closest >= 0.95 * margin and drove,
         'closest approach to the hard stop: true %s deg, estimated %s deg, controller '
-        'reference %s deg (%.1f s of driving%s)' % tuple(
+        'reference %s deg (%.1f s of driving%s%s)' % tuple(
             ['%.2f' % math.degrees(v) if v is not None else '?'
              for v in (closest, closest_estimate, closest_reference)] + [
-                travel, '' if t_settled else '; NEVER settled at the clamped reference']),
+                travel, '' if t_settled else '; stopped short of the clamped reference',
+                '' if drove else '; DID NOT drive towards the stop']),
         unit='deg', at_least=True)]
 
 

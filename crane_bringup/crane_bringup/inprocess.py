@@ -161,7 +161,7 @@ class InProcessLab:
         overrides = None
         if self.friction is not None:
             overrides = {'actuators': {'friction': {'enabled': bool(self.friction)}}}
-        return load_parameters(self.preset, overrides=overrides)
+        return _parameters(self.preset, overrides)
 
     def build(self, scenario):
         """Return the wired cores for ``scenario`` (dict: plant, driver, estimator, ...)."""
@@ -386,6 +386,28 @@ class InProcessLab:
             scenario=scenario.name,
             preset=self.preset, load_mass_kg=cores['load_mass_kg'], seed=self.seed,
             feedback=feedback, duration_s=steps * period, control_period_s=period)
+
+
+_PARAMETER_CACHE = {}
+
+
+def _parameters(preset, overrides):
+    """Return the parameters of ``preset`` with ``overrides``, parsed once per file version.
+
+    Parsing crane.yaml costs ~70 ms (pure-Python YAML), a noticeable part of a short run;
+    the memo is keyed by preset, overrides and the file's modification time and hands
+    out deep copies.
+    """
+    import copy
+    import os
+
+    from crane_description.parameters import default_parameter_file
+
+    key = (preset, repr(overrides), os.stat(default_parameter_file()).st_mtime_ns)
+    params = _PARAMETER_CACHE.get(key)
+    if params is None:
+        params = _PARAMETER_CACHE[key] = load_parameters(preset, overrides=overrides)
+    return copy.deepcopy(params)
 
 
 def _value(x):

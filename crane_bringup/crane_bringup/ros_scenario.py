@@ -245,7 +245,9 @@ def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, outpu
         import shutil
         shutil.rmtree(recording_path)
     runner = None
-    if os.environ.get('CRANE_EXECUTOR', 'events') == 'single':
+    if record or os.environ.get('CRANE_EXECUTOR', 'events') == 'single':
+        # the recorder's raw subscriptions lost messages under the EventsExecutor (seen
+        # in test_scenarios_over_ros: periods missing from the recording)
         executor = SingleThreadedExecutor(context=context)
     else:
         # 3-5x less CPU per callback; only spin_once / spin_until_future_complete with

@@ -183,8 +183,19 @@ def all_finite(values):
     return all(math.isfinite(v) for v in values)
 
 
+EXECUTOR_ENV = 'CRANE_EXECUTOR'
+"""Environment variable choosing the node executor: ``events`` (default) or ``single``."""
+
+
 def run_node(node_factory, args=None):
-    """Create the node, spin it single-threaded until Ctrl-C / SIGTERM, shut down cleanly."""
+    """Create the node and spin it until Ctrl-C / SIGTERM; shut down cleanly.
+
+    Default: rclpy's ``EventsExecutor`` in a ``spin_once(timeout)`` loop (3-5x less CPU
+    per callback than ``SingleThreadedExecutor``, measured in bench/; its ``spin()``
+    without a timeout hangs and ignores signals in the PyPI build, ROS_ON_PYPI.md).
+    ``CRANE_EXECUTOR=single`` selects ``rclpy.spin`` with the SingleThreadedExecutor.
+    """
+    import os
     import signal
 
     import rclpy
@@ -196,7 +207,14 @@ def run_node(node_factory, args=None):
     node = None
     try:
         node = node_factory()
-        rclpy.spin(node)
+        if os.environ.get(EXECUTOR_ENV, 'events') == 'single':
+            rclpy.spin(node)
+        else:
+            from rclpy.experimental import EventsExecutor
+            executor = EventsExecutor()
+            executor.add_node(node)
+            while rclpy.ok():
+                executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

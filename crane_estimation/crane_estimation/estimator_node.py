@@ -20,7 +20,7 @@ import math
 from builtin_interfaces.msg import Time
 from crane_description.parameters import load_parameters
 from crane_description.ros_diagnostics import ERROR, NodeDiagnostics, OK, WARN
-from crane_description.ros_params import declare_parameters, run_node, sensor_qos
+from crane_description.ros_params import declare_parameters, sensor_qos
 from crane_msgs.msg import EstimatorState
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
@@ -29,7 +29,7 @@ from std_srvs.srv import Trigger
 from crane_estimation.pipeline import (ESTIMATOR_DEFAULTS, estimator_parameter_specs,
                                        EstimatorCore, IMU_PITCH_SIGN, IMU_SLEW_SIGN,
                                        NOT_AVAILABLE)
-from crane_estimation.sensor_driver_node import model_specs
+from crane_estimation.sensor_driver_node import model_specs, spin_node
 
 WATCHDOG_PERIOD_S = 0.05
 """Watchdog period [s] (node clock): flushes late pairs, detects stale input (20 Hz)."""
@@ -188,7 +188,7 @@ def _stamp(stamp_ns):
 
 def main(args=None):
     """Run the estimator node."""
-    run_node(lambda: EstimatorNode(), args=args)
+    spin_node(lambda: EstimatorNode(), args=args)
 
 
 if __name__ == '__main__':

@@ -414,6 +414,7 @@ ESTIMATOR_DEFAULTS = {
     'kalman_backend': 'filterpy',
     'sensor_timeout': DEFAULT_SENSOR_TIMEOUT_S,
     'sync_tolerance': 0.05,
+    'warmup': 0.5,
     'base.gyro_bias': 0.0,
     'base.initial_angle': 0.0,
 }
@@ -535,6 +536,9 @@ def estimator_parameter_specs():
                       'a sensor without a valid sample for longer than this makes its joint '
                       'invalid (joint_states then omit it) [s]', 0.0, 3600.0,
                       check=_check_positive('sensor_timeout')),
+        ParameterSpec('warmup', d['warmup'],
+                      'after start and estimator/reset the arm joints are withheld from '
+                      'joint_states for this long while the filters converge [s]', 0.0, 60.0),
         ParameterSpec('sync_tolerance', d['sync_tolerance'],
                       'wait this long (node clock) for the other arm sample of a stamp '
                       'before treating it as missing [s]', 0.0, 10.0,
@@ -651,6 +655,7 @@ class EstimatorCore:
         self._last_processed_ns = None
         self._last_valid_t = {(arm, kind): None for arm in ARMS for kind in ('gyro', 'accel')}
         self._last_valid_t[('base', 'gyro')] = None
+        self._first_t = None
 
     # ---- parameters ----
     def apply(self, changed):
@@ -739,8 +744,14 @@ class EstimatorCore:
         names, positions, velocities = [], [], []
         invalid = {}
         joint_names = est.joint_names
+        if self._first_t is None:
+            self._first_t = t_s
+        warming = t_s - self._first_t < self.values['warmup'] - 1e-9
         for i in range(3):
-            if est.valid[i]:
+            if warming and i > 0:
+                invalid[joint_names[i]] = 'initialising: filters converge for %.3g s after ' \
+                    'start / reset (warmup)' % self.values['warmup']
+            elif est.valid[i]:
                 names.append(joint_names[i])
                 positions.append(est.positions_rad[i])
                 velocities.append(est.velocities_rad_s[i])
@@ -751,7 +762,7 @@ class EstimatorCore:
             invalid[joint_names[0]] = 'base: no valid gyro sample for %.3f s (saturated or ' \
                 'missing; sensor_timeout %.3g s)' % (t_s - last_base, self.joint.sensor_timeout_s)
         for i, arm in ((1, 'lower_arm'), (2, 'upper_arm')):
-            if not est.valid[i]:
+            if not est.valid[i] and not warming:
                 reason = self._arm_reason(arm, t_s)
                 if i == 2 and reason is None:
                     reason = 'needs the lower arm (%s)' % self._arm_reason('lower_arm', t_s)

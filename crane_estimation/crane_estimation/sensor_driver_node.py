@@ -207,9 +207,13 @@ class SensorDriverNode(Node):
         return response
 
 
+#: the node's executor loop (EventsExecutor by default), kept under its old name
+spin_node = run_node
+
+
 def main(args=None):
     """Run the sensor_driver node."""
-    run_node(lambda: SensorDriverNode(), args=args)
+    spin_node(lambda: SensorDriverNode(), args=args)
 
 
 if __name__ == '__main__':

@@ -51,7 +51,8 @@ class EstimatorHarness:
         self.graph = ros_graph
         # a generous pairing tolerance: a loaded test machine must not split the pairs
         # these tests compare exactly (test_missing_partner_... tests the flush itself)
-        parameters = dict({'sync_tolerance': 0.5}, **(parameters or {}))
+        # and no warmup hold (test_standstill_joint_states_and_stamps tests it)
+        parameters = dict({'sync_tolerance': 0.5, 'warmup': 0.0}, **(parameters or {}))
         self.process = ros_graph.start('crane_estimation', 'estimator',
                                        parameters=parameters)
         self.joints = ros_graph.collect(JointState, 'joint_states', sensor_qos())
@@ -106,17 +107,21 @@ def assert_matches(state, expected):
 
 
 def test_standstill_joint_states_and_stamps(ros_graph):
-    h = EstimatorHarness(ros_graph)
+    h = EstimatorHarness(ros_graph, {'warmup': ESTIMATOR_DEFAULTS['warmup']})
     lower, upper = still(50.0, -30.0)
-    for _ in range(20):
+    warmup_samples = int(round(ESTIMATOR_DEFAULTS['warmup'] / 0.01))
+    for k in range(warmup_samples + 20):
         expected = h.send(lower, upper)
         assert_matches(h.state.last, expected)
+        if k == warmup_samples - 1:
+            # the arm joints are withheld while the filters converge (warmup)
+            assert not h.joints.messages
     ros_graph.spin_until(lambda: h.joints.messages and _ns(h.joints.last.header.stamp)
                          == h.stamp_ns, 5.0, 'joint_states of the last sample')
     js = h.joints.last
     assert list(js.name) == ['lower_arm_joint', 'upper_arm_joint']   # no base gyro
     # theta3 is relative: absolute upper (20 deg) minus lower (50 deg) (ERRATA 46); within
-    # 0.1 deg: the 0.5 deg/s gyro bias is not learnt yet after 0.2 s (P0 bias (2 deg/s)^2)
+    # 0.1 deg: the 0.5 deg/s gyro bias is not fully learnt yet (P0 bias (2 deg/s)^2)
     assert js.position[0] == pytest.approx(50.0 * DEG, abs=0.1 * DEG)
     assert js.position[1] == pytest.approx(-30.0 * DEG, abs=0.1 * DEG)
     assert list(js.position) == pytest.approx(list(expected.positions), rel=1e-12)

@@ -19,6 +19,10 @@ CONFIG = pathlib.Path(__file__).resolve().parents[2] / 'crane_bringup' / 'config
 CHANNELS = ['gyro_lower_arm', 'gyro_upper_arm', 'accel_lower_arm', 'accel_upper_arm']
 SENSORS = load_parameters('lab')['sensors']
 
+#: These tests look at the filters from the first sample on; the warmup hold of
+#: joint_states has its own test.
+NO_WARMUP = {'warmup': 0.0}
+
 
 def _flatten(tree, prefix=''):
     out = {}
@@ -110,8 +114,8 @@ def _sample(k, core, part, stamp0=10_000_000_000):
 
 
 def test_estimator_pairing_matches_step():
-    paired = EstimatorCore()
-    direct = EstimatorCore()
+    paired = EstimatorCore(NO_WARMUP)
+    direct = EstimatorCore(NO_WARMUP)
     outputs = []
     for k in range(5):
         assert _sample(k, paired, 'upper_arm') == []
@@ -126,7 +130,7 @@ def test_estimator_pairing_matches_step():
 
 
 def test_estimator_pairing_flushes_missing_and_drops_late():
-    core = EstimatorCore({'sync_tolerance': 0.02})
+    core = EstimatorCore(dict(NO_WARMUP, sync_tolerance=0.02))
     assert _sample(0, core, 'lower_arm') == []
     # the upper stream moved on: stamp 0 is flushed with the upper sample missing
     assert _sample(1, core, 'upper_arm') and core.counters['incomplete_samples'] == 1
@@ -138,7 +142,7 @@ def test_estimator_pairing_flushes_missing_and_drops_late():
 
 
 def test_estimator_apply_keeps_state_and_rejects():
-    core = EstimatorCore()
+    core = EstimatorCore(NO_WARMUP)
     for k in range(50):
         core.step(k * 0.01, 0.5 * DEG, 6.0, 0.5 * DEG, 0.0)
     bias = core.joint.lower.kalman.bias_rad_s
@@ -155,7 +159,7 @@ def test_estimator_apply_keeps_state_and_rejects():
 
 
 def test_invalid_joint_left_out_with_reason():
-    core = EstimatorCore({'sensor_timeout': 0.05})
+    core = EstimatorCore(dict(NO_WARMUP, sensor_timeout=0.05))
     core.step(0.0, 0.0, 6.0, 0.0, 0.0)
     for k in range(1, 10):
         out = core.step(k * 0.01, 0.0, None, 0.0, 0.0)
@@ -166,9 +170,21 @@ def test_invalid_joint_left_out_with_reason():
 
 def test_run_chain_is_the_node_computation():
     driver = SensorDriverCore.from_parameters(SENSORS)
-    core = EstimatorCore.from_parameters(load_parameters('lab'))
+    core = EstimatorCore.from_parameters(load_parameters('lab'), NO_WARMUP)
     volts = (2.5125, 2.5125, 1.5 + 0.5 * math.sin(0.8), 1.5)
     counts = [adc.volts_to_counts(v) for v in volts]
     _, out = run_chain(driver, core, 0.0, CHANNELS, counts)
     assert out.positions[0] == pytest.approx(math.asin(math.sin(0.8) * 9.80665 / 9.81),
                                              abs=1e-3)
+
+
+def test_warmup_withholds_the_arm_joints_after_start_and_reset():
+    core = EstimatorCore({'warmup': 0.5})
+    rest = (0.0, 9.81 * 0.7071067811865476, 0.0, 0.0)
+    outputs = [core.step(0.01 * k, *rest) for k in range(80)]
+    assert all(not out.names for out in outputs[:50])
+    assert 'initialising' in outputs[0].invalid['lower_arm_joint']
+    assert outputs[50].names == ['lower_arm_joint', 'upper_arm_joint']
+    core.reset()
+    again = [core.step(0.8 + 0.01 * k, *rest) for k in range(60)]
+    assert not again[0].names and again[55].names

@@ -27,10 +27,13 @@ while true, as the lab PLC's hard estop does.
 Units: SI, radians; see README.md for topics and parameters.
 """
 
+from array import array
 import math
 import os
 import signal
 import time
+
+from builtin_interfaces.msg import Time as TimeMsg
 
 from crane_description.ros_diagnostics import NodeDiagnostics, OK, WARN
 from crane_description.ros_params import (command_qos, declare_parameters, latched_qos,
@@ -40,7 +43,6 @@ from geometry_msgs.msg import PointStamped
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
@@ -48,6 +50,8 @@ from std_msgs.msg import Bool, Float64
 from crane_sim.plant import DEFAULT_INITIAL_POSITIONS, JOINT_NAMES, Plant
 
 NANOSECONDS = 1000000000
+MAX_CATCH_UP_PERIODS = 50
+"""Real time: a plant behind the clock by more periods re-bases its stamps [-]."""
 
 
 def _check_preset(value):
@@ -310,15 +314,31 @@ class PlantNode(Node):
             self._holding_reason = reason
 
     # ------------------------------------------------------------------ time
-    def _advance(self):
+    def _advance(self, publish=True):
         self._apply_commands()
         self.plant.step(self._period_s)
         self._sim_ns += self._period_ns
-        self._publish_sample()
+        if publish:
+            self._publish_sample()
 
     def _on_timer(self):
-        if not self.params['paused']:
-            self._advance()
+        if self.params['paused']:
+            return
+        # Real time: the sample stamps are the node clock at the start plus simulated
+        # time.  A tick that comes more than a period late (a busy host) is caught up,
+        # so that simulated time keeps pace with the clock (the physics does not wait):
+        # the periods missed are simulated with the commands at hand and not published
+        # (the subscribers see the gap in the stamps).  Behind by more than
+        # MAX_CATCH_UP_PERIODS (a stall, a pause), the stamps are re-based instead.
+        behind_ns = self.get_clock().now().nanoseconds - (
+            self._stamp_base_ns + self._sim_ns + self._period_ns)
+        missed = behind_ns // self._period_ns if behind_ns > 0 else 0
+        if missed > MAX_CATCH_UP_PERIODS:
+            self._stamp_base_ns += missed * self._period_ns
+            missed = 0
+        for _ in range(missed):
+            self._advance(publish=False)
+        self._advance()
 
     def lockstep_ready(self):
         """Return True when every command topic with a publisher (or required) answered k."""
@@ -388,11 +408,13 @@ class PlantNode(Node):
     def _publish_sample(self):
         plant = self.plant
         self._published_ns = self._sim_ns
-        stamp = Time(nanoseconds=self._stamp_base_ns + self._sim_ns).to_msg()
+        stamp_ns = self._stamp_base_ns + self._sim_ns
+        stamp = TimeMsg(sec=stamp_ns // NANOSECONDS, nanosec=stamp_ns % NANOSECONDS)
         if self.pub_clock is not None:
             self.pub_clock.publish(Clock(clock=stamp))
         channels, counts = plant.sample_io()
-        adc = AdcFrame(channels=channels, counts=counts)
+        # array.array: the generated setters take it without a per-element check
+        adc = AdcFrame(channels=channels, counts=array('h', counts))
         adc.header.stamp = stamp
         self.pub_adc.publish(adc)
         names, states = plant.digital_inputs()
@@ -403,9 +425,9 @@ class PlantNode(Node):
         winch = WinchFeedback(**fb)
         winch.header.stamp = stamp
         self.pub_winch.publish(winch)
-        joints = JointState(name=list(JOINT_NAMES), position=list(plant.q),
-                            velocity=list(plant.dq),
-                            effort=plant.generalized_actuator_force())
+        joints = JointState(name=list(JOINT_NAMES), position=array('d', plant.q),
+                            velocity=array('d', plant.dq),
+                            effort=array('d', plant.generalized_actuator_force()))
         joints.header.stamp = stamp
         self.pub_joints.publish(joints)
         load = PointStamped()

@@ -293,9 +293,13 @@ class WinchControllerNode(Node):
             self._landing_future.set_result(result)
 
 
+#: the node's executor loop (EventsExecutor by default), kept under its old name
+spin_node = run_node
+
+
 def main(args=None):
-    """Run the winch_controller node (single-threaded spin)."""
-    run_node(lambda: WinchControllerNode(), args=args)
+    """Run the winch_controller node (EventsExecutor spin_once loop, see spin_node)."""
+    spin_node(lambda: WinchControllerNode(), args=args)
 
 
 if __name__ == '__main__':

@@ -1,0 +1,99 @@
+"""Benchmark the lab over ROS in lockstep: real-time factor of every node as a process.
+
+Runs the first ``--seconds`` (60) of ``lab_day`` with :func:`crane_bringup.ros_scenario.
+run_on_ros` (plant in lockstep with ``/clock``, sensor_driver, estimator,
+position_controller, winch_controller, each its own process; the runner node publishes
+the references and events) in a private ROS domain (``DomainLease``, LOCALHOST
+discovery), with and without the runner's recorder (raw subscriptions of every topic,
+MCAP writing), alternating, ``--repeat`` times each.  RTF = simulated seconds / wall
+seconds of the run proper (start-up and the evaluation of the recording excluded).
+Also prints the CPU seconds each node process used during the run (its process group,
+/proc), which shows the bottleneck.  Issue target: RTF >= 5.
+
+Usage: python bench/bench_ros_lockstep.py [--seconds 60] [--repeat 2] [--json PATH]
+(after ``source env.sh``).
+"""
+
+import argparse
+import copy
+import os
+import sys
+import tempfile
+
+from crane_bringup import scenarios
+from crane_bringup.ros_scenario import run_on_ros
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from benchlib import (add_json_argument, describe, figure, group_cpu_seconds,  # noqa: E402
+                      process_cpu_seconds)
+
+
+def run_once(seconds, record, preset='lab', load=16.0):
+    """Return (RTF, {node: CPU s during the run}, runner CPU s, wall s) of one lockstep run."""
+    scenario = copy.copy(scenarios.build('lab_day', preset, load))
+    scenario.duration_s = float(seconds)
+    cpu = {}
+    own = {}
+
+    def start(lab):
+        own['start'] = process_cpu_seconds(os.getpid())
+        for process in lab.processes:
+            cpu[process.node.name] = -group_cpu_seconds(process.pid)
+
+    def end(lab):
+        own['end'] = process_cpu_seconds(os.getpid())
+        for process in lab.processes:
+            cpu[process.node.name] += group_cpu_seconds(process.pid)
+
+    with tempfile.TemporaryDirectory(prefix='bench_lockstep_') as folder:
+        log = run_on_ros(scenario, folder, record=record, on_run_start=start, on_run_end=end)
+    return log.real_time_factor, cpu, own['end'] - own['start'], log.run_wall_time_s
+
+
+def main(argv=None):
+    """Run the benchmark and print the figures."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--seconds', type=float, default=60.0, help='simulated seconds')
+    parser.add_argument('--repeat', type=int, default=2, help='runs per variant')
+    parser.add_argument('--no-record-only', action='store_true',
+                        help='only the run without the recorder')
+    parser.add_argument('--executor', choices=('events', 'single'), default=None,
+                        help='CRANE_EXECUTOR of the nodes (default: the nodes\' default, '
+                             'events; the position_controller always spins single-threaded)')
+    add_json_argument(parser)
+    args = parser.parse_args(argv)
+    if args.executor:
+        os.environ['CRANE_EXECUTOR'] = args.executor
+    variants = (False,) if args.no_record_only else (False, True)
+    rtf = {v: [] for v in variants}
+    cpu = {v: [] for v in variants}
+    for _ in range(args.repeat):
+        for record in variants:
+            value, nodes, runner, wall = run_once(args.seconds, record)
+            rtf[record].append(value)
+            nodes = dict(nodes, runner=runner)
+            cpu[record].append((nodes, wall))
+            print('lockstep %g s lab_day %-17s RTF %5.2f  wall %5.1f s  CPU s: %s' % (
+                args.seconds, 'with recorder' if record else 'without recorder', value,
+                wall, ', '.join('%s %.1f' % item for item in nodes.items())))
+            sys.stdout.flush()
+    best = max(rtf[False])
+    nodes, wall = max(cpu[False], key=lambda item: args.seconds / item[1])
+    share = ', '.join('%s %.0f%%' % (name, 100.0 * seconds / wall)
+                      for name, seconds in sorted(nodes.items(), key=lambda kv: -kv[1]))
+    detail = 'without recorder %s; CPU per process (best run, %% of one core): %s' % (
+        describe(rtf[False], '%.2f'), share)
+    if True in rtf:
+        ratio = [a / b for a, b in zip(rtf[False], rtf[True])]
+        detail += '; with recorder %s; without/with %s' % (describe(rtf[True], '%.2f'),
+                                                           describe(ratio, '%.2f'))
+    figure('ros_lockstep_rtf', 'ROS lockstep, all nodes as processes, %g s lab_day: RTF'
+           % args.seconds, best, 'x', 5.0, '>=', detail, args.json)
+    if True in rtf:
+        figure('ros_lockstep_rtf_recorded', 'ROS lockstep with the runner recording every '
+               'topic: RTF', max(rtf[True]), 'x', json_path=args.json)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
