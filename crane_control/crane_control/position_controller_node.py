@@ -12,7 +12,6 @@ Parameters, topics and the safety behaviour: crane_control/README.md.
 """
 
 import math
-import os
 
 from crane_control.backstepping import (BacksteppingGains, check_sampled_stability,
                                         default_gains)
@@ -25,6 +24,8 @@ from crane_description.ros_diagnostics import NodeDiagnostics, OK, WARN
 from crane_description.ros_params import (command_qos, declare_parameters, latched_qos,
                                           ParameterSpec, run_node, sensor_qos,
                                           stamp_to_seconds)
+from crane_description.ros_params import check_parameter_file as _check_parameter_file
+from crane_description.ros_params import check_preset as _check_preset
 from crane_msgs.msg import ActuatorCurrents, ControllerStatus, DigitalInputs, JointReference
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -35,18 +36,6 @@ GAIN_KEYS = ('p1', 'p2', 'q1', 'q2', 'a1', 'a2', 'k_i')
 
 #: Reference samples for future control instants the node keeps at most.
 MAX_PENDING_REFERENCES = 200
-
-
-def _check_preset(value):
-    if value not in ('lab', 'thesis'):
-        return "preset must be 'lab' or 'thesis', got %r" % (value,)
-    return None
-
-
-def _check_parameter_file(value):
-    if value and not os.path.isfile(value):
-        return 'crane_parameters file %r does not exist' % (value,)
-    return None
 
 
 def _three(value):

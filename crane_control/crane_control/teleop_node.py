@@ -15,7 +15,6 @@ Parameters and topics: crane_control/README.md.
 """
 
 import math
-import os
 
 from crane_control.position_control import parse_joint_state
 from crane_control.teleop_control import TeleopCore
@@ -24,6 +23,8 @@ from crane_description.parameters import load_parameters
 from crane_description.ros_diagnostics import NodeDiagnostics, OK, WARN
 from crane_description.ros_params import (command_qos, declare_parameters, latched_qos,
                                           ParameterSpec, run_node, sensor_qos)
+from crane_description.ros_params import check_parameter_file as _check_parameter_file
+from crane_description.ros_params import check_preset as _check_preset
 from crane_msgs.action import SoftLand
 from crane_msgs.msg import JointReference
 from rclpy.action import ActionClient
@@ -33,18 +34,6 @@ from std_msgs.msg import Bool, Float64
 
 DEG = math.pi / 180.0
 JOINT_KEYS = ('base', 'lower', 'upper')
-
-
-def _check_preset(value):
-    if value not in ('lab', 'thesis'):
-        return "preset must be 'lab' or 'thesis', got %r" % (value,)
-    return None
-
-
-def _check_parameter_file(value):
-    if value and not os.path.isfile(value):
-        return 'crane_parameters file %r does not exist' % (value,)
-    return None
 
 
 def parameter_specs():

@@ -42,6 +42,24 @@ def latched_qos():
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
+PRESETS = ('lab', 'thesis')
+
+
+def check_preset(value):
+    """Return why ``value`` is no model preset, or None (ERRATA.md: 'lab' or 'thesis')."""
+    if value not in PRESETS:
+        return "preset must be 'lab' or 'thesis', got %r" % (value,)
+    return None
+
+
+def check_parameter_file(value):
+    """Return why ``value`` is no existing crane-parameter YAML ('' = none), or None."""
+    import os
+    if value and not os.path.isfile(value):
+        return 'crane_parameters file %r does not exist' % (value,)
+    return None
+
+
 class ParameterSpec:
     """Declaration of one node parameter.
 

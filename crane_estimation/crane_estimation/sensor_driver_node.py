@@ -15,12 +15,13 @@ of the last ``calibration.samples`` frames, if they show a standstill, as the ne
 ``<slot>.offset_v`` parameters (so ``ros2 param dump`` saves them).
 """
 
-import os
 
 from crane_description.parameters import load_parameters
 from crane_description.ros_diagnostics import NodeDiagnostics, OK, WARN
 from crane_description.ros_params import (declare_parameters, ParameterSpec, run_node,
                                           sensor_qos)
+from crane_description.ros_params import check_parameter_file as _check_parameter_file
+from crane_description.ros_params import check_preset as _check_preset
 from crane_msgs.msg import AdcFrame
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -31,18 +32,6 @@ from crane_estimation.pipeline import (check_driver_parameters, driver_parameter
                                        IMU_PITCH_SIGN, IMU_SLEW_SIGN, NOT_AVAILABLE, OK as
                                        READING_OK, SensorDriverCore, SLOT_KIND,
                                        UNMEASURED_AXIS_VARIANCE)
-
-
-def _check_preset(value):
-    if value not in ('lab', 'thesis'):
-        return "preset must be 'lab' or 'thesis', got %r" % (value,)
-    return None
-
-
-def _check_parameter_file(value):
-    if value and not os.path.isfile(value):
-        return 'crane_parameters file %r does not exist' % (value,)
-    return None
 
 
 def model_specs():

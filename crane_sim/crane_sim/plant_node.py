@@ -38,6 +38,8 @@ from builtin_interfaces.msg import Time as TimeMsg
 from crane_description.ros_diagnostics import NodeDiagnostics, OK, WARN
 from crane_description.ros_params import (command_qos, declare_parameters, latched_qos,
                                           ParameterSpec, sensor_qos)
+from crane_description.ros_params import check_parameter_file as _check_parameter_file
+from crane_description.ros_params import check_preset as _check_preset
 from crane_msgs.msg import ActuatorCurrents, AdcFrame, DigitalInputs, WinchCommand, WinchFeedback
 from geometry_msgs.msg import PointStamped
 import rclpy
@@ -52,18 +54,6 @@ from crane_sim.plant import DEFAULT_INITIAL_POSITIONS, JOINT_NAMES, Plant
 NANOSECONDS = 1000000000
 MAX_CATCH_UP_PERIODS = 50
 """Real time: a plant behind the clock by more periods re-bases its stamps [-]."""
-
-
-def _check_preset(value):
-    if value not in ('lab', 'thesis'):
-        return "preset must be 'lab' or 'thesis', got %r" % (value,)
-    return None
-
-
-def _check_parameter_file(value):
-    if value and not os.path.isfile(value):
-        return 'crane_parameters file %r does not exist' % (value,)
-    return None
 
 
 def parameter_specs():

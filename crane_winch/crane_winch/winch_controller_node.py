@@ -19,12 +19,12 @@ Parameters, topics and behaviour: README.md.
 """
 
 import math
-import os
 
 from crane_description.ros_diagnostics import ERROR, NodeDiagnostics, OK, WARN
 from crane_description.ros_params import (command_qos, declare_parameters, latched_qos,
                                           ParameterSpec, run_node, sensor_qos,
                                           stamp_to_seconds)
+from crane_description.ros_params import check_parameter_file as _check_parameter_file
 from crane_msgs.action import SoftLand
 from crane_msgs.msg import WinchCommand, WinchFeedback, WinchStatus
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
@@ -37,12 +37,6 @@ from crane_winch.winch_control import (check_settings, default_settings, SETTING
                                        WinchControlCore)
 
 STRUCTURAL = ('preset', 'crane_parameters')
-
-
-def _check_parameter_file(value):
-    if value and not os.path.isfile(value):
-        return 'crane_parameters file %r does not exist' % (value,)
-    return None
 
 
 def _spec(name, default):
