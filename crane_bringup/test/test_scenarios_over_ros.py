@@ -36,9 +36,13 @@ def test_in_process_and_ros_runs_agree(tmp_path):
     assert np.ptp(remote.q_true[:, 1]) > np.radians(4.0)
 
 
-@pytest.mark.parametrize('name', ['lower', 'heave'])
-def test_thesis_scenarios_complete_over_ros_with_their_metrics(tmp_path, name):
-    scenario = scenarios.build(name, 'thesis')
+@pytest.mark.parametrize('preset, name', [
+    ('thesis', 'lift'), ('thesis', 'lower'), ('thesis', 'sine'), ('thesis', 'heave'),
+    ('thesis', 'soft_landing'), ('thesis', 'filters'), ('lab', 'soft_landing'),
+    ('lab', 'lower')])
+def test_scenarios_complete_over_ros_with_their_metrics(tmp_path, preset, name):
+    """Each scenario over ROS: its metrics as documented (pass, or the known misses)."""
+    scenario = scenarios.build(name, preset)
     log = run_on_ros(scenario, str(tmp_path), seed=0)
     results = metrics.evaluate(scenario, log)
     assert results, 'the scenario defines metrics'

@@ -107,9 +107,9 @@ def assert_matches(state, expected):
 
 
 def test_standstill_joint_states_and_stamps(ros_graph):
-    h = EstimatorHarness(ros_graph, {'warmup': ESTIMATOR_DEFAULTS['warmup']})
+    h = EstimatorHarness(ros_graph, {'warmup': 0.5})
     lower, upper = still(50.0, -30.0)
-    warmup_samples = int(round(ESTIMATOR_DEFAULTS['warmup'] / 0.01))
+    warmup_samples = 50
     for k in range(warmup_samples + 20):
         expected = h.send(lower, upper)
         assert_matches(h.state.last, expected)

@@ -1,0 +1,58 @@
+"""`crane up` starts every node of the graph and stops them all cleanly (issue 7)."""
+
+import os
+import subprocess
+import sys
+
+from crane_bringup.domains import DomainLease, ros_environment
+from crane_bringup.graph import load_graph
+import pytest
+
+pytestmark = pytest.mark.ros
+
+
+def _processes_in_domain(domain_id):
+    """Return the PIDs whose environment has ROS_DOMAIN_ID=<domain_id> (ours only)."""
+    needle = ('ROS_DOMAIN_ID=%d' % domain_id).encode()
+    found = []
+    for entry in os.listdir('/proc'):
+        if not entry.isdigit() or int(entry) == os.getpid():
+            continue
+        try:
+            with open('/proc/%s/environ' % entry, 'rb') as stream:
+                if needle in stream.read().split(b'\0'):
+                    found.append(int(entry))
+        except OSError:
+            continue
+    return found
+
+
+def test_crane_up_starts_all_nodes_and_leaves_no_orphans():
+    lease = DomainLease()
+    try:
+        env = ros_environment(lease.domain_id)
+        crane = os.path.join(os.path.dirname(sys.executable), 'crane')
+        if not os.access(crane, os.X_OK):
+            from crane_bringup.launcher import executable_path
+            crane = executable_path('crane_bringup', 'crane')
+        process = subprocess.Popen([crane, 'up', '--duration', '10'], env=env,
+                                   stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                   start_new_session=True)
+        try:
+            output, _ = process.communicate(timeout=90)
+        finally:
+            if process.poll() is None:
+                os.killpg(process.pid, 9)
+        text = output.decode('utf-8', 'replace')
+        assert process.returncode == 0, text
+        names = [node.name for node in load_graph().select(simulation=True)]
+        for name in names:
+            assert ('[%s] ' % name) in text, 'no output of node %s:\n%s' % (name, text)
+        assert 'exited with code' not in text, text
+        stopped = [line for line in text.splitlines() if line.startswith('[crane] stopped:')]
+        assert stopped, text
+        for name in names:
+            assert '%s (0)' % name in stopped[0] or '%s (-2)' % name in stopped[0], stopped[0]
+        assert _processes_in_domain(lease.domain_id) == [], 'orphan node processes'
+    finally:
+        lease.release()
