@@ -27,5 +27,5 @@
     missing_gyro_rate_std: 5.0    # angle variance growth while a gyro sample is missing/saturated, as a rate std [rad/s] (the +-300 deg/s rail); 0 = none
     kalman_backend: filterpy      # Kalman implementation [-]: filterpy | scalar (same equations, faster); changing it resets the filters
     sensor_timeout: 0.1           # no valid sample of a sensor for longer -> its joint leaves joint_states [s]; 10 PLC cycles (thesis silent)
-    warmup: 0.0                   # after start and estimator/reset withhold the arm joints from joint_states this long while the filters converge [s]; 0 = off. Not for lockstep runs: without joint_states the controller cannot answer the plant's samples
+    warmup: 0.5                   # after start and estimator/reset the arm joints are withheld from joint_states (empty messages) this long while the filters converge [s]; 0 = off; design choice (a restarted estimator's first estimates jolted the controller)
     sync_tolerance: 0.05          # wait this long (node clock) for the partner sample of a stamp, then treat it as missing [s]; 5 PLC cycles, design choice

@@ -380,6 +380,7 @@ def log_from_recording(path, scenario, namespace='/crane'):
     estate = per_topic.get('estimator/state', {})
     imu_l = per_topic.get('imu/lower_arm', {})
     imu_u = per_topic.get('imu/upper_arm', {})
+    gyro_bias = per_topic.get('sim/gyro_bias', {})
     touchdown = touchdowns[-1] if touchdowns else None
     for stamp in stamps:
         t = stamp / NS
@@ -436,7 +437,8 @@ def log_from_recording(path, scenario, namespace='/crane'):
             rows['bias_est'].append([nan, nan])
         gl, gu = imu_l.get(stamp), imu_u.get(stamp)
         rows['raw_gyro'].append([_imu_rate(gl), _imu_rate(gu)])
-        rows['bias_true'].append([nan, nan])
+        bias = gyro_bias.get(stamp)
+        rows['bias_true'].append([bias.vector.x, bias.vector.y] if bias else [nan, nan])
         rows['segment'].append(scenario.segment_at(t))
     arrays = {}
     for name in SIGNALS:

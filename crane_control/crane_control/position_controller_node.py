@@ -21,9 +21,8 @@ from crane_control.position_control import (DEFAULT_LIMIT_MARGIN_RAD,
                                             parse_joint_state, PositionControlCore)
 from crane_description.parameters import load_parameters
 from crane_description.ros_diagnostics import NodeDiagnostics, OK, WARN
-from crane_description.ros_params import (command_qos, declare_parameters, latched_qos,
-                                          ParameterSpec, run_node, sensor_qos,
-                                          stamp_to_seconds)
+from crane_description.ros_params import (command_publisher_qos, declare_parameters, latched_qos,
+                                          ParameterSpec, run_node, sensor_qos, stamp_to_seconds)
 from crane_description.ros_params import check_parameter_file as _check_parameter_file
 from crane_description.ros_params import check_preset as _check_preset
 from crane_msgs.msg import ActuatorCurrents, ControllerStatus, DigitalInputs, JointReference
@@ -186,7 +185,7 @@ class PositionControllerNode(Node):
         self._saturated = (False,) * 3
 
         self.pub_currents = self.create_publisher(ActuatorCurrents, 'io/actuator_currents',
-                                                  command_qos())
+                                                  command_publisher_qos())
         self.pub_status = self.create_publisher(ControllerStatus, 'position_controller/status',
                                                 sensor_qos())
         self.create_subscription(JointState, 'joint_states', self._on_joint_states,
@@ -257,6 +256,12 @@ class PositionControllerNode(Node):
         now = self._now_s()
         stamp_s = stamp_to_seconds(msg.header.stamp)
         t = stamp_s if stamp_s > 0.0 else now
+        if not msg.name and not msg.position and not msg.velocity:
+            # an empty sample: the estimator has no valid joint (warmup, sensor timeout);
+            # not bad input - answer it with the hold command (lockstep) and let the
+            # state timeout do its work
+            self._answer_rejected(msg.header.stamp, t)
+            return
         try:
             q, dq, present = parse_joint_state(msg.name, msg.position, msg.velocity)
             self._apply_due_references(t)
@@ -276,6 +281,9 @@ class PositionControllerNode(Node):
         last = self.core.last_output
         if last is None or self.core.holding:
             if not self.core.started:
+                # no valid sample yet: zero current (the self-locking actuators hold)
+                self._last_answer_stamp = t
+                self._publish_currents((0.0, 0.0, 0.0), stamp)
                 return
             out = self.core.hold_output(t)
         else:

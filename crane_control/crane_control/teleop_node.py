@@ -21,7 +21,7 @@ from crane_control.teleop_control import TeleopCore
 from crane_control.teleop_mapping import JointRateIntegrator, TeleopMapping
 from crane_description.parameters import load_parameters
 from crane_description.ros_diagnostics import NodeDiagnostics, OK, WARN
-from crane_description.ros_params import (command_qos, declare_parameters, latched_qos,
+from crane_description.ros_params import (command_publisher_qos, declare_parameters, latched_qos,
                                           ParameterSpec, run_node, sensor_qos)
 from crane_description.ros_params import check_parameter_file as _check_parameter_file
 from crane_description.ros_params import check_preset as _check_preset
@@ -122,8 +122,9 @@ class TeleopNode(Node):
 
         self.pub_reference = self.create_publisher(JointReference,
                                                    'position_controller/reference',
-                                                   command_qos())
-        self.pub_winch = self.create_publisher(Float64, 'winch/speed_reference', command_qos())
+                                                   command_publisher_qos())
+        self.pub_winch = self.create_publisher(Float64, 'winch/speed_reference',
+                                               command_publisher_qos())
         self.pub_estop = self.create_publisher(Bool, 'estop', latched_qos())
         self.create_subscription(Joy, 'joy', self._on_joy, sensor_qos())
         self.create_subscription(JointState, 'joint_states', self._on_joint_states,

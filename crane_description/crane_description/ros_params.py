@@ -34,6 +34,18 @@ def command_qos():
                       reliability=ReliabilityPolicy.RELIABLE)
 
 
+def command_publisher_qos():
+    """Return the QoS of command *publishers* (RELIABLE, KEEP_LAST 5).
+
+    Subscribers keep ``command_qos()`` (depth 1: the newest command counts).  A writer
+    history of 1 dropped commands that a slower reader - a recorder - had not yet
+    acknowledged, so recordings had holes; depth 5 keeps every command deliverable.
+    """
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    return QoSProfile(depth=SENSOR_DEPTH, history=HistoryPolicy.KEEP_LAST,
+                      reliability=ReliabilityPolicy.RELIABLE)
+
+
 def latched_qos():
     """Return the QoS of latched state such as ``estop`` (RELIABLE, TRANSIENT_LOCAL, 1)."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy

@@ -9,8 +9,9 @@ than ``sync_tolerance`` (node clock) counts as missing.  A field with
 predicts only).
 
 Outputs, stamped with the sample stamp: ``joint_states`` with the *valid* joints only
-(a joint whose sensors had no valid sample within ``sensor_timeout`` is left out, so a
-controller's state timeout trips; nothing is published if no joint is valid), and
+(a joint whose sensors had no valid sample within ``sensor_timeout``, or that is still in
+its ``warmup``, is left out, so a controller holds; with no valid joint the message is
+empty - it still marks the sample, so a lockstep controller can answer it), and
 ``estimator/state`` (crane_msgs/EstimatorState) for every sample.  Service
 ``estimator/reset`` (std_srvs/Trigger) re-initialises the filters.
 """
@@ -145,11 +146,12 @@ class EstimatorNode(Node):
             self.samples += 1
             self._stale = False
             stamp = _stamp(output.stamp_ns)
-            if output.names:
-                joints = JointState(name=list(output.names), position=list(output.positions),
-                                    velocity=list(output.velocities))
-                joints.header.stamp = stamp
-                self.pub_joints.publish(joints)
+            # published for every sample, empty when no joint is valid (the sample still
+            # happened: a controller answers it with its hold command)
+            joints = JointState(name=list(output.names), position=list(output.positions),
+                                velocity=list(output.velocities))
+            joints.header.stamp = stamp
+            self.pub_joints.publish(joints)
             state = EstimatorState(**EstimatorCore.state_fields(output))
             state.header.stamp = stamp
             self.pub_state.publish(state)

@@ -414,7 +414,7 @@ ESTIMATOR_DEFAULTS = {
     'kalman_backend': 'filterpy',
     'sensor_timeout': DEFAULT_SENSOR_TIMEOUT_S,
     'sync_tolerance': 0.05,
-    'warmup': 0.0,
+    'warmup': 0.5,
     'base.gyro_bias': 0.0,
     'base.initial_angle': 0.0,
 }

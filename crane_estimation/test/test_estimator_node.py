@@ -114,8 +114,10 @@ def test_standstill_joint_states_and_stamps(ros_graph):
         expected = h.send(lower, upper)
         assert_matches(h.state.last, expected)
         if k == warmup_samples - 1:
-            # the arm joints are withheld while the filters converge (warmup)
-            assert not h.joints.messages
+            # the arm joints are withheld while the filters converge (warmup): empty
+            # messages mark the samples
+            h.spin_joint_states_up_to(h.stamp_ns)
+            assert h.joints.messages and all(not m.name for m in h.joints.messages)
     ros_graph.spin_until(lambda: h.joints.messages and _ns(h.joints.last.header.stamp)
                          == h.stamp_ns, 5.0, 'joint_states of the last sample')
     js = h.joints.last
@@ -217,11 +219,14 @@ def test_sensor_timeout_stops_joint_states(ros_graph):
     got = h.spin_joint_states_up_to(h.stamp_ns)
     timeout_ns = saturated_from - DT_NS + 100_000_000
     late = [m for m in got if _ns(m.header.stamp) > timeout_ns]
-    early = [m for m in got if saturated_from <= _ns(m.header.stamp) <= timeout_ns]
+    # (the sample exactly at the timeout may go either way)
+    early = [m for m in got if saturated_from <= _ns(m.header.stamp) < timeout_ns - DT_NS // 2]
     assert early and all(list(m.name) == ['lower_arm_joint', 'upper_arm_joint']
                          for m in early)
-    assert late == [], 'joint_states published after the sensor timeout: %s' % [
-        list(m.name) for m in late]
+    # after the timeout every sample still gets a joint_states, with no joint in it
+    assert late and all(list(m.name) == [] and list(m.position) == [] for m in late), \
+        'joints published after the sensor timeout (timeout at %d ns): %s' % (
+            timeout_ns, [(_ns(m.header.stamp), list(m.name)) for m in late])
     # the sensor comes back: joint_states resume at once
     h.send(lower, upper)
     ros_graph.spin_until(lambda: _ns(h.joints.last.header.stamp) == h.stamp_ns, 5.0,

@@ -41,7 +41,7 @@ from crane_description.ros_params import (command_qos, declare_parameters, latch
 from crane_description.ros_params import check_parameter_file as _check_parameter_file
 from crane_description.ros_params import check_preset as _check_preset
 from crane_msgs.msg import ActuatorCurrents, AdcFrame, DigitalInputs, WinchCommand, WinchFeedback
-from geometry_msgs.msg import PointStamped
+from geometry_msgs.msg import PointStamped, Vector3Stamped
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -165,6 +165,8 @@ class PlantNode(Node):
         self.pub_winch = self.create_publisher(WinchFeedback, 'io/winch', qos)
         self.pub_joints = self.create_publisher(JointState, 'sim/joint_states', qos)
         self.pub_load = self.create_publisher(PointStamped, 'sim/load', qos)
+        # true gyro biases (x lower arm, y upper arm, z base) [rad/s]: estimator checks
+        self.pub_bias = self.create_publisher(Vector3Stamped, 'sim/gyro_bias', qos)
         self.pub_touchdown = self.create_publisher(Float64, 'sim/touchdown', latched_qos())
         self.pub_clock = (self.create_publisher(Clock, '/clock', sensor_qos())
                           if self.lockstep else None)
@@ -425,6 +427,13 @@ class PlantNode(Node):
         load.header.frame_id = 'base_link'
         load.point.x, load.point.y, load.point.z = plant.load_position
         self.pub_load.publish(load)
+        bias = plant.sensors.gyro_bias_rad_s
+        truth = Vector3Stamped()
+        truth.header.stamp = stamp
+        truth.vector.x = float(bias.get('gyro_lower_arm', 0.0))
+        truth.vector.y = float(bias.get('gyro_upper_arm', 0.0))
+        truth.vector.z = float(bias.get('gyro_base', 0.0))
+        self.pub_bias.publish(truth)
         if plant.touchdown_count != self._touchdowns_published:
             self._touchdowns_published = plant.touchdown_count
             self.pub_touchdown.publish(Float64(data=float(plant.touchdown_speed)))

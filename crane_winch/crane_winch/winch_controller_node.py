@@ -21,8 +21,8 @@ Parameters, topics and behaviour: README.md.
 import math
 
 from crane_description.ros_diagnostics import ERROR, NodeDiagnostics, OK, WARN
-from crane_description.ros_params import (command_qos, declare_parameters, latched_qos,
-                                          ParameterSpec, run_node, sensor_qos,
+from crane_description.ros_params import (command_publisher_qos, command_qos, declare_parameters,
+                                          latched_qos, ParameterSpec, run_node, sensor_qos,
                                           stamp_to_seconds)
 from crane_description.ros_params import check_parameter_file as _check_parameter_file
 from crane_msgs.action import SoftLand
@@ -79,7 +79,7 @@ class WinchControllerNode(Node):
         self.core = WinchControlCore(dict(self.params))
 
         self.pub_command = self.create_publisher(WinchCommand, 'io/winch_command',
-                                                 command_qos())
+                                                 command_publisher_qos())
         self.pub_status = self.create_publisher(WinchStatus, 'winch/status', sensor_qos())
         self.sub_feedback = self.create_subscription(WinchFeedback, 'io/winch',
                                                      self._on_feedback, sensor_qos())
