@@ -17,6 +17,7 @@
     frequency: 100.0              # io/* sample rate [Hz]: the lab PLC's 10 ms cycle (§6.1)
     command_timeout: 0.5          # command older than this (sim time) -> zero currents + brake [s]; design choice (50 PLC cycles)
     lockstep_required_commands: ['']  # lockstep: command topics that must be matched before sample 0 and are always waited for ('' = none) [-]
+    lockstep_driver: false        # lockstep: also wait for a scenario driver's 'lockstep/driver_time' to reach the next sample (crane scenario sets it) [bool]; read-only
     lockstep_timeout: 1.0         # lockstep: longest wall wait for the commands of one sample [s]; design choice
     winch_speed_kp: 40.0          # winch speed mode (DEC 50/5 speed loop, §5.1.2): P gain [V/(m/s)]; tuned here, thesis silent
     winch_speed_ki: 800.0         # winch speed mode: I gain [V/m]; tuned here, thesis silent

@@ -50,6 +50,7 @@ def _node_parameters(scenario, seed):
         'paused': True,
         'lockstep_timeout': 2.0,
         'lockstep_required_commands': ['io/actuator_currents', 'io/winch_command'],
+        'lockstep_driver': True,
     }
     if scenario.initial_wire_on_reel is not None:
         plant['initial_wire_on_reel'] = float(scenario.initial_wire_on_reel)
@@ -84,6 +85,10 @@ class _Runner:
         self.pub_speed = self.node.create_publisher(Float64, 'winch/speed_reference',
                                                     command_qos())
         self.pub_estop = self.node.create_publisher(Bool, 'estop', latched_qos())
+        # tells the lockstep plant up to which sample time everything is published
+        self.pub_driver_time = self.node.create_publisher(Clock, 'lockstep/driver_time',
+                                                          sensor_qos())
+        self._clock = Clock
         self.soft_land = ActionClient(self.node, SoftLand, 'winch/soft_land')
         self.node.create_subscription(Clock, '/clock', self._on_clock, sensor_qos())
         self._msg = JointReference
@@ -135,6 +140,7 @@ class _Runner:
                             acceleration=list(ref.acceleration))
             msg.header.stamp = self._stamp(t_s)
             self.pub_reference.publish(msg)
+        self.pub_driver_time.publish(self._clock(clock=self._stamp(t_s)))
 
     def _on_clock(self, msg):
         ns = msg.clock.sec * NS + msg.clock.nanosec
@@ -166,6 +172,7 @@ def _wait_graph_up(runner, executor, namespace, feedback, timeout_s, lab):
         ('subscriber', ns + '/io/winch'),
         ('subscriber', ns + '/position_controller/reference'),
         ('subscriber', ns + '/winch/speed_reference'),
+        ('subscriber', ns + '/lockstep/driver_time'),
     ]
     if feedback == 'estimator':
         needs += [('subscriber', ns + '/io/adc'), ('publisher', ns + '/joint_states'),

@@ -35,6 +35,10 @@ GAIN_KEYS = ('p1', 'p2', 'q1', 'q2', 'a1', 'a2', 'k_i')
 
 #: Reference samples for future control instants the node keeps at most.
 MAX_PENDING_REFERENCES = 200
+#: A reference stamped at most this far after the last joint_states sample waits for the
+#: sample of its instant [s]; one stamped further ahead (another clock, e.g. a teleop
+#: node's wall time against a plant behind real time) is applied at once.
+MAX_REFERENCE_LOOKAHEAD_S = 0.2
 
 
 def _three(value):
@@ -321,7 +325,8 @@ class PositionControllerNode(Node):
         index = [JOINT_NAMES.index(n) for n in names]
         stamp_s = stamp_to_seconds(msg.header.stamp)
         item = (stamp_s, index, positions, velocities, accelerations)
-        if self._last_answer_stamp is None or stamp_s > self._last_answer_stamp + 1e-9:
+        ahead = None if self._last_answer_stamp is None else stamp_s - self._last_answer_stamp
+        if ahead is None or 1e-9 < ahead <= MAX_REFERENCE_LOOKAHEAD_S:
             # A sample for a later control instant (a scenario publishes ahead), or one
             # that came before the first joint_states: apply it with the joint_states of
             # its instant, not before.

@@ -90,6 +90,9 @@ def parameter_specs():
                       "publisher before sample 0 and are then always waited for; [''] = "
                       "none, wait only for topics that have a publisher [-]",
                       check=_check_required_commands, read_only=True),
+        ParameterSpec('lockstep_driver', False, "lockstep: also wait until a scenario driver "
+                      "has published everything for the next sample (its time on "
+                      "'lockstep/driver_time', rosgraph_msgs/Clock) [bool]", read_only=True),
         ParameterSpec('lockstep_timeout', 1.0, 'lockstep: longest wall-clock wait for the '
                       'commands of one sample [s]', 0.001, 3600.0),
         ParameterSpec('winch_speed_kp', 40.0, 'winch speed mode: proportional gain '
@@ -175,6 +178,10 @@ class PlantNode(Node):
         self.sub_winch = self.create_subscription(
             WinchCommand, 'io/winch_command', self._on_winch, command_qos())
         self.sub_estop = self.create_subscription(Bool, 'estop', self._on_estop, latched_qos())
+        self._driver_ns = None
+        if self.lockstep and p['lockstep_driver']:
+            self.create_subscription(Clock, 'lockstep/driver_time', self._on_driver_time,
+                                     sensor_qos())
 
         self.diagnostics = NodeDiagnostics(self)
         self.diagnostics.set_status(OK, 'lockstep' if self.lockstep else 'real time')
@@ -266,6 +273,11 @@ class PlantNode(Node):
         self._winch = (int(msg.mode), float(msg.voltage), float(msg.speed))
         self._winch_time_ns = self._sim_ns
 
+    def _on_driver_time(self, msg):
+        ns = _stamp_ns(msg.clock)
+        if self._driver_ns is None or ns > self._driver_ns:
+            self._driver_ns = ns
+
     def _on_estop(self, msg):
         if bool(msg.data) != self._estop:
             self.get_logger().warn('estop %s' % ('ENGAGED: zero currents, brake on'
@@ -335,6 +347,9 @@ class PlantNode(Node):
     def lockstep_ready(self):
         """Return True when every command topic with a publisher (or required) answered k."""
         t_k = self._sim_ns
+        if self.params['lockstep_driver'] and (
+                self._driver_ns is None or self._driver_ns < t_k + self._period_ns):
+            return False
         required = self.params['lockstep_required_commands']
         for key, topic, sub in (('currents', COMMAND_TOPICS[0], self.sub_currents),
                                 ('winch', COMMAND_TOPICS[1], self.sub_winch)):

@@ -9,6 +9,7 @@ from crane_description.ros_params import command_qos, latched_qos, sensor_qos
 from crane_msgs.action import SoftLand
 from crane_msgs.msg import WinchCommand, WinchFeedback, WinchStatus
 from geometry_msgs.msg import PointStamped
+from crane_winch.winch_control import default_settings
 import numpy as np
 import pytest
 from rclpy.action import ActionClient
@@ -99,7 +100,9 @@ def test_soft_landing_1m_lab_touchdown_against_ground_truth(ros_graph):
     assert 0.0 < true_speed <= 0.02
     assert result.touchdown_speed == pytest.approx(true_speed, abs=2e-3)
     assert result.max_path_error <= 5e-3
-    assert result.distance_lowered == pytest.approx(1.0, abs=0.01)
+    # the 1 m to the ground plus the landing slack paid out after the touchdown
+    slack = default_settings('lab')['touchdown.landing_slack']
+    assert result.distance_lowered == pytest.approx(1.0 + slack, abs=0.01)
     assert 20.0 < result.duration < 30.0                         # 1 m at <= 0.1 m/s
     assert load.last.point.z == pytest.approx(start_z - 1.0, abs=1e-6)   # still on the ground
     # limits over the landing: |V| <= 24 V, feedback at >= 10 Hz (sim time), brake at the end
