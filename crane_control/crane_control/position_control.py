@@ -263,11 +263,14 @@ class PositionControlCore:
     def set_target(self, positions_rad):
         """Shape a move to ``positions_rad`` ({joint index: rad}); others keep their target.
 
-        Before the first sample the target is kept and applied after the initial
-        hold.  The trapezoid starts at the latest sample time.
+        Before the first sample, and while holding (stale data, estop), the target is
+        kept and applied after the (re)hold.  The trapezoid starts at the latest sample
+        time.
         """
         positions = self._check_joint_dict('positions_rad', positions_rad)
-        if not self.started:
+        if not self.started or self.holding:
+            # applied after the (re)hold at the next valid sample, which would otherwise
+            # replace it with the measured position
             self._pending_target.update(positions)
             return
         target = list(self.generator.active_target)

@@ -139,3 +139,17 @@ def test_currents_fade_in_after_a_stale_hold():
     steps = [abs(b - a) for a, b in zip([0.0] + lower, lower)]
     assert max(steps) <= abs(steady.currents_a[1]) * 0.03, 'the current must not jump'
     assert lower[-1] == pytest.approx(steady.currents_a[1], rel=0.05)
+
+
+def test_target_sent_while_holding_survives_the_rehold():
+    """Regression (fault injection): a target sent during a stale hold was lost on resume."""
+    core = PositionControlCore.from_preset('lab', load_mass_kg=0.0)
+    q = (0.0, math.radians(45.0), math.radians(-45.0))
+    for k in range(10):
+        core.update(0.01 * k, q, (0.0,) * 3)
+    assert core.watchdog(0.5) == 'joint_states stale'
+    core.set_target({1: math.radians(40.0)})
+    out = None
+    for k in range(200):
+        out = core.update(0.6 + 0.01 * k, q, (0.0,) * 3)
+    assert out.reference.position[1] < math.radians(44.0), 'the target must be followed'
