@@ -471,7 +471,9 @@ def sweep_soft_landing(preset='lab', masses=(0.0, 2.0, 6.0, 10.0, 16.0, 25.0), s
     if processes == 1:
         rows = [_landing_case(case) for case in cases]
     else:
-        with multiprocessing.get_context('fork').Pool(processes) as pool:
+        # forkserver: forking a process that holds DDS threads (a test process, a node)
+        # can crash the children; the fork server is a fresh process
+        with multiprocessing.get_context('forkserver').Pool(processes) as pool:
             rows = pool.map(_landing_case, cases)
     wall = time.perf_counter() - start
     if out is not None:
