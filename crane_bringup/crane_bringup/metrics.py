@@ -88,9 +88,19 @@ def overshoot(log, joints=(1, 2), t_from=None, t_to=None, direction=1):
 
 
 def peak_abs_current(log, joint=1, t_from=None, t_to=None):
-    """Return max |current setpoint| of ``joint`` over the window [A]."""
+    """Return max |current setpoint| of ``joint`` over the window [A].
+
+    A period without a recorded setpoint (NaN; over ROS the answer to the very first
+    sample can precede the recorder's match) is left out; more than 1 % of the window
+    missing is an error.
+    """
     mask = _mask(log, t_from, t_to)
-    return float(np.max(np.abs(log.currents[mask, joint])))
+    values = np.abs(log.currents[mask, joint])
+    missing = np.isnan(values)
+    if values.size == 0 or missing.mean() > 0.01:
+        raise ValueError('%d of %d current setpoints missing in the window'
+                         % (int(missing.sum()), values.size))
+    return float(np.max(values[~missing]))
 
 
 def mean_abs_current(log, joint=1, t_from=None, t_to=None):

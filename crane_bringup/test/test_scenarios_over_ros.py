@@ -38,10 +38,15 @@ def test_in_process_and_ros_runs_agree(tmp_path):
 
 @pytest.mark.parametrize('preset, name', [
     ('thesis', 'lift'), ('thesis', 'lower'), ('thesis', 'sine'), ('thesis', 'heave'),
-    ('thesis', 'soft_landing'), ('thesis', 'filters'), ('lab', 'soft_landing'),
+    ('thesis', 'soft_landing'), ('lab', 'filters'), ('lab', 'soft_landing'),
     ('lab', 'lower')])
 def test_scenarios_complete_over_ros_with_their_metrics(tmp_path, preset, name):
-    """Each scenario over ROS: its metrics as documented (pass, or the known misses)."""
+    """Each scenario over ROS: its metrics as documented (pass, or the known misses).
+
+    ``filters`` runs in the lab preset: there the estimator closes the loop, so the lockstep
+    plant waits for it; with the thesis preset's true-state feedback nothing waits for the
+    estimator and it can fall behind (its numbers then depend on the host's load).
+    """
     scenario = scenarios.build(name, preset)
     log = run_on_ros(scenario, str(tmp_path), seed=0)
     results = metrics.evaluate(scenario, log)

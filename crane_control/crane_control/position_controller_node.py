@@ -24,6 +24,7 @@ from crane_description.ros_diagnostics import NodeDiagnostics, OK, WARN
 from crane_description.ros_params import (command_publisher_qos, declare_parameters, latched_qos,
                                           ParameterSpec, run_node, sensor_qos, stamp_to_seconds)
 from crane_description.ros_params import check_parameter_file as _check_parameter_file
+from crane_description.ros_params import publisher_qos
 from crane_description.ros_params import check_preset as _check_preset
 from crane_msgs.msg import ActuatorCurrents, ControllerStatus, DigitalInputs, JointReference
 from rclpy.node import Node
@@ -191,7 +192,7 @@ class PositionControllerNode(Node):
         self.pub_currents = self.create_publisher(ActuatorCurrents, 'io/actuator_currents',
                                                   command_publisher_qos())
         self.pub_status = self.create_publisher(ControllerStatus, 'position_controller/status',
-                                                sensor_qos())
+                                                publisher_qos())
         self.create_subscription(JointState, 'joint_states', self._on_joint_states,
                                  sensor_qos())
         self.create_subscription(JointReference, 'position_controller/reference',

@@ -59,9 +59,19 @@ class FakeEstimator:
         self.pub.publish(msg)
         if not wait:
             return None
-        self.graph.spin_until(lambda: any(_ns(m.header.stamp) == stamp_ns
-                                          for m in self.currents.messages[-5:]),
-                              10.0, 'currents stamped %.2f s' % self.t)
+        # The first sample can go before the node's side of the match completes (DDS
+        # discovery is not symmetric in time): publish it again, same stamp, until it is
+        # answered; the node ignores a repeated stamp it has already answered.
+        for attempt in range(10):
+            try:
+                self.graph.spin_until(lambda: any(_ns(m.header.stamp) == stamp_ns
+                                                  for m in self.currents.messages[-5:]),
+                                      1.0, 'currents stamped %.2f s' % self.t)
+                break
+            except AssertionError:
+                if attempt == 9:
+                    raise
+                self.pub.publish(msg)
         self.graph.spin_until(lambda: any(_ns(m.header.stamp) == stamp_ns
                                           for m in self.status.messages[-5:]),
                               10.0, 'status stamped %.2f s' % self.t)

@@ -35,14 +35,28 @@ def command_qos():
 
 
 def command_publisher_qos():
-    """Return the QoS of command *publishers* (RELIABLE, KEEP_LAST 5).
+    """Return the QoS of command *publishers*: :func:`publisher_qos`.
 
     Subscribers keep ``command_qos()`` (depth 1: the newest command counts).  A writer
     history of 1 dropped commands that a slower reader - a recorder - had not yet
-    acknowledged, so recordings had holes; depth 5 keeps every command deliverable.
+    acknowledged, so recordings had holes.
+    """
+    return publisher_qos()
+
+
+#: Writer history of every stream and command publisher: a slow reader (a recorder in
+#: a fast lockstep run) must not lose samples the writer already dropped.
+PUBLISHER_DEPTH = 50
+
+
+def publisher_qos():
+    """Return the QoS of stream / command *publishers* (RELIABLE, KEEP_LAST 50).
+
+    Compatible with every subscriber profile here; subscribers keep their own depth
+    (5 for streams, 1 for commands).
     """
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-    return QoSProfile(depth=SENSOR_DEPTH, history=HistoryPolicy.KEEP_LAST,
+    return QoSProfile(depth=PUBLISHER_DEPTH, history=HistoryPolicy.KEEP_LAST,
                       reliability=ReliabilityPolicy.RELIABLE)
 
 

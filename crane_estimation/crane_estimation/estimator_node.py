@@ -21,7 +21,7 @@ import math
 from builtin_interfaces.msg import Time
 from crane_description.parameters import load_parameters
 from crane_description.ros_diagnostics import ERROR, NodeDiagnostics, OK, WARN
-from crane_description.ros_params import declare_parameters, sensor_qos
+from crane_description.ros_params import declare_parameters, publisher_qos, sensor_qos
 from crane_msgs.msg import EstimatorState
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
@@ -34,6 +34,10 @@ from crane_estimation.sensor_driver_node import model_specs, spin_node
 
 WATCHDOG_PERIOD_S = 0.05
 """Watchdog period [s] (node clock): flushes late pairs, detects stale input (20 Hz)."""
+
+
+#: An imu sample stamped further ahead of the node clock is rejected [s].
+FUTURE_STAMP_TOLERANCE_S = 1.0
 
 
 def _finite(*values):
@@ -53,8 +57,9 @@ class EstimatorNode(Node):
         values = {k: v for k, v in self.params.items() if k in ESTIMATOR_DEFAULTS}
         self.core = EstimatorCore.from_parameters(self.crane, values)
         qos = sensor_qos()
-        self.pub_joints = self.create_publisher(JointState, 'joint_states', qos)
-        self.pub_state = self.create_publisher(EstimatorState, 'estimator/state', qos)
+        self.pub_joints = self.create_publisher(JointState, 'joint_states', publisher_qos())
+        self.pub_state = self.create_publisher(EstimatorState, 'estimator/state',
+                                               publisher_qos())
         self.subs = [
             self.create_subscription(Imu, 'imu/' + part,
                                      lambda msg, part=part: self._on_imu(part, msg), qos)
@@ -113,6 +118,11 @@ class EstimatorNode(Node):
             gyro = IMU_PITCH_SIGN * raw_gyro if gyro_cov[0] != NOT_AVAILABLE else None
             accel = raw_accel if accel_cov[0] != NOT_AVAILABLE else None
         now = self._now_s()
+        if stamp_ns * 1e-9 > now + FUTURE_STAMP_TOLERANCE_S:
+            # one sample from the future would make every real (older) sample "late"
+            self.diagnostics.reject(topic, 'stamp %.3f s is %.3f s ahead of the node clock'
+                                    % (stamp_ns * 1e-9, stamp_ns * 1e-9 - now))
+            return
         self._last_arrival_s = now
         late_before = self.core.counters['late_samples']
         try:

@@ -18,8 +18,8 @@ of the last ``calibration.samples`` frames, if they show a standstill, as the ne
 
 from crane_description.parameters import load_parameters
 from crane_description.ros_diagnostics import NodeDiagnostics, OK, WARN
-from crane_description.ros_params import (declare_parameters, ParameterSpec, run_node,
-                                          sensor_qos)
+from crane_description.ros_params import (declare_parameters, ParameterSpec, publisher_qos,
+                                          run_node, sensor_qos)
 from crane_description.ros_params import check_parameter_file as _check_parameter_file
 from crane_description.ros_params import check_preset as _check_preset
 from crane_msgs.msg import AdcFrame
@@ -76,8 +76,8 @@ class SensorDriverNode(Node):
         self._update_covariances()
         qos = sensor_qos()
         self._imu_publishers = {
-            'lower_arm': self.create_publisher(Imu, 'imu/lower_arm', qos),
-            'upper_arm': self.create_publisher(Imu, 'imu/upper_arm', qos),
+            'lower_arm': self.create_publisher(Imu, 'imu/lower_arm', publisher_qos()),
+            'upper_arm': self.create_publisher(Imu, 'imu/upper_arm', publisher_qos()),
         }
         self.pub_base = None
         self._ensure_base_publisher()
@@ -105,7 +105,7 @@ class SensorDriverNode(Node):
 
     def _ensure_base_publisher(self):
         if self.core.has_base_gyro and self.pub_base is None:
-            self.pub_base = self.create_publisher(Imu, 'imu/base', sensor_qos())
+            self.pub_base = self.create_publisher(Imu, 'imu/base', publisher_qos())
 
     def _on_change(self, changed):
         try:

@@ -37,7 +37,7 @@ from builtin_interfaces.msg import Time as TimeMsg
 
 from crane_description.ros_diagnostics import NodeDiagnostics, OK, WARN
 from crane_description.ros_params import (command_qos, declare_parameters, latched_qos,
-                                          ParameterSpec, sensor_qos)
+                                          ParameterSpec, publisher_qos, sensor_qos)
 from crane_description.ros_params import check_parameter_file as _check_parameter_file
 from crane_description.ros_params import check_preset as _check_preset
 from crane_msgs.msg import ActuatorCurrents, AdcFrame, DigitalInputs, WinchCommand, WinchFeedback
@@ -162,7 +162,7 @@ class PlantNode(Node):
         # lockstep bookkeeping: stamp [ns] of the last command per topic
         self._answer_ns = {'currents': None, 'winch': None}
 
-        qos = sensor_qos()
+        qos = publisher_qos()   # subscriptions below: sensor/command QoS
         self.pub_adc = self.create_publisher(AdcFrame, 'io/adc', qos)
         self.pub_digital = self.create_publisher(DigitalInputs, 'io/digital', qos)
         self.pub_winch = self.create_publisher(WinchFeedback, 'io/winch', qos)
@@ -171,7 +171,7 @@ class PlantNode(Node):
         # true gyro biases (x lower arm, y upper arm, z base) [rad/s]: estimator checks
         self.pub_bias = self.create_publisher(Vector3Stamped, 'sim/gyro_bias', qos)
         self.pub_touchdown = self.create_publisher(Float64, 'sim/touchdown', latched_qos())
-        self.pub_clock = (self.create_publisher(Clock, '/clock', sensor_qos())
+        self.pub_clock = (self.create_publisher(Clock, '/clock', qos)
                           if self.lockstep else None)
         self.sub_currents = self.create_subscription(
             ActuatorCurrents, 'io/actuator_currents', self._on_currents, command_qos())

@@ -25,6 +25,7 @@ from crane_description.ros_params import (command_publisher_qos, command_qos, de
                                           latched_qos, ParameterSpec, run_node, sensor_qos,
                                           stamp_to_seconds)
 from crane_description.ros_params import check_parameter_file as _check_parameter_file
+from crane_description.ros_params import publisher_qos
 from crane_msgs.action import SoftLand
 from crane_msgs.msg import WinchCommand, WinchFeedback, WinchStatus
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
@@ -80,7 +81,7 @@ class WinchControllerNode(Node):
 
         self.pub_command = self.create_publisher(WinchCommand, 'io/winch_command',
                                                  command_publisher_qos())
-        self.pub_status = self.create_publisher(WinchStatus, 'winch/status', sensor_qos())
+        self.pub_status = self.create_publisher(WinchStatus, 'winch/status', publisher_qos())
         self.sub_feedback = self.create_subscription(WinchFeedback, 'io/winch',
                                                      self._on_feedback, sensor_qos())
         self.sub_reference = self.create_subscription(Float64, 'winch/speed_reference',
