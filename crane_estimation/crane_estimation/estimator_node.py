@@ -36,7 +36,8 @@ WATCHDOG_PERIOD_S = 0.05
 """Watchdog period [s] (node clock): flushes late pairs, detects stale input (20 Hz)."""
 
 
-#: An imu sample stamped further ahead of the node clock is rejected [s].
+#: An imu sample stamped further ahead of the node clock is rejected [s]: one from the
+#: future makes every real (older) sample late until time passes it.
 FUTURE_STAMP_TOLERANCE_S = 1.0
 
 
