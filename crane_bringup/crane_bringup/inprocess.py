@@ -51,6 +51,17 @@ SIGNALS = (
 """Signals of a :class:`ScenarioLog` (arrays, one row per control period)."""
 
 
+def signal_arrays(rows):
+    """Return ``{signal: ndarray}`` from per-period lists of every signal of SIGNALS."""
+    arrays = {}
+    for name in SIGNALS:
+        dtype = bool if name in ('holding', 'saturated', 'landed') else float
+        arrays[name] = np.asarray(rows[name], dtype=dtype)
+    arrays['segment'] = arrays['segment'].astype(int)
+    arrays['winch_mode'] = arrays['winch_mode'].astype(int)
+    return arrays
+
+
 class ScenarioLog:
     """Recorded run: numpy arrays per signal (rows = control periods t_k) and scalars.
 
@@ -374,12 +385,7 @@ class InProcessLab:
             if progress is not None and k % progress_every == 0:
                 progress(t, duration)
         wall = time.perf_counter() - wall0
-        arrays = {}
-        for name in SIGNALS:
-            dtype = bool if name in ('holding', 'saturated', 'landed') else float
-            arrays[name] = np.asarray(rows[name], dtype=dtype)
-        arrays['segment'] = arrays['segment'].astype(int)
-        arrays['winch_mode'] = arrays['winch_mode'].astype(int)
+        arrays = signal_arrays(rows)
         return ScenarioLog(
             arrays, touchdown_speed=plant.touchdown_speed, touchdown_time=plant.touchdown_time,
             touchdowns=touchdowns, landing_results=landing_results, wall_time_s=wall,

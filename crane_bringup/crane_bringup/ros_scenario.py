@@ -32,7 +32,7 @@ import time
 import numpy as np
 
 from crane_bringup import scenarios as scenario_defs
-from crane_bringup.inprocess import ScenarioLog, SIGNALS
+from crane_bringup.inprocess import ScenarioLog, signal_arrays, SIGNALS
 
 NS = 1000000000
 LOOKAHEAD_PERIODS = 4
@@ -447,12 +447,7 @@ def log_from_recording(path, scenario, namespace='/crane'):
         bias = gyro_bias.get(stamp)
         rows['bias_true'].append([bias.vector.x, bias.vector.y] if bias else [nan, nan])
         rows['segment'].append(scenario.segment_at(t))
-    arrays = {}
-    for name in SIGNALS:
-        dtype = bool if name in ('holding', 'saturated', 'landed') else float
-        arrays[name] = np.asarray(rows[name], dtype=dtype)
-    arrays['segment'] = arrays['segment'].astype(int)
-    arrays['winch_mode'] = arrays['winch_mode'].astype(int)
+    arrays = signal_arrays(rows)
     return ScenarioLog(
         arrays, touchdown_speed=None if touchdown is None else touchdown[1],
         touchdown_time=None if touchdown is None else touchdown[0] / NS,
