@@ -68,6 +68,7 @@ PACKAGES = {
     'crane_winch': (('plant',), ('winch_controller',)),
 }
 #: The output whose rate must be kept (event-driven nodes: follows their input).
+STARTUP_S = 20.0                # longest wait for the outputs to flow before the baseline
 PRIMARY_OUTPUT = {'plant': 'io/adc', 'sensor_driver': 'imu/lower_arm',
                   'estimator': 'joint_states', 'position_controller': 'io/actuator_currents',
                   'winch_controller': 'io/winch_command'}
@@ -154,6 +155,12 @@ def test_fuzzed_inputs_are_rejected_and_counted(ros_graph, package):
             ros_graph.node.create_subscription(
                 message_class(output_types[_topic(primary)][0]), _topic(primary),
                 meters[name], reliable)
+    # the chain is up when every primary output flows (a slow machine needs a few seconds
+    # for discovery and the estimator warmup); a node that never publishes is reported
+    # below as 'published nothing before fuzzing'
+    deadline = clock() + STARTUP_S
+    while clock() < deadline and not all(len(m.times) >= 10 for m in meters.values()):
+        ros_graph.executor.spin_once(timeout_sec=0.02)
 
     failures = []
     report = []

@@ -8,11 +8,12 @@ the arms without the position controller, the test node runs a velocity PI loop 
 the ground truth ``sim/joint_states`` (test-only; nothing in the control path reads
 ``sim/*``).
 
-The plant free-runs in lockstep until it has discovered the command publisher (it waits
-only for command topics that have publishers), so the first samples may outrun the chain.
-The controller therefore starts its schedule (rest, ramp) at ``t0``: the stamp after which
-every sample arrived in order, found online as the start of the first 1 s run of
-consecutive 10 ms stamps.  All windows are relative to ``t0``.
+The plant is told that ``io/actuator_currents`` is required (``lockstep_required_commands``),
+so it does not start before it has matched the test node's publisher.  A sample may still
+time out (``lockstep_timeout``) on a loaded machine, so the controller starts its schedule
+(rest, ramp) at ``t0``: the stamp after which every sample arrived in order, found online as
+the start of the first 1 s run of consecutive 10 ms stamps.  All windows are relative to
+``t0``.
 
 The plant does not publish its gyro biases; the truth is reproduced in-process from
 the same seed: the bias random walk of :class:`crane_sim.sensor_emulation.SensorEmulator`
@@ -145,8 +146,11 @@ def lab_run(tmp_path_factory):
                          and graph.node.count_subscribers('imu/upper_arm') >= 1
                          and graph.node.count_publishers('estimator/state') >= 1, 30.0,
                          'the estimation chain to be connected')
+        # lockstep_required_commands: sample 0 goes out only once the plant has matched
+        # the test node's command publisher (no free run while discovery is slow)
         graph.start('crane_sim', 'plant', parameters={
-            'preset': 'lab', 'seed': SEED, 'lockstep': True, 'lockstep_timeout': 0.5})
+            'preset': 'lab', 'seed': SEED, 'lockstep': True, 'lockstep_timeout': 0.5,
+            'lockstep_required_commands': ['io/actuator_currents']})
         graph.spin_until(lambda: controller.t0 is not None
                          and controller.last_ns * 1e-9 - controller.t0 >= END_S, 240.0,
                          'the lab run to reach %.1f s of simulated time' % END_S)
