@@ -262,10 +262,16 @@ class WinchControllerNode(Node):
             goal_handle.succeed()
         else:
             goal_handle.abort()
-        log = self.get_logger().info if result.success else self.get_logger().warn
-        log('soft landing %s: %s (%.3f m in %.2f s, max path error %.2f mm)' % (
+        text = 'soft landing %s: %s (%.3f m in %.2f s, max path error %.2f mm)' % (
             result.state, result.message, result.distance_lowered, result.duration,
-            result.max_path_error * 1e3))
+            result.max_path_error * 1e3)
+        # one call site per severity: rclpy raises 'Logger severity cannot be changed
+        # between calls' when one site logs with two severities (that exception, here
+        # after succeed(), turned the action result into an empty default Result)
+        if result.success:
+            self.get_logger().info(text)
+        else:
+            self.get_logger().warn(text)
         return SoftLand.Result(**result.as_dict())
 
     def _action_feedback(self, stamp):

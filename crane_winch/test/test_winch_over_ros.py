@@ -13,13 +13,14 @@ from crane_winch.winch_control import default_settings
 import numpy as np
 import pytest
 from rclpy.action import ActionClient
-from std_msgs.msg import Float64
+from std_msgs.msg import Bool, Float64
 
 from crane_sim.plant import Plant
 
 pytestmark = pytest.mark.ros
 
 STATUS_SUCCEEDED = 4
+STATUS_ABORTED = 6
 
 
 def seconds(stamp):
@@ -112,3 +113,40 @@ def test_soft_landing_1m_lab_touchdown_against_ground_truth(ros_graph):
     assert len(times) >= 10.0 * result.duration * 0.9
     ros_graph.spin_until(lambda: feedback.last.brake_engaged, 5.0, 'the brake after touchdown')
     assert status.last.mode_name == 'brake' and 'touchdown' in status.last.message
+
+
+def test_landing_after_an_estop_aborted_one_returns_its_full_result(ros_graph):
+    """An estop aborts landing 1 with a reason; landing 2 then ends with its own result.
+
+    Regression: the node logged both outcomes from one call site with two severities,
+    which rclpy refuses ('Logger severity cannot be changed between calls'); the
+    exception after ``succeed()`` made the action return an empty default Result.
+    """
+    wire_on_reel = 99.0
+    start_z = Plant('lab', load_mass_kg=6.0, initial_wire_on_reel=wire_on_reel).load_position[2]
+    feedback = start_lab(ros_graph, 6.0, wire_on_reel, ground_height=start_z - 0.3)
+    estop = ros_graph.publisher(Bool, 'estop', latched_qos())
+    ros_graph.wait_for_subscribers(estop)
+    client = ActionClient(ros_graph.node, SoftLand, 'winch/soft_land')
+    ros_graph.spin_until(client.server_is_ready, 10.0, 'the winch/soft_land server')
+
+    first = ros_graph.spin_until_future(client.send_goal_async(SoftLand.Goal(distance=0.3)),
+                                        10.0, 'the first goal response')
+    assert first.accepted
+    ros_graph.spin_until(lambda: feedback.last.wire_speed > 0.005, 30.0, 'paying out')
+    estop.publish(Bool(data=True))
+    aborted = ros_graph.spin_until_future(first.get_result_async(), 30.0, 'the abort')
+    assert aborted.status == STATUS_ABORTED
+    assert not aborted.result.success and 'estop' in aborted.result.message
+    estop.publish(Bool(data=False))
+    ros_graph.spin_until(lambda: feedback.last.brake_engaged, 10.0, 'the brake')
+
+    second = ros_graph.spin_until_future(client.send_goal_async(SoftLand.Goal(distance=0.3)),
+                                         10.0, 'the second goal response')
+    assert second.accepted
+    response = ros_graph.spin_until_future(second.get_result_async(), 120.0, 'landing 2')
+    result = response.result
+    assert response.status == STATUS_SUCCEEDED, result.message
+    assert result.success and result.landed and 'touchdown' in result.message
+    assert 0.0 < result.touchdown_speed <= 0.02
+    assert result.duration > 0.0 and result.distance_lowered > 0.0
