@@ -371,11 +371,23 @@ class PositionControllerNode(Node):
             return
         lower = list(self.core.lower_stop)
         upper = list(self.core.upper_stop)
+        unknown = []
         for name, state in zip(channels, states):
             joint, _, which = name.rpartition('/')
             if joint in JOINT_NAMES and which in ('lower_stop', 'upper_stop'):
                 target = lower if which == 'lower_stop' else upper
                 target[JOINT_NAMES.index(joint)] = bool(state)
+            else:
+                unknown.append(name)
+        if unknown:
+            # a driver may serve more inputs than the stop sensors: the known channels
+            # still apply; the others are counted and named (throttled)
+            total = self.diagnostics.count('unknown_io_digital_channels', len(unknown))
+            self.get_logger().warn(
+                'io/digital: ignored unknown channel(s) %s (expected <joint>/lower_stop or '
+                '<joint>/upper_stop; %d ignored so far)' % (', '.join(map(repr, unknown[:4])),
+                                                            total),
+                throttle_duration_sec=5.0)
         self.core.set_stop_sensors(lower, upper)
 
     def _on_estop(self, msg):

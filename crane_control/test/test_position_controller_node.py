@@ -13,6 +13,7 @@ import time
 from crane_control.position_controller_node import parameter_specs
 from crane_description.ros_params import command_qos, latched_qos, sensor_qos
 from crane_msgs.msg import ActuatorCurrents, ControllerStatus, DigitalInputs, JointReference
+from diagnostic_msgs.msg import DiagnosticArray
 import pytest
 from rclpy.time import Time
 from sensor_msgs.msg import JointState
@@ -274,6 +275,33 @@ def test_stop_sensor_keeps_reference_from_moving_further(ros_graph):
     lower_refs = [s.reference[1] for s in statuses]
     assert lower_refs[0] == pytest.approx(Q0[0], abs=0.2 * DEG)
     assert lower_refs[-1] > Q0[0] + 0.2 * DEG
+
+
+def test_unknown_digital_channels_are_counted_and_known_ones_still_apply(ros_graph):
+    est = start(ros_graph, state_timeout=5.0)  # the test pauses the samples
+    est.send()
+    counts = []
+
+    def on_diagnostics(array):
+        for status in array.status:
+            if status.name.endswith('position_controller'):
+                counts.extend(int(v.value) for v in status.values
+                              if v.key == 'unknown_io_digital_channels')
+    ros_graph.node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 50)
+    digital = ros_graph.publisher(DigitalInputs, 'io/digital', sensor_qos())
+    ros_graph.wait_for_subscribers(digital)
+    # a driver serving one more input than the stop sensors, and a misspelt joint
+    channels = ['lower_arm_joint/upper_stop', 'winch/slack_switch', 'lower_arm/lower_stop']
+    digital.publish(DigitalInputs(channels=channels, state=[True, True, True]))
+    ros_graph.spin_for(0.2)
+    ref = ros_graph.publisher(JointReference, 'position_controller/reference', command_qos())
+    ros_graph.wait_for_subscribers(ref)
+    ref.publish(JointReference(name=['lower_arm_joint'], position=[Q0[0] + 10 * DEG]))
+    ros_graph.spin_for(0.2)
+    statuses = [est.send()[1] for _ in range(30)]
+    assert max(s.reference[1] for s in statuses) <= Q0[0] + 1e-12   # the known stop applies
+    ros_graph.spin_until(lambda: counts and counts[-1] >= 2, 5.0,
+                         'unknown_io_digital_channels >= 2 on /diagnostics')
 
 
 def test_position_target_is_clamped_to_limits_minus_margin(ros_graph):
