@@ -70,6 +70,106 @@ def cmd_nodes(args):
     return 0
 
 
+def _scenario_for(args, load):
+    from crane_bringup import scenarios as scenario_defs
+    scenario = scenario_defs.build(args.name, args.preset, load)
+    if args.feedback:
+        scenario.feedback = args.feedback
+    return scenario
+
+
+def _run_dir(args, output, scenario):
+    import os
+    return os.path.join(output, 'runs', '%s_%s_%gkg' % (
+        scenario.name, args.preset, scenario.load_mass_kg))
+
+
+def _run_one_load(args, output, load, progress):
+    """Run one load of ``args.name`` over ROS in lockstep; return its ScenarioLog."""
+    import os
+
+    from crane_bringup.ros_scenario import run_on_ros
+    scenario = _scenario_for(args, load)
+    run_dir = _run_dir(args, output, scenario)
+    print('[crane] %s (%s, %g kg) over ROS in lockstep: %.0f s of sim time; node logs '
+          'in %s' % (scenario.name, args.preset, scenario.load_mass_kg,
+                     scenario.duration_s, os.path.join(run_dir, 'nodes.log')), flush=True)
+    return run_on_ros(scenario, run_dir, seed=args.seed, progress=progress,
+                      isolated=not args.environment_domain)
+
+
+def _load_worker(args, output, load, index, sim_times, results):
+    """Child process of a parallel ``crane scenario``: one load, its log to ``results``."""
+    import traceback
+
+    def progress(t_s, _duration_s):
+        sim_times[index] = t_s
+    try:
+        results.put((index, _run_one_load(args, output, load, progress), None))
+    except BaseException:  # noqa: B902 - reported by the parent, with the traceback
+        results.put((index, None, traceback.format_exc()))
+
+
+def _run_loads_in_parallel(args, output, loads):
+    """Run every load in its own process (own leased domain); return their logs in order.
+
+    A lockstep run is a chain (plant -> driver -> estimator -> controllers -> plant), so
+    most of the time one node process computes and the others wait: two runs on two
+    cores take little longer than one.  Progress (sim time per load, ETA) is shown on a
+    terminal only.
+    """
+    import multiprocessing
+    import queue
+    import time
+
+    context = multiprocessing.get_context('forkserver')
+    sim_times = context.Array('d', len(loads))
+    results = context.Queue()
+    workers = [context.Process(target=_load_worker, name='crane-scenario-%g' % (load or 0),
+                               args=(args, output, load, i, sim_times, results))
+               for i, load in enumerate(loads)]
+    durations = [_scenario_for(args, load).duration_s for load in loads]
+    show = sys.stderr.isatty() and not args.quiet
+    start = time.monotonic()
+    for worker in workers:
+        worker.start()
+    logs, errors = [None] * len(loads), {}
+    try:
+        while len(errors) + sum(log is not None for log in logs) < len(loads):
+            try:
+                index, log, error = results.get(timeout=0.5)
+            except queue.Empty:
+                if not any(w.is_alive() for w in workers) and results.empty():
+                    break
+            else:
+                logs[index] = log
+                if error is not None:
+                    errors[index] = error
+            if show:
+                elapsed = time.monotonic() - start
+                done = [min(t, d) for t, d in zip(sim_times, durations)]
+                eta = max((elapsed / t * (d - t) if t > 0 else float('nan'))
+                          for t, d in zip(done, durations))
+                sys.stderr.write('\r  %s   ETA %s   ' % ('   '.join(
+                    '%g kg: sim %5.1f / %.0f s' % (load, t, d)
+                    for load, t, d in zip(loads, done, durations)),
+                    '--' if eta != eta else '%.0f s' % eta))
+                sys.stderr.flush()
+    finally:
+        if show:
+            sys.stderr.write('\n')
+        for worker in workers:
+            worker.join(timeout=60.0)
+    for index, load in enumerate(loads):
+        if logs[index] is None and index not in errors:
+            errors[index] = 'the run process ended without a result (exit code %s)' % (
+                workers[index].exitcode)
+    for index, error in sorted(errors.items()):
+        print('[crane] %s with %g kg failed:\n%s' % (args.name, loads[index], error),
+              file=sys.stderr)
+    return logs
+
+
 def cmd_scenario(args):
     """Run a thesis scenario over ROS (default) or in-process; print metrics, write a report."""
     from crane_bringup import inprocess
@@ -78,39 +178,49 @@ def cmd_scenario(args):
     import os
 
     from crane_bringup import metrics
-    from crane_bringup import scenarios as scenario_defs
-    from crane_bringup.ros_scenario import print_progress, run_on_ros
+    from crane_bringup.ros_scenario import print_progress
     loads = args.load
     if loads is None:
         loads = [16.0, 6.0] if args.name == 'lab_day' else [None]
+    if len(set(loads)) != len(loads):
+        print('crane scenario: each --load once (the runs are named by their load): %s'
+              % ', '.join('%g' % load for load in loads), file=sys.stderr)
+        return 2
     output = args.output or os.path.join('output', args.name)
-    logs, tables, scenario_list, status = [], [], [], 0
-    for load in loads:
-        scenario = scenario_defs.build(args.name, args.preset, load)
-        if args.feedback:
-            scenario.feedback = args.feedback
-        run_dir = os.path.join(output, 'runs', '%s_%s_%gkg' % (
-            scenario.name, args.preset, scenario.load_mass_kg))
-        print('[crane] %s (%s, %g kg) over ROS in lockstep: %.0f s of sim time; node logs '
-              'in %s' % (scenario.name, args.preset, scenario.load_mass_kg,
-                         scenario.duration_s, os.path.join(run_dir, 'nodes.log')), flush=True)
-        log = run_on_ros(scenario, run_dir, seed=args.seed,
-                         progress=None if args.quiet else print_progress(),
-                         isolated=not args.environment_domain)
+    jobs = args.jobs if args.jobs > 0 else min(len(loads), os.cpu_count() or 1)
+    if args.environment_domain:
+        jobs = 1                     # one shared domain: the runs would see each other
+    if jobs > 1 and len(loads) > 1:
+        if jobs < len(loads):
+            print('[crane] --jobs %d < %d loads: running all %d at once' % (
+                jobs, len(loads), len(loads)), file=sys.stderr)
+        logs = _run_loads_in_parallel(args, output, loads)
+    else:
+        logs = [_run_one_load(args, output, load,
+                              None if args.quiet else print_progress()) for load in loads]
+    tables, scenario_list, status = [], [], 0
+    for load, log in zip(loads, logs):
+        scenario = _scenario_for(args, load)
+        if log is None:
+            status = 1
+            continue
         results = metrics.evaluate(scenario, log)
         print(metrics.table(results, '%s (%s, %g kg): %.1f s simulated in %.1f s (RTF %.1f, '
                             'lockstep over ROS); recording %s' % (
                                 scenario.name, args.preset, scenario.load_mass_kg,
                                 log.duration_s, log.run_wall_time_s, log.real_time_factor,
-                                os.path.join(run_dir, 'recording'))))
+                                os.path.join(_run_dir(args, output, scenario),
+                                             'recording'))))
         print(flush=True)
         if not metrics.all_ok(results):
             status = 1
-        logs.append(log)
         tables.append(results)
         scenario_list.append(scenario)
+    if not tables:
+        return status
     from crane_bringup.report import write_report
-    path = write_report(logs, tables, output, scenario_list)
+    path = write_report([log for log in logs if log is not None], tables, output,
+                        scenario_list)
     print('[crane] report: %s' % path)
     return status
 
@@ -144,6 +254,11 @@ def build_parser():
     inprocess.add_arguments(scenario)
     scenario.add_argument('--inprocess', action='store_true',
                           help='run the ROS-free cores wired together (no DDS, fast)')
+    scenario.add_argument('--jobs', '-j', type=int, default=0,
+                          help='over ROS with several loads (lab_day: 16 and 6 kg): run '
+                               'the loads at once, each in its own process and leased '
+                               'domain (default 0 = one per load up to the core count; '
+                               '1 = one after another)')
     scenario.add_argument('--environment-domain', action='store_true',
                           help='run in the ROS_DOMAIN_ID of the environment (to watch it '
                                'with other tools) instead of a private leased domain')

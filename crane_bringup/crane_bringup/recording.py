@@ -468,6 +468,8 @@ class Recorder:
         self.writer = RecordingWriter(path, compression=compression)
         self._subscriptions = {}
         self._header_first = {}
+        #: topic -> newest header stamp recorded [ns] (topics with a std_msgs/Header)
+        self.last_stamp_ns = {}
         self._skipped = set()
         self.discover()
         self._timer = node.create_timer(discovery_period_s, self.discover,
@@ -554,6 +556,8 @@ class Recorder:
         stamp_ns = header_stamp_ns(data) if has_header else None
         if stamp_ns is not None and stamp_ns < 0:
             stamp_ns = None
+        if stamp_ns is not None and stamp_ns > self.last_stamp_ns.get(topic, -1):
+            self.last_stamp_ns[topic] = stamp_ns
         if receive_ns <= 0:
             # Sim time before the first /clock: fall back to the stamp (else 0).
             receive_ns = stamp_ns if stamp_ns is not None else 0

@@ -299,8 +299,12 @@ def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, outpu
         run_wall = time.perf_counter() - wall_start
         if on_run_end is not None:
             on_run_end(lab)
-        # drain what is in flight
-        drain = time.monotonic() + 0.5
+        # drain what is in flight: the recorder may lag the plant by many periods on a
+        # loaded host, so wait (up to DRAIN_TIMEOUT_S) until every per-period topic it
+        # records has reached the last sample, then a short margin for the rest
+        if runner.recorder is not None:
+            _drain_recorder(runner.recorder, executor, graph.namespace, runner.sim_ns)
+        drain = time.monotonic() + 0.2
         while time.monotonic() < drain:
             executor.spin_once(timeout_sec=0.02)
         goals = []
@@ -332,6 +336,24 @@ def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, outpu
     log.goals = goals
     log.backend = 'ros'
     return log
+
+
+#: Topics published once per control period that a finished run's recording must hold up
+#: to the last sample (relative to the graph's namespace).
+PER_PERIOD_TOPICS = ('io/adc', 'io/winch', 'sim/joint_states', 'io/actuator_currents',
+                     'io/winch_command', 'position_controller/status', 'winch/status')
+#: Longest wall-clock wait for the recorder to catch up after the last sample [s].
+DRAIN_TIMEOUT_S = 20.0
+
+
+def _drain_recorder(recorder, executor, namespace, last_ns, timeout_s=DRAIN_TIMEOUT_S):
+    """Spin until the recorder holds every per-period topic up to ``last_ns`` (or timeout)."""
+    prefix = '/' + namespace.strip('/') + '/' if namespace.strip('/') else '/'
+    topics = [prefix + t for t in PER_PERIOD_TOPICS if prefix + t in recorder.last_stamp_ns]
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and last_ns is not None and any(
+            recorder.last_stamp_ns.get(t, -1) < last_ns for t in topics):
+        executor.spin_once(timeout_sec=0.02)
 
 
 def _parameter_client(node, node_name):
