@@ -3,20 +3,30 @@
 :class:`FaultLab` starts the lab as ``crane up`` does (:class:`crane_bringup.launcher.Lab`
 on :func:`crane_bringup.graph.load_graph`, real time, a leased private ROS domain)
 with one difference at the hardware boundary: the plant publishes ``io/adc`` and
-``io/digital`` on ``io/adc_raw`` / ``io/digital_raw`` (remapped), and an in-process
-man-in-the-middle :class:`Relay` forwards every frame to ``io/adc`` / ``io/digital``,
-corrupting it while a fault is set (a stuck ADC channel, a stuck stop sensor): the
-fault model of a broken sensor or wire at the PLC input.  The plant exposes no
-fault-injection interface of its own; its ``ground_height`` parameter (settable at
-runtime) models a load landing early.  Processes are killed / restarted by process
-group (SIGKILL of the one node's group; never by name).
+``io/digital`` on ``io/adc_raw`` / ``io/digital_raw`` (remapped), and the
+man-in-the-middle node ``fault_relay`` (:mod:`crane_bringup.fault_relay`, its own
+process and process group in the lab's domain, EventsExecutor) forwards every frame
+to ``io/adc`` / ``io/digital``, corrupting it while a fault is set (a stuck ADC
+channel, a stuck stop sensor): the fault model of a broken sensor or wire at the PLC
+input.  Faults are the relay's runtime parameters ``stuck_adc`` / ``stuck_digital``,
+set from this process with the SetParameters service (:meth:`FaultLab.set_faults`).
+The plant exposes no fault-injection interface of its own; its ``ground_height``
+parameter (settable at runtime) models a load landing early.  Processes are killed /
+restarted by process group (SIGKILL of the one node's group; never by name).
 
 Every scenario returns a :class:`FaultResult`: the fault, the expected reaction,
-its deadline, the measured reaction time (monotonic clock of this process, from
-the injection to the first message on the topics that shows the reaction) and
-pass/fail.  The relay adds its forwarding latency (~1 ms) to the ADC / digital
-paths; reaction times are measured on messages as this process receives them, so
-they include one DDS hop.
+its deadline, the measured reaction time and pass/fail.
+
+What is measured: the time from the injection to the *reception in this process* of
+the first message that shows the reaction.  The injection time is taken (system
+clock, :func:`now`) just before the kill signal, the estop publish, or the
+SetParameters request (so the service round trip counts).  The reception time is
+the middleware's reception timestamp of that message in this process (rmw
+``received_timestamp``, the same system clock; :class:`Recorder`), i.e. the time DDS
+delivered it here: it includes the node's own reaction, its publish and one DDS hop
+(two on the ADC / digital paths, through the relay), but not the queueing of this
+busy Python process' executor (until issue 9 the arrival time in the callback was
+used, which added 50-100 ms of test-process scheduling on the loaded 2-core host).
 
 Script mode (writes the report from a real run)::
 
@@ -24,6 +34,7 @@ Script mode (writes the report from a real run)::
 """
 
 import argparse
+import bisect
 import math
 import os
 import signal
@@ -34,7 +45,7 @@ import time
 
 from crane_bringup.domains import DomainLease, ros_environment
 from crane_bringup.graph import load_graph
-from crane_bringup.launcher import Lab
+from crane_bringup.launcher import executable_path, Lab, LabProcess
 
 NAMESPACE = '/crane'
 JOINT_NAMES = ('base_joint', 'lower_arm_joint', 'upper_arm_joint')
@@ -45,6 +56,8 @@ TRANSPORT_MARGIN_S = 0.05
 RESUME_JUMP_LIMIT_A = 1.0
 #: A restarted node must be up and the loop closed again within this time [s].
 RESTART_DEADLINE_S = 15.0
+#: Reader depth of the recorders (the lab's publishers keep 50 samples) [messages].
+RECORDER_DEPTH = 1000
 
 
 class FaultResult:
@@ -90,22 +103,47 @@ def report_markdown(results, header=''):
 
 
 # ----------------------------------------------------------------------------- ROS side
+def now():
+    """Return the event clock of this module: system time [s] (CLOCK_REALTIME).
+
+    The same clock as DDS reception timestamps (:class:`Recorder`) and the nodes'
+    ROS clocks (no sim time in the fault lab), so an injection time and a message's
+    reception time can be subtracted.
+    """
+    return time.time()
+
+
 class Recorder:
-    """(monotonic arrival time, message) of every message on one topic."""
+    """(reception time, message) of every message on one topic.
+
+    The time is the middleware's reception timestamp of the sample in this process
+    (rmw ``received_timestamp``, system clock): when DDS delivered it here, not when
+    this process' Python executor got round to the callback (which on a loaded
+    2-core host lags by tens of ms).  Falls back to :func:`now` when the rmw gives none.
+    """
 
     def __init__(self, node, msg_type, topic, qos):
         self.items = []
+        self.times = []
+        self.max_lag_s = 0.0
         self._lock = threading.Lock()
         self.subscription = node.create_subscription(msg_type, topic, self._on, qos)
 
-    def _on(self, msg):
+    def _on(self, msg, info):
+        received_ns = info.get('received_timestamp') if isinstance(info, dict) else None
+        t_callback = now()
+        t = received_ns * 1e-9 if received_ns else t_callback
         with self._lock:
-            self.items.append((time.monotonic(), msg))
+            self.max_lag_s = max(self.max_lag_s, t_callback - t)
+            if self.times and t < self.times[-1]:
+                t = self.times[-1]           # keep the list sorted (bisect below)
+            self.times.append(t)
+            self.items.append((t, msg))
 
     def since(self, t):
         """Return [(time, msg)] received after ``t``."""
         with self._lock:
-            return [item for item in self.items if item[0] > t]
+            return self.items[bisect.bisect_right(self.times, t):]
 
     @property
     def last(self):
@@ -114,57 +152,20 @@ class Recorder:
             return self.items[-1][1] if self.items else None
 
     def first_after(self, t, predicate):
-        """Return the arrival time of the first message after ``t`` matching, or None."""
+        """Return the reception time of the first message after ``t`` matching, or None."""
         for arrival, msg in self.since(t):
             if predicate(msg):
                 return arrival
         return None
 
 
-class Relay:
-    """Man-in-the-middle forwarder ``src -> dst`` that corrupts frames while ``fault`` is set.
+class _Entry:
+    """A process description for :class:`crane_bringup.launcher.LabProcess`."""
 
-    ``fault`` is None (forward unchanged) or ``fault(msg) -> msg``.
-    """
-
-    def __init__(self, node, msg_type, src, dst, qos):
-        self.fault = None
-        self.forwarded = 0
-        self.corrupted = 0
-        self.publisher = node.create_publisher(msg_type, dst, qos)
-        self.subscription = node.create_subscription(msg_type, src, self._on, qos)
-
-    def _on(self, msg):
-        fault = self.fault
-        if fault is not None:
-            msg = fault(msg)
-            self.corrupted += 1
-        self.publisher.publish(msg)
-        self.forwarded += 1
-
-
-def stuck_adc_channel(channel, counts):
-    """Return a relay fault forcing ADC ``channel`` to ``counts`` (e.g. the rail 32767)."""
-    def fault(msg):
-        values = list(msg.counts)
-        for i, name in enumerate(msg.channels):
-            if name == channel:
-                values[i] = counts
-        msg.counts = values
-        return msg
-    return fault
-
-
-def stuck_digital_input(channel, state):
-    """Return a relay fault forcing digital input ``channel`` to ``state``."""
-    def fault(msg):
-        values = list(msg.state)
-        for i, name in enumerate(msg.channels):
-            if name == channel:
-                values[i] = bool(state)
-        msg.state = values
-        return msg
-    return fault
+    def __init__(self, name, package, executable):
+        self.name = name
+        self.package = package
+        self.executable = executable
 
 
 class _RemappedLab(Lab):
@@ -187,7 +188,7 @@ class FaultLab:
 
     def __init__(self, preset='lab', load_mass_kg=6.0, log_dir=None, output=None):
         import rclpy
-        from rclpy.executors import MultiThreadedExecutor
+        from rclpy.executors import SingleThreadedExecutor
         self.log_dir = log_dir or tempfile.mkdtemp(prefix='crane_faults_')
         self._lease = DomainLease()
         self.domain_id = self._lease.domain_id
@@ -200,10 +201,14 @@ class FaultLab:
             log_path=os.path.join(self.log_dir, 'lab.log'), extra_parameters=extra,
             remaps={'plant': {'io/adc': 'io/adc_raw', 'io/digital': 'io/digital_raw'}})
         self.node_names = [node.name for node in self.lab.nodes]
+        self.relay_process = None
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=self.domain_id)
         self.node = rclpy.create_node('crane_fault_injector', context=self.context)
-        self.executor = MultiThreadedExecutor(num_threads=2, context=self.context)
+        # one spin thread; the Python executor (not the EventsExecutor) because the
+        # recorders take the rmw reception timestamp (message info), which the
+        # EventsExecutor of this rclpy build cannot hand over (SystemError)
+        self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._make_endpoints()
         self._spin_thread = threading.Thread(target=self._spin, daemon=True)
@@ -211,8 +216,10 @@ class FaultLab:
 
     # -- setup ---------------------------------------------------------------------
     def _spin(self):
+        import rclpy
         try:
-            self.executor.spin()
+            while rclpy.ok(context=self.context):
+                self.executor.spin_once(timeout_sec=0.1)
         except Exception:  # noqa: BLE001 - context shut down
             pass
 
@@ -221,11 +228,11 @@ class FaultLab:
         return '%s/%s' % (NAMESPACE, relative)
 
     def _make_endpoints(self):
-        from crane_description.ros_params import command_qos, latched_qos, sensor_qos
+        from crane_description.ros_params import command_qos, latched_qos
+        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
         from crane_msgs.action import SoftLand
-        from crane_msgs.msg import (ActuatorCurrents, AdcFrame, ControllerStatus,
-                                    DigitalInputs, EstimatorState, WinchCommand,
-                                    WinchFeedback, WinchStatus)
+        from crane_msgs.msg import (ActuatorCurrents, ControllerStatus, EstimatorState,
+                                    WinchCommand, WinchFeedback, WinchStatus)
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import PointStamped
         from rclpy.action import ActionClient
@@ -233,23 +240,25 @@ class FaultLab:
         from std_msgs.msg import Bool
         from crane_msgs.msg import JointReference
         node, t = self.node, self.topic
-        self.adc_relay = Relay(node, AdcFrame, t('io/adc_raw'), t('io/adc'), sensor_qos())
-        self.digital_relay = Relay(node, DigitalInputs, t('io/digital_raw'), t('io/digital'),
-                                   sensor_qos())
         rec = {}
-        for name, msg_type, qos in (
-                ('io/actuator_currents', ActuatorCurrents, command_qos()),
-                ('io/winch_command', WinchCommand, command_qos()),
-                ('io/winch', WinchFeedback, sensor_qos()),
-                ('joint_states', JointState, sensor_qos()),
-                ('sim/joint_states', JointState, sensor_qos()),
-                ('sim/load', PointStamped, sensor_qos()),
-                ('imu/lower_arm', Imu, sensor_qos()),
-                ('estimator/state', EstimatorState, sensor_qos()),
-                ('position_controller/status', ControllerStatus, sensor_qos()),
-                ('winch/status', WinchStatus, sensor_qos())):
-            rec[name] = Recorder(node, msg_type, t(name), qos)
-        rec['/diagnostics'] = Recorder(node, DiagnosticArray, '/diagnostics', 50)
+        # Deep RELIABLE readers (the publishers keep 50 samples): a recorder that lags
+        # behind must not lose samples, else a command missing from the record turns
+        # two small steps into one large one (the command topics' depth 1 did that).
+        deep = QoSProfile(depth=RECORDER_DEPTH, history=HistoryPolicy.KEEP_LAST,
+                          reliability=ReliabilityPolicy.RELIABLE)
+        for name, msg_type in (
+                ('io/actuator_currents', ActuatorCurrents),
+                ('io/winch_command', WinchCommand),
+                ('io/winch', WinchFeedback),
+                ('joint_states', JointState),
+                ('sim/joint_states', JointState),
+                ('sim/load', PointStamped),
+                ('imu/lower_arm', Imu),
+                ('estimator/state', EstimatorState),
+                ('position_controller/status', ControllerStatus),
+                ('winch/status', WinchStatus)):
+            rec[name] = Recorder(node, msg_type, t(name), deep)
+        rec['/diagnostics'] = Recorder(node, DiagnosticArray, '/diagnostics', deep)
         self.rec = rec
         self.pub_reference = node.create_publisher(JointReference,
                                                    t('position_controller/reference'),
@@ -260,25 +269,35 @@ class FaultLab:
 
     # -- processes -----------------------------------------------------------------
     def start(self, timeout=60.0):
-        """Start the lab and wait until the loop is closed (controller not holding)."""
+        """Start the relay and the lab; wait until the loop is closed (controller not holding)."""
+        relay = _Entry('fault_relay', 'crane_bringup', 'fault_relay')
+        argv = [executable_path(relay.package, relay.executable), '--ros-args',
+                '-r', '__node:=%s' % relay.name, '-r', '__ns:=%s' % NAMESPACE]
+        self.relay_process = LabProcess(relay, argv, self.lab.env, self.lab.output,
+                                        self.lab.log_file)
         self.lab.start()
         self.wait_for(lambda: self.rec['joint_states'].last is not None, timeout,
                       'joint_states from the estimator')
         self.wait_for(self.controlling, timeout, 'the position controller controlling')
         self.wait_for(lambda: self.rec['io/winch_command'].last is not None, timeout,
                       'io/winch_command from the winch controller')
+        self._client('fault_relay')
         self.publish_estop(False)
         time.sleep(1.0)                  # past the start-up transients of every node
         return self
 
+    def processes(self):
+        """Return every LabProcess (the lab's nodes and the relay)."""
+        return list(self.lab.processes) + ([self.relay_process] if self.relay_process else [])
+
     def process(self, name):
         """Return the LabProcess of node ``name``."""
-        return [p for p in self.lab.processes if p.node.name == name][0]
+        return [p for p in self.processes() if p.node.name == name][0]
 
     def kill(self, name):
-        """SIGKILL node ``name``'s process group; return the monotonic time of the kill."""
+        """SIGKILL node ``name``'s process group; return the (:func:`now`) time of the kill."""
         process = self.process(name)
-        t = time.monotonic()
+        t = now()
         try:
             os.killpg(os.getpgid(process.pid), signal.SIGKILL)
         except ProcessLookupError:
@@ -287,20 +306,46 @@ class FaultLab:
         return t
 
     def restart(self, name):
-        """Start node ``name`` again; return the monotonic start time."""
+        """Start node ``name`` again; return the (:func:`now`) start time."""
         process = self.process(name)
         process.restarts += 1
+        t = now()
         process.start()
-        return time.monotonic()
+        return t
 
     def dead(self):
-        """Return the names of lab nodes that are not running."""
-        return [p.node.name for p in self.lab.processes if not p.alive()]
+        """Return the names of lab nodes (and the relay) that are not running."""
+        return [p.node.name for p in self.processes() if not p.alive()]
+
+    def set_faults(self, stuck_adc=None, stuck_digital=None):
+        """Set the relay's faults (``fault_relay`` parameters); return the injection time.
+
+        ``stuck_adc`` {channel: counts} and ``stuck_digital`` {input: bool}; None leaves
+        that fault as it is, {} clears it.  The returned time (:func:`now`) is taken
+        before the SetParameters request is sent, so the service round trip counts
+        into every reaction time measured from it.  Raises RuntimeError if the relay
+        rejects the set (with its reason).
+        """
+        from crane_bringup.fault_relay import format_stuck
+        values = {}
+        if stuck_adc is not None:
+            values['stuck_adc'] = format_stuck(stuck_adc)
+        if stuck_digital is not None:
+            values['stuck_digital'] = format_stuck(
+                {name: bool(state) for name, state in stuck_digital.items()})
+        t = now()
+        results = self.set_parameters('fault_relay', values)
+        rejected = [r.reason for r in results if not r.successful]
+        if rejected:
+            raise RuntimeError('fault_relay rejected %s: %s' % (values, '; '.join(rejected)))
+        return t
 
     def close(self):
-        """Stop the lab, the relay node and release the domain."""
+        """Stop the lab, the relay process and the test node; release the domain."""
         import rclpy
         try:
+            if self.relay_process is not None:
+                self.relay_process.stop()    # first: it logs into the lab's log file
             self.lab.stop()
         finally:
             self.executor.shutdown(timeout_sec=2.0)
@@ -311,12 +356,16 @@ class FaultLab:
 
     # -- waiting -------------------------------------------------------------------
     def wait_for(self, predicate, timeout, what=None):
-        """Poll ``predicate`` until true; return the time, or raise (``what``) / None."""
+        """Poll ``predicate`` until true; return the (:func:`now`) time, or raise / None.
+
+        Raises TimeoutError naming ``what`` on timeout if ``what`` is given, else
+        returns None.
+        """
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             if predicate():
-                return time.monotonic()
-            time.sleep(0.002)
+                return now()
+            time.sleep(0.005)
         if what is not None:
             raise TimeoutError('timed out after %.1f s waiting for %s (dead nodes: %s)' % (
                 timeout, what, self.dead() or 'none'))
@@ -368,8 +417,9 @@ class FaultLab:
     def publish_estop(self, active):
         """Publish the latched estop."""
         from std_msgs.msg import Bool
+        t = now()
         self.pub_estop.publish(Bool(data=bool(active)))
-        return time.monotonic()
+        return t
 
     def send_reference(self, positions):
         """Send a position-only reference {joint: rad} (shaped by the controller)."""
@@ -378,7 +428,7 @@ class FaultLab:
                                                              positions.values()])
         msg.header.stamp = self.node.get_clock().now().to_msg()
         self.pub_reference.publish(msg)
-        return time.monotonic()
+        return now()
 
     def start_soft_landing(self, distance_m, timeout=10.0):
         """Send a SoftLand goal; return the accepted goal handle."""
@@ -404,6 +454,25 @@ def _max_step(values):
     return max((abs(b - a) for a, b in zip(values, values[1:])), default=0.0)
 
 
+def _stamp_s(msg):
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def _resume_diagnosis(window):
+    """Return a text on why currents stepped after a resume (re-holds, command gaps).
+
+    ``window``: [(time, ActuatorCurrents)].  Counts the drops back to zero current
+    (the loop opened again: joint_states stale) and the largest gap between the
+    stamps of consecutive commands (a stalled estimator / controller process: the
+    resume ramp, which runs on sample stamps, jumps over such a gap).
+    """
+    rehold = sum(1 for (_, a), (_, b) in zip(window, window[1:])
+                 if _zero_currents(b) and not _zero_currents(a))
+    gaps = [_stamp_s(b) - _stamp_s(a) for (_, a), (_, b) in zip(window, window[1:])]
+    return '%d drop(s) back to zero current (loop opened again); largest gap between ' \
+        'command stamps %.3f s' % (rehold, max(gaps, default=0.0))
+
+
 # ----------------------------------------------------------------------------- scenarios
 def scenario_estimator_kill_and_restart(lab):
     """Kill the estimator during a lift; restart it.  Returns two results."""
@@ -414,7 +483,7 @@ def scenario_estimator_kill_and_restart(lab):
     lab.send_reference({'lower_arm_joint': q + math.radians(8.0)})
     time.sleep(0.6)                                    # lifting (ramp at <= 8 deg/s)
     lifting = [max(abs(c) for c in m.current)
-               for _, m in lab.rec['io/actuator_currents'].since(time.monotonic() - 0.2)]
+               for _, m in lab.rec['io/actuator_currents'].since(now() - 0.2)]
     q_true_before = lab.joint('lower_arm_joint', truth=True)
     t_kill = lab.kill('estimator')
     deadline = state_timeout + watchdog + TRANSPORT_MARGIN_S
@@ -446,6 +515,7 @@ def scenario_estimator_kill_and_restart(lab):
     t_restart = lab.restart('estimator')
     t_js = lab.wait_for(lambda: lab.rec['joint_states'].first_after(
         t_restart, lambda m: True) is not None, RESTART_DEADLINE_S)
+    t_js = lab.rec['joint_states'].first_after(t_restart, lambda m: True) if t_js else None
     t_resume = lab.wait_for(lambda: lab.rec['position_controller/status'].first_after(
         t_restart, lambda m: not m.holding) is not None, RESTART_DEADLINE_S)
     if t_resume is not None:
@@ -465,9 +535,10 @@ def scenario_estimator_kill_and_restart(lab):
         RESTART_DEADLINE_S, measured,
         measured is not None and max(steps) <= RESUME_JUMP_LIMIT_A,
         'first joint_states %s s after the restart; largest current step in the first '
-        '1 s: %.3f A (base, lower, upper: %s); %s currents on resuming: %s A' % (
+        '1 s: %.3f A (base, lower, upper: %s); %s currents on resuming: %s A; %s' % (
             '%.2f' % (t_js - t_restart) if t_js else 'never', max(steps),
-            ', '.join('%.3f' % s for s in steps), JOINT_NAMES[worst], first))
+            ', '.join('%.3f' % s for s in steps), JOINT_NAMES[worst], first,
+            _resume_diagnosis(window)))
     lab.wait_for(lab.controlling, 5.0)
     return [hold, resume]
 
@@ -477,8 +548,7 @@ def scenario_adc_stuck_at_rail(lab, channel='accel_lower_arm'):
     est = lab.parameters('estimator', ['sensor_timeout'])['sensor_timeout']
     state_timeout = lab.parameters('position_controller', ['state_timeout'])['state_timeout']
     lab.wait_for(lab.controlling, 5.0)
-    t0 = time.monotonic()
-    lab.adc_relay.fault = stuck_adc_channel(channel, ADC_RAIL)
+    t0 = lab.set_faults(stuck_adc={channel: ADC_RAIL})
     arm = 'lower_arm' if 'lower' in channel else 'upper_arm'
     joint = arm + '_joint'
 
@@ -505,7 +575,7 @@ def scenario_adc_stuck_at_rail(lab, channel='accel_lower_arm'):
                 for kv in status.values:
                     if kv.key == 'saturations':
                         saturations = int(kv.value)
-    lab.adc_relay.fault = None
+    lab.set_faults(stuck_adc={})
     period = 0.01
     results = [
         FaultResult('ADC channel %s stuck at the rail (%d counts)' % (channel, ADC_RAIL),
@@ -526,7 +596,7 @@ def scenario_adc_stuck_at_rail(lab, channel='accel_lower_arm'):
                     t_hold is not None and t_hold - t0 <= est + state_timeout + 0.05
                     + TRANSPORT_MARGIN_S),
     ]
-    t_clear = time.monotonic()
+    t_clear = now()
     t_back = lab.wait_for(lambda: lab.rec['position_controller/status'].first_after(
         t_clear, lambda m: not m.holding) is not None, 5.0)
     results[-1].detail = 'control resumed %s after the channel recovered' % (
@@ -580,7 +650,7 @@ def scenario_early_touchdown(lab, distance_m=2.0):
                  'the winch paying out')
     time.sleep(0.3)
     load_z = lab.rec['sim/load'].last.point.z
-    t_inject = time.monotonic()
+    t_inject = now()
     lab.set_parameters('plant', {'ground_height': load_z - 0.005})
     lab.wait_for(lambda: lab.rec['io/winch'].first_after(
         t_inject, lambda m: m.slack_wire) is not None, 3.0)
@@ -627,7 +697,7 @@ def scenario_stop_sensor_stuck_off(lab, joint='lower_arm_joint', which='lower'):
     hard_stop = math.radians(limits[index])
     margin = lab.parameters('position_controller', ['limit_margin'])['limit_margin'][index]
     channel = '%s/%s_stop' % (joint, which)
-    lab.digital_relay.fault = stuck_digital_input(channel, False)
+    lab.set_faults(stuck_digital={channel: False})
     q_start = lab.joint(joint)
     beyond = hard_stop + (-1 if which == 'lower' else 1) * math.radians(10.0)
     t0 = lab.send_reference({joint: beyond})
@@ -643,7 +713,7 @@ def scenario_stop_sensor_stuck_off(lab, joint='lower_arm_joint', which='lower'):
                 and abs(status.reference_velocity[index]) < 1e-3)
     t_settled = lab.wait_for(settled, 20.0)
     time.sleep(0.5)
-    travel = time.monotonic() - t0
+    travel = now() - t0
     positions = [dict(zip(m.name, m.position))[joint]
                  for _, m in lab.rec['sim/joint_states'].since(t0)]
     closest = min(abs(p - hard_stop) for p in positions) if positions else None
@@ -653,7 +723,7 @@ def scenario_stop_sensor_stuck_off(lab, joint='lower_arm_joint', which='lower'):
     closest_estimate = min(abs(p - hard_stop) for p in estimated) if estimated else None
     references = [m.reference[index] for _, m in lab.rec['position_controller/status'].since(t0)]
     closest_reference = min(abs(r - hard_stop) for r in references) if references else None
-    lab.digital_relay.fault = None
+    lab.set_faults(stuck_digital={})
     lab.send_reference({joint: q_start})
     time.sleep(abs(q_start - hard_stop) / math.radians(8.0) + 1.5)
     # The case must have driven towards the stop: the reference reached its clamp and the
@@ -686,6 +756,8 @@ def scenario_plant_kill_and_restart(lab):
         'feedback_timeout']
     watchdog = min(0.05, state_timeout / 4.0)
     lab.wait_for(lab.controlling, 5.0)
+    before = lab.rec['io/winch_command'].last
+    already = before is not None and _braking(before)
     t_kill = lab.kill('plant')
     time.sleep(max(state_timeout, feedback_timeout) + 0.5)
     t_hold = lab.rec['io/actuator_currents'].first_after(t_kill, _zero_currents)
@@ -699,8 +771,10 @@ def scenario_plant_kill_and_restart(lab):
         None if t_hold is None else t_hold - t_kill,
         t_hold is not None and t_hold - t_kill <= hold_deadline and t_brake is not None
         and t_brake - t_kill <= brake_deadline,
-        'winch brake command after %s (deadline %.3f s)' % (
-            '%.3f s' % (t_brake - t_kill) if t_brake else 'never', brake_deadline))]
+        'winch brake command after %s (deadline %.3f s%s)' % (
+            '%.3f s' % (t_brake - t_kill) if t_brake else 'never', brake_deadline,
+            '; the winch was already braking before the kill, so this only shows it '
+            'stayed braked' if already else ''))]
     # the hardware does not teleport: restart the simulated crane where it stopped
     pose = list(lab.rec['sim/joint_states'].last.position)
     wire = lab.rec['io/winch'].last.wire_on_reel
@@ -726,7 +800,8 @@ def scenario_plant_kill_and_restart(lab):
         'current jump (<= %.2g A per period)' % RESUME_JUMP_LIMIT_A,
         RESTART_DEADLINE_S, None if t_resume is None else t_resume - t_restart,
         t_resume is not None and max(steps) <= RESUME_JUMP_LIMIT_A,
-        'largest current step in the first 1 s: %.3f A' % max(steps)))
+        'largest current step in the first 1 s: %.3f A; %s' % (
+            max(steps), _resume_diagnosis(window))))
     return results
 
 
@@ -735,8 +810,12 @@ SCENARIOS = (scenario_estimator_kill_and_restart, scenario_adc_stuck_at_rail,
              scenario_stop_sensor_stuck_off, scenario_plant_kill_and_restart)
 
 
-def run_scenarios(scenarios=SCENARIOS, log_dir=None, output=None):
-    """Start a :class:`FaultLab`, run ``scenarios`` in order; return [FaultResult]."""
+def run_scenarios(scenarios=SCENARIOS, log_dir=None, output=None, lags=None):
+    """Start a :class:`FaultLab`, run ``scenarios`` in order; return [FaultResult].
+
+    ``lags`` (a list) receives each recorder's largest callback lag behind the DDS
+    reception [s].
+    """
     missing = [name for name in ('plant', 'sensor_driver', 'estimator', 'position_controller',
                                  'winch_controller')
                if name not in [node.name for node in load_graph().nodes]]
@@ -762,6 +841,8 @@ def run_scenarios(scenarios=SCENARIOS, log_dir=None, output=None):
                     lab.restart(name)
                 lab.wait_for(lab.controlling, RESTART_DEADLINE_S)
     finally:
+        if lags is not None:
+            lags.extend(recorder.max_lag_s for recorder in lab.rec.values())
         lab.close()
     return results
 
@@ -771,15 +852,17 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--report', help='write the markdown report to this file')
     args = parser.parse_args(argv)
-    started = time.strftime('%Y-%m-%d %H:%M:%S')
+    started = time.strftime('%Y-%m-%d %H:%M:%S', time.gmtime())
     t0 = time.monotonic()
-    results = run_scenarios()
+    lags = []
+    results = run_scenarios(lags=lags)
     table = report_markdown(results)
     print(table)
     if args.report:
         with open(args.report, 'w') as stream:
             stream.write(REPORT_TEMPLATE % {
                 'date': started, 'duration': time.monotonic() - t0, 'table': table,
+                'lag': 1000.0 * max(lags, default=0.0),
                 'passed': sum(r.passed for r in results), 'total': len(results)})
     return 0 if all(r.passed for r in results) else 1
 
@@ -792,13 +875,21 @@ Generated by `python -m crane_bringup.faults --report docs/RELIABILITY.md`
 
 Setup: the `crane up` graph (crane_bringup/config/nodes.yaml, preset `lab`, real time,
 6 kg load) in a private ROS domain; the plant's `io/adc` and `io/digital` pass through
-a man-in-the-middle relay in the test process (the fault injector), which corrupts
-frames while a fault is active. Reaction times are measured in the test process from
-the injection (kill, estop publish, relay switch, parameter set) to the first message
-that shows the reaction; they include one DDS hop and the relay's forwarding
-(TRANSPORT_MARGIN_S = 50 ms is granted on top of each node's own deadline).
-Deadlines come from the nodes' parameters (position_controller `state_timeout`,
-estimator `sensor_timeout`, winch_controller `feedback_timeout`) read at run time.
+the man-in-the-middle node `fault_relay` (crane_bringup/crane_bringup/fault_relay.py, a
+process of its own), which corrupts frames while a fault is set through its parameters
+`stuck_adc` / `stuck_digital` (SetParameters from the test process).
+
+What is measured: the time from the injection (kill signal, estop publish, the
+SetParameters request to the relay or the plant) to the DDS reception, in the test
+process, of the first message that shows the reaction. The reception time is the
+middleware's `received_timestamp` of the sample (system clock, as the injection time),
+not the moment the busy test process' Python executor ran the callback (which lagged by
+up to %(lag).0f ms in this run); it includes the node's own reaction, its publish and one
+DDS hop (two through the relay). TRANSPORT_MARGIN_S = 50 ms is granted on top of each
+node's own deadline. Deadlines come from the nodes' parameters (position_controller
+`state_timeout`, estimator `sensor_timeout`, winch_controller `feedback_timeout`) read
+at run time. Current steps are between consecutive recorded commands (recorders are
+RELIABLE with depth 1000, so none is lost).
 
 %(table)s
 The same scenarios run in the test suite (crane_bringup/test/test_fault_injection.py),

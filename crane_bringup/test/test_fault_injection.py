@@ -45,24 +45,20 @@ def fault_results(tmp_path_factory):
 
 #: Cases that do not pass reliably on this 2-core host, and why (issue 9 stays open for
 #: them).  They still run and print their measurement; xfail is not strict, so a pass is
-#: reported as XPASS.
+#: reported as XPASS.  Removed (passed 3 of 3 consecutive runs once the relay moved to
+#: its own process and reaction times use the DDS reception stamp): the ADC-rail flag /
+#: predict-only cases, the stuck stop sensor, the estimator- and plant-kill holds.
 UNRELIABLE = {
-    'adc_rail_flagged_saturated': 'io/adc goes through a Python relay in the busy test '
-    'process (it also records every topic); its delivery gaps of 50-300 ms exceed the '
-    '60 ms deadline - the relay must move to a process of its own',
-    'adc_rail_estimator_predicts_only': 'same relay latency as adc_rail_flagged_saturated',
-    'stuck_stop_sensor_software_limits': 'the relayed io/adc arrives with gaps > '
-    'sensor_timeout, the estimator drops joint_states and the controller keeps holding, so '
-    'the arm never drives towards the stop (seen 3 of 3 runs on a quiet host)',
-    'plant_kill_holds_and_brakes': 'reaction measured at the test process: 0.22 s against '
-    '0.175 s (0.1 s state_timeout + watchdog + 50 ms allowance) on this host',
-    'estimator_kill_holds': 'intermittent: 0.14-0.18 s against 0.175 s measured at the test '
-    'process',
-    'estimator_restart_resumes_without_jump': 'intermittent current steps above 1 A per '
-    'period in the first second after the estimator restarts (resume ramp and estimator '
-    'warmup reduced them from 7.5 A to 1.4 A)',
-    'plant_restart_closes_the_loop': 'intermittent current steps of 1.7 A against the 1 A '
-    'per period bound after the plant restarts',
+    'estimator_restart_resumes_without_jump': 'intermittent (1 of 3 runs): a current step '
+    'of 1.27-1.35 A against 1 A per period after the estimator restarts; the new process '
+    'starving the 2-core host stalls the loop (gaps of ~0.33 s between command stamps, '
+    'the loop re-opens on stale joint_states) and the controller resume ramp, which ran '
+    'on sample stamps, jumped over the gap; the ramp now advances per command '
+    '(crane_control), passed in the one run since - kept here until 3 runs in a row pass',
+    'plant_restart_closes_the_loop': 'intermittent (1 of 3 runs): a current step of 1.4-1.5 A '
+    'against 1 A per period after the plant restarts, with a 0.33 s gap between command '
+    'stamps (stalled loop on the loaded host; the resume ramp jumped over it - it now '
+    'advances per command) or estimator transients after its re-initialisation',
 }
 
 

@@ -39,7 +39,7 @@ def test_in_process_and_ros_runs_agree(tmp_path):
 @pytest.mark.parametrize('preset, name', [
     ('thesis', 'lift'), ('thesis', 'lower'), ('thesis', 'sine'), ('thesis', 'heave'),
     ('thesis', 'soft_landing'), ('lab', 'filters'), ('lab', 'soft_landing'),
-    ('lab', 'lower')])
+    ('lab', 'lower'), ('lab', 'lift'), ('lab', 'sine'), ('lab', 'heave')])
 def test_scenarios_complete_over_ros_with_their_metrics(tmp_path, preset, name):
     """Each scenario over ROS: its metrics as documented (pass, or the known misses).
 

@@ -144,8 +144,10 @@ class PositionControlCore:
     :param resume_ramp_s: after a hold that interrupted control (stale data, estop) the
         currents are faded in linearly over this time [s] (0 = at once), so that the
         step from zero to the holding current and the transient of a restarted
-        estimator do not jolt the arms ("recovery without a jump").  Not applied at
-        the very first start.
+        estimator do not jolt the arms ("recovery without a jump").  The fade advances
+        by ``control_period_s`` per computed command, not by elapsed stamp time, so a
+        stall or a gap in the samples right after resuming cannot skip it.  Not
+        applied at the very first start.
     """
 
     def __init__(self, controller, generator, state_timeout_s=0.1, control_period_s=0.01,
@@ -159,7 +161,7 @@ class PositionControlCore:
         if not (math.isfinite(self.resume_ramp_s) and self.resume_ramp_s >= 0.0):
             raise ValueError('resume_ramp_s must be finite and >= 0, got %r' % resume_ramp_s)
         self._controlled = False
-        self._resume_start_s = None
+        self._resume_weight = None     # fade-in weight after a hold (None = not fading)
         if self.max_step_s < self.control_period_s:
             raise ValueError('max_step_s (%g) must be >= control_period_s (%g)'
                              % (self.max_step_s, self.control_period_s))
@@ -415,7 +417,7 @@ class PositionControlCore:
         if previous_t is None or was_holding:
             dt = self.control_period_s
             if self._controlled and self.resume_ramp_s > 0.0:
-                self._resume_start_s = t
+                self._resume_weight = 0.0
         else:
             dt = min(t - previous_t, self.max_step_s)
         self._controlled = True
@@ -432,10 +434,12 @@ class PositionControlCore:
             currents[0] = 0.0
             forces[0] = requested[0] = 0.0
             saturated[0] = False
-        if self._resume_start_s is not None:
-            weight = (t - self._resume_start_s + self.control_period_s) / self.resume_ramp_s
+        if self._resume_weight is not None:
+            weight = self._resume_weight + self.control_period_s / max(
+                self.resume_ramp_s, self.control_period_s)
+            self._resume_weight = weight
             if weight >= 1.0:
-                self._resume_start_s = None
+                self._resume_weight = None
             else:
                 currents = [c * weight for c in currents]
                 forces = [f * weight for f in forces]

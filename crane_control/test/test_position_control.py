@@ -141,6 +141,22 @@ def test_currents_fade_in_after_a_stale_hold():
     assert lower[-1] == pytest.approx(steady.currents_a[1], rel=0.05)
 
 
+def test_fade_in_advances_per_command_not_over_a_gap_in_the_stamps():
+    """Regression (fault injection): a 0.33 s stall after resuming skipped most of the fade."""
+    core = PositionControlCore.from_preset('lab', load_mass_kg=16.0, resume_ramp_s=0.5)
+    q = (0.0, math.radians(45.0), math.radians(-45.0))
+    for k in range(50):
+        steady = core.update(0.01 * k, q, (0.0,) * 3)
+    assert core.watchdog(0.49 + 0.2) == 'joint_states stale'
+    first = core.update(0.70, q, (0.0,) * 3)
+    after_gap = core.update(1.03, q, (0.0,) * 3)     # the next sample 0.33 s later
+    full = abs(steady.currents_a[1])
+    assert abs(first.currents_a[1]) == pytest.approx(full * 0.02, rel=0.1)
+    assert abs(after_gap.currents_a[1] - first.currents_a[1]) <= full * 0.03
+    rest = [core.update(1.04 + 0.01 * k, q, (0.0,) * 3) for k in range(60)]
+    assert rest[-1].currents_a[1] == pytest.approx(steady.currents_a[1], rel=0.05)
+
+
 def test_target_sent_while_holding_survives_the_rehold():
     """Regression (fault injection): a target sent during a stale hold was lost on resume."""
     core = PositionControlCore.from_preset('lab', load_mass_kg=0.0)
