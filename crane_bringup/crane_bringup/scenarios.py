@@ -754,7 +754,12 @@ _ESTIMATOR_IN_MOTION = (
     'corrects only over ~20 s (see the report)')
 _AFTER_FAILED_LIFT = ('lab_day: starts from where a previous move that needs a lift with this '
                       'load ended (Sec. 6.2.2: the lower actuator cannot lift a load)')
-_UNDIAGNOSED = 'UNDIAGNOSED lab closed-loop miss (estimator + friction), reported to the lead'
+_HEAVE_AFTER_STALLED_LIFT = (
+    "lab_day: 'move to heave' must lift the lower arm to 45 deg; with the load it stalls "
+    '1.8-3.9 deg short at the 7 A current limit (Sec. 6.2.2: the lower actuator cannot lift '
+    'a load) and stays there through the heave, so its error to the 45 deg reference is '
+    'the stall, not motion (measured in-process, 6 kg: the true lower angle stays at 41.10 deg '
+    'through the heave with the current at 5.2-7 A)')
 
 _HEAVE_STICK_SLIP = ('eq. 6.1 with friction: the self-locking upper actuator must reverse its '
                      'current every half period and moves in stick-slip, lagging the sine '
@@ -765,16 +770,14 @@ KNOWN_MISSES = {
     ('lab', 'heave', 6.0, 'RMS upper error after 2 s'): _HEAVE_STICK_SLIP,
     ('lab', 'lift', 6.0, 'max estimator error'): _ESTIMATOR_IN_MOTION,
     ('lab', 'lower', 6.0, 'max estimator error'): _ESTIMATOR_IN_MOTION,
-    ('lab', 'lab_day', 16.0, 'filters: motion max angle error'): _UNDIAGNOSED,
     ('lab', 'lab_day', 16.0, 'heave: max upper error after 2 s'): _AFTER_FAILED_LIFT,
     ('lab', 'lab_day', 16.0, 'heave: RMS upper error after 2 s'): _AFTER_FAILED_LIFT,
     ('lab', 'lab_day', 16.0, 'lower: final error by 10 s after the ramp'): _AFTER_FAILED_LIFT,
     ('lab', 'lab_day', 16.0, 'lower: max estimator error'): _ESTIMATOR_IN_MOTION,
     ('lab', 'lab_day', 16.0, 'lift: max estimator error'): _ESTIMATOR_IN_MOTION,
     ('lab', 'lab_day', 16.0, 'sine: RMS estimator error'): _ESTIMATOR_IN_MOTION,
-    ('lab', 'lab_day', 16.0, 'heave: lower arm excursion'): _UNDIAGNOSED,
-    ('lab', 'lab_day', 6.0, 'filters: filtered rate noise (standstill)'): _UNDIAGNOSED,
-    ('lab', 'lab_day', 6.0, 'heave: lower arm excursion'): _UNDIAGNOSED,
+    ('lab', 'lab_day', 16.0, 'heave: lower arm excursion'): _HEAVE_AFTER_STALLED_LIFT,
+    ('lab', 'lab_day', 6.0, 'heave: lower arm excursion'): _HEAVE_AFTER_STALLED_LIFT,
     ('lab', 'lab_day', 6.0, 'lower: final error by 10 s after the ramp'): _AFTER_FAILED_LIFT,
     ('lab', 'lab_day', 6.0, 'lower: max estimator error'): _ESTIMATOR_IN_MOTION,
     ('lab', 'lab_day', 6.0, 'lift: max estimator error'): _ESTIMATOR_IN_MOTION,
