@@ -97,6 +97,7 @@ class _Runner:
         self._bool = Bool
         self.events = scenario.events()
         self.next_event = 0
+        self.manual_speed = None       # winch speed [m/s] of the active 'speed' action
         self.sim_ns = None
         self.goal_futures = []
         self.rejections = []
@@ -130,9 +131,15 @@ class _Runner:
                                        max_speed=payload.u_max_m_s)
                 self.goal_futures.append((t_event, self.soft_land.send_goal_async(goal)))
             elif payload.kind == 'speed':
-                self.pub_speed.publish(self._float(data=payload.speed_m_s))
+                self.manual_speed = payload.speed_m_s
             else:
+                self.manual_speed = None
                 self.pub_speed.publish(self._float(data=0.0))
+        if self.manual_speed is not None:
+            # winch/speed_reference is a stream: re-sent every period until the next winch
+            # action, as the in-process runner does (the winch controller stops a reference
+            # older than manual.reference_timeout)
+            self.pub_speed.publish(self._float(data=self.manual_speed))
         ref = self.scenario.stream_sample(t_s)
         if ref is not None:
             msg = self._msg(name=['base_joint', 'lower_arm_joint', 'upper_arm_joint'],

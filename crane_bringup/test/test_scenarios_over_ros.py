@@ -52,3 +52,23 @@ def test_scenarios_complete_over_ros_with_their_metrics(tmp_path, preset, name):
     results = metrics.evaluate(scenario, log)
     assert results, 'the scenario defines metrics'
     assert metrics.all_ok(results), metrics.table(results)
+
+
+def test_manual_reel_in_over_ros_follows_the_in_process_run(tmp_path):
+    """A 'speed' winch action is a stream over ROS too (regression).
+
+    The runner published winch/speed_reference once per action; the winch controller
+    stops a reference older than manual.reference_timeout (0.5 s), so over ROS the
+    reel-in of lab_day stopped after 5 cm instead of 1.2 m and the load was left low
+    enough for the later arm moves to drag it over the ground.
+    """
+    scenario = scenarios.build('soft_landing', 'thesis', 16.0, reel_in=True)
+    local = InProcessLab('thesis', seed=0).run(scenario)
+    remote = run_on_ros(scenario, str(tmp_path), seed=0)
+    start, _ = scenario.phases['reel in']
+    before = np.searchsorted(remote.t, start)
+    # the thesis landing is still running at the action (it ends ~28 s): the reel-in then
+    # follows at 0.1 m/s until the brake action - in both runs
+    reeled = remote.wire_on_reel[-1] - np.min(remote.wire_on_reel[before:])
+    assert reeled > 1.0, reeled
+    assert np.max(np.abs(remote.wire_on_reel - local.wire_on_reel)) < 0.02
