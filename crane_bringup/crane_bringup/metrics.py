@@ -139,6 +139,18 @@ def touchdown_speed(log, t_from=None, t_to=None):
     return math.inf
 
 
+def max_touchdown_speed(log, t_from=None, t_to=None):
+    """Return the largest downward load speed of every touchdown in the window [m/s].
+
+    A landing whose first contact is soft can still end hard: the load can lift off and
+    come down again (``log.touchdowns`` has every contact); 0 if there is none.
+    """
+    speeds = [float(speed) for time_s, speed in getattr(log, 'touchdowns', ())
+              if (t_from is None or time_s >= t_from - 1e-9)
+              and (t_to is None or time_s <= t_to)]
+    return max(speeds, default=0.0)
+
+
 def max_abs_path_error(log, t_from=None, t_to=None):
     """Return max |wire on reel - path| while the soft landing runs [m]."""
     mask = _landing_mask(log, t_from, t_to)

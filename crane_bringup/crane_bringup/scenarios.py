@@ -587,6 +587,9 @@ def soft_landing(preset='lab', load_mass_kg=None, settle_s=None, reel_in=False):
             MetricSpec('touchdown speed', 'touchdown_speed', dict(t_from=settle), (0.0, 0.02),
                        'm/s',
                        source='issue: <= 0.02 m/s (ERRATA 39/44 lab: 10 mm/s end speed)'),
+            MetricSpec('hardest touchdown', 'max_touchdown_speed', dict(t_from=settle),
+                       (0.0, 0.02), 'm/s',
+                       source='our bound: every contact of the landing as soft as the first'),
             MetricSpec('max |path error|', 'max_abs_path_error', dict(t_from=settle),
                        (None, 5e-3), 'm', source='issue: <= 5 mm'),
             MetricSpec('max |speed error|', 'max_abs_speed_error', dict(t_from=settle),
@@ -742,7 +745,8 @@ def lab_day(preset='lab', load_mass_kg=None):
 WINDOWED = ('max_abs_error', 'rms_error', 'peak_abs_current', 'mean_abs_current',
             'tip_extreme', 'estimator_rms_error', 'estimator_max_error', 'overshoot',
             'max_abs_path_error', 'max_abs_speed_error', 'max_abs_voltage', 'settling_time',
-            'estimator_rate_rms_error', 'noise_reduction', 'touchdown_speed')
+            'estimator_rate_rms_error', 'noise_reduction', 'touchdown_speed',
+            'max_touchdown_speed')
 """Metric functions that take a (t_from, t_to) window."""
 
 
@@ -754,6 +758,12 @@ _ESTIMATOR_IN_MOTION = (
     'corrects only over ~20 s (see the report)')
 _AFTER_FAILED_LIFT = ('lab_day: starts from where a previous move that needs a lift with this '
                       'load ended (Sec. 6.2.2: the lower actuator cannot lift a load)')
+_LOAD_OFF_ARMS_RISE = (
+    'after the first, soft contact (0.010 m/s) the 16 kg load no longer pulls the tip down; '
+    'the position controller, compensating the load it is configured for (load_mass), '
+    'raises the tip ~7 cm within 1 s (in-process), which lifts the load off before the '
+    'slack flag stops the winch; a later arm slip drops it again at 0.37 m/s.  Needs a load '
+    'estimate in the position law (the lab has no wire tension sensor) - open in issue 5')
 _HEAVE_AFTER_STALLED_LIFT = (
     "lab_day: 'move to heave' must lift the lower arm to 45 deg; with the load it stalls "
     '1.8-3.9 deg short at the 7 A current limit (Sec. 6.2.2: the lower actuator cannot lift '
@@ -777,6 +787,7 @@ KNOWN_MISSES = {
     ('lab', 'lab_day', 16.0, 'lift: max estimator error'): _ESTIMATOR_IN_MOTION,
     ('lab', 'lab_day', 16.0, 'sine: RMS estimator error'): _ESTIMATOR_IN_MOTION,
     ('lab', 'lab_day', 16.0, 'heave: lower arm excursion'): _HEAVE_AFTER_STALLED_LIFT,
+    ('lab', 'lab_day', 16.0, 'soft_landing: hardest touchdown'): _LOAD_OFF_ARMS_RISE,
     ('lab', 'lab_day', 6.0, 'heave: lower arm excursion'): _HEAVE_AFTER_STALLED_LIFT,
     ('lab', 'lab_day', 6.0, 'lower: final error by 10 s after the ramp'): _AFTER_FAILED_LIFT,
     ('lab', 'lab_day', 6.0, 'lower: max estimator error'): _ESTIMATOR_IN_MOTION,

@@ -156,3 +156,13 @@ def test_bad_definitions_are_rejected():
         scenarios.Scenario('x', 'lab', 0.0, 5.0, scenarios.A2_POSE,
                            [scenarios.ReferenceSegment(1.0, 'target',
                                                        position=scenarios.A2_POSE)])
+
+
+def test_touchdown_metrics_first_and_hardest_contact():
+    """The first contact can be soft and a later one hard: both metrics see their own."""
+    class Log:
+        touchdowns = [(10.0, 0.01), (10.5, 0.004), (12.0, 0.37), (30.0, 0.9)]
+    assert metrics.touchdown_speed(Log(), t_from=5.0, t_to=20.0) == 0.01
+    assert metrics.max_touchdown_speed(Log(), t_from=5.0, t_to=20.0) == 0.37
+    assert metrics.max_touchdown_speed(Log(), t_from=10.2, t_to=11.0) == 0.004
+    assert metrics.max_touchdown_speed(Log(), t_from=40.0) == 0.0
