@@ -759,11 +759,12 @@ _ESTIMATOR_IN_MOTION = (
 _AFTER_FAILED_LIFT = ('lab_day: starts from where a previous move that needs a lift with this '
                       'load ended (Sec. 6.2.2: the lower actuator cannot lift a load)')
 _LOAD_OFF_ARMS_RISE = (
-    'after the first, soft contact (0.010 m/s) the 16 kg load no longer pulls the tip down; '
-    'the position controller, compensating the load it is configured for (load_mass), '
-    'raises the tip ~7 cm within 1 s (in-process), which lifts the load off before the '
-    'slack flag stops the winch; a later arm slip drops it again at 0.37 m/s.  Needs a load '
-    'estimate in the position law (the lab has no wire tension sensor) - open in issue 5')
+    'integral wind-up against stiction: before the landing the upper arm sticks 2 deg below '
+    'its reference at 6.8 A (below the 7 A limit, so no anti-windup) and the gravity estimate '
+    'K_i xi has grown to 27 m/s^2 (2.8 g); when the load lands the axial load drops, the arm '
+    'breaks loose and overshoots 3.8 deg up (lifting the load off), the estimate unwinds to '
+    '-14 m/s^2 and drives it down again: second contact at 0.37 m/s (in-process, 16 kg).  '
+    'Needs a bound on the estimate (projection) or friction in the law - open in issue 5')
 _HEAVE_AFTER_STALLED_LIFT = (
     "lab_day: 'move to heave' must lift the lower arm to 45 deg; with the load it stalls "
     '1.8-3.9 deg short at the 7 A current limit (Sec. 6.2.2: the lower actuator cannot lift '
