@@ -751,11 +751,6 @@ WINDOWED = ('max_abs_error', 'rms_error', 'peak_abs_current', 'mean_abs_current'
 
 
 # ----------------------------------------------------------------------------- known misses
-_ESTIMATOR_IN_MOTION = (
-    'lab closed loop: the arms move in stick-slip jerks and the light upper arm hits its end '
-    'stops; the arm accelerations corrupt the quasi-static tilt (eq. 5.2) and rates above '
-    'the gyro ADC rail (+300 deg/s) are lost, which the slow Kalman (R = 5 deg^2, Table 6.2) '
-    'corrects only over ~20 s (see the report)')
 _AFTER_FAILED_LIFT = ('lab_day: starts from where a previous move that needs a lift with this '
                       'load ended (Sec. 6.2.2: the lower actuator cannot lift a load)')
 _LOAD_OFF_ARMS_RISE = (
@@ -764,7 +759,11 @@ _LOAD_OFF_ARMS_RISE = (
     'K_i xi has grown to 27 m/s^2 (2.8 g); when the load lands the axial load drops, the arm '
     'breaks loose and overshoots 3.8 deg up (lifting the load off), the estimate unwinds to '
     '-14 m/s^2 and drives it down again: second contact at 0.37 m/s (in-process, 16 kg).  '
-    'Needs a bound on the estimate (projection) or friction in the law - open in issue 5')
+    'Projecting the estimate onto [0, 2 g] (BacksteppingController '
+    'gravity_estimate_bounds_m_s2, off by default) makes that contact 0.010 m/s, but leaves '
+    'the lab lower ramp 1.31 deg short (bound 1 deg): driving the self-locking actuator down '
+    'needs a negative estimate, so the scalar xi is a friction compensator as much as a '
+    'gravity estimate.  Open in issue 5 (friction in the law, or a per-arm integral)')
 _HEAVE_AFTER_STALLED_LIFT = (
     "lab_day: 'move to heave' must lift the lower arm to 45 deg; with the load it stalls "
     '1.8-3.9 deg short at the 7 A current limit (Sec. 6.2.2: the lower actuator cannot lift '
@@ -779,20 +778,14 @@ _HEAVE_STICK_SLIP = ('eq. 6.1 with friction: the self-locking upper actuator mus
 
 KNOWN_MISSES = {
     ('lab', 'heave', 6.0, 'RMS upper error after 2 s'): _HEAVE_STICK_SLIP,
-    ('lab', 'lift', 6.0, 'max estimator error'): _ESTIMATOR_IN_MOTION,
-    ('lab', 'lower', 6.0, 'max estimator error'): _ESTIMATOR_IN_MOTION,
     ('lab', 'lab_day', 16.0, 'heave: max upper error after 2 s'): _AFTER_FAILED_LIFT,
     ('lab', 'lab_day', 16.0, 'heave: RMS upper error after 2 s'): _AFTER_FAILED_LIFT,
     ('lab', 'lab_day', 16.0, 'lower: final error by 10 s after the ramp'): _AFTER_FAILED_LIFT,
-    ('lab', 'lab_day', 16.0, 'lower: max estimator error'): _ESTIMATOR_IN_MOTION,
-    ('lab', 'lab_day', 16.0, 'lift: max estimator error'): _ESTIMATOR_IN_MOTION,
-    ('lab', 'lab_day', 16.0, 'sine: RMS estimator error'): _ESTIMATOR_IN_MOTION,
     ('lab', 'lab_day', 16.0, 'heave: lower arm excursion'): _HEAVE_AFTER_STALLED_LIFT,
     ('lab', 'lab_day', 16.0, 'soft_landing: hardest touchdown'): _LOAD_OFF_ARMS_RISE,
+    ('lab', 'lab_day', 6.0, 'heave: RMS upper error after 2 s'): _HEAVE_STICK_SLIP,
     ('lab', 'lab_day', 6.0, 'heave: lower arm excursion'): _HEAVE_AFTER_STALLED_LIFT,
     ('lab', 'lab_day', 6.0, 'lower: final error by 10 s after the ramp'): _AFTER_FAILED_LIFT,
-    ('lab', 'lab_day', 6.0, 'lower: max estimator error'): _ESTIMATOR_IN_MOTION,
-    ('lab', 'lab_day', 6.0, 'lift: max estimator error'): _ESTIMATOR_IN_MOTION,
 }
 """(preset, scenario, load kg, metric) -> reason: misses measured with the cores of this
 revision (seed 0) and documented instead of loosening the bound."""

@@ -341,6 +341,13 @@ class BacksteppingController:
     :param reset_joints: joint indices watched for the crossing reset.
     :param initial_gravity_estimate_m_s2: g_hat = K_i xi at start/reset
         (0 in the thesis runs, ERRATA 23).
+    :param gravity_estimate_bounds_m_s2: ``(low, high)`` or None: projection of the
+        gravity estimate g_hat = K_i xi onto [low, high] (the integration stops at a
+        bound; the initial / reset value is clipped too).  With the true g inside the
+        bounds the clamp never increases (g - K_i xi)^2, so V stays non-increasing; it
+        keeps the scalar integral from winding up to physically meaningless values
+        (e.g. -2.5 g) against stiction.  Off by default (the lab trade-off is in
+        crane_bringup.scenarios, known miss of the lab_day hardest touchdown).
     :param gain_transition_s: blending time of :meth:`set_gains` [s], >= 0.
     :param control_period_s: if given, gains that are unstable when sampled
         at this period (:func:`sampled_spectral_radius`) are rejected.
@@ -350,7 +357,7 @@ class BacksteppingController:
                  current_limit_a=None, saturate=True, anti_windup=True,
                  integral_reset_on_crossing=False, reset_joints=(1, 2),
                  initial_gravity_estimate_m_s2=0.0, gain_transition_s=0.5,
-                 control_period_s=None):
+                 control_period_s=None, gravity_estimate_bounds_m_s2=None):
         self.model = model
         self.actuators = actuators
         self.g = float(model.g)
@@ -387,6 +394,8 @@ class BacksteppingController:
         if not math.isfinite(initial):
             raise ValueError('initial_gravity_estimate_m_s2 must be finite')
         self.initial_gravity_estimate_m_s2 = initial
+        self.gravity_estimate_bounds_m_s2 = None
+        self.set_gravity_estimate_bounds(gravity_estimate_bounds_m_s2)
         # Current per unit force of each actuator (integral clamp; scalar hot path if linear).
         unit = np.asarray(actuators.force_to_current(np.ones(NUM_JOINTS)), dtype=float)
         zero = np.asarray(actuators.force_to_current(np.zeros(NUM_JOINTS)), dtype=float)
@@ -489,8 +498,32 @@ class BacksteppingController:
         value = float(gravity_estimate_m_s2)
         if not math.isfinite(value):
             raise ValueError('gravity_estimate_m_s2 must be finite, got %r' % value)
+        bounds = getattr(self, 'gravity_estimate_bounds_m_s2', None)
+        if bounds is not None:
+            value = min(max(value, bounds[0]), bounds[1])
         self.gravity_estimate_m_s2 = value
         self._previous_z1 = None
+
+    def set_gravity_estimate_bounds(self, bounds_m_s2):
+        """Set the projection bounds ``(low, high)`` of g_hat [m/s^2] (None = unbounded).
+
+        :raises ValueError: not two finite numbers with low < high.
+        """
+        if bounds_m_s2 is None:
+            self.gravity_estimate_bounds_m_s2 = None
+            return
+        try:
+            low, high = (float(v) for v in bounds_m_s2)
+        except (TypeError, ValueError):
+            raise ValueError('gravity_estimate_bounds_m_s2 must be (low, high), got %r'
+                             % (bounds_m_s2,)) from None
+        if not (math.isfinite(low) and math.isfinite(high) and low < high):
+            raise ValueError('gravity_estimate_bounds_m_s2 must be finite with low < high, '
+                             'got %r' % (bounds_m_s2,))
+        self.gravity_estimate_bounds_m_s2 = (low, high)
+        g_hat = getattr(self, 'gravity_estimate_m_s2', None)
+        if g_hat is not None:
+            self.gravity_estimate_m_s2 = min(max(g_hat, low), high)
 
     @property
     def xi(self):
@@ -633,6 +666,14 @@ class BacksteppingController:
             if frozen:
                 g_hat_dot = 0.0
         new_g_hat = g_hat + g_hat_dot * dt
+        bounds = self.gravity_estimate_bounds_m_s2
+        if bounds is not None:
+            if new_g_hat < bounds[0]:
+                new_g_hat = bounds[0]
+                frozen = True
+            elif new_g_hat > bounds[1]:
+                new_g_hat = bounds[1]
+                frozen = True
         if self.anti_windup:
             # The integral term alone may not demand more than the current limit.
             for i in range(3):

@@ -446,6 +446,44 @@ def test_integral_reset_on_crossing():
     assert not off.step(0.01, below, (0.0, 0.0, 0.0), ref).integral_reset
 
 
+def test_gravity_estimate_projection_keeps_bounds():
+    """Held far from the reference (unsaturated): g_hat stops at the bound, flagged."""
+    ref = JointReference((0.0, math.radians(47.0), math.radians(-44.0)), None, None)
+    free = make_controller(saturate=False, initial_gravity_estimate_m_s2=9.81)
+    bounded = make_controller(saturate=False, initial_gravity_estimate_m_s2=9.81,
+                              gravity_estimate_bounds_m_s2=(0.5 * 9.81, 1.5 * 9.81))
+    for _ in range(3000):
+        free.step(0.01, Q0, (0.0, 0.0, 0.0), ref)
+        res = bounded.step(0.01, Q0, (0.0, 0.0, 0.0), ref)
+    assert not 0.5 * 9.81 <= free.gravity_estimate_m_s2 <= 1.5 * 9.81   # it winds up
+    assert bounded.gravity_estimate_m_s2 in (pytest.approx(0.5 * 9.81),
+                                             pytest.approx(1.5 * 9.81))
+    assert res.integral_frozen
+    bounded.set_gravity_estimate_bounds(None)
+    assert bounded.gravity_estimate_bounds_m_s2 is None
+
+
+@pytest.mark.parametrize('bounds', [(1.0,), (2.0, 1.0), (float('nan'), 1.0), 'ab'])
+def test_gravity_estimate_bounds_validation(bounds):
+    with pytest.raises(ValueError, match='gravity_estimate_bounds_m_s2'):
+        make_controller(gravity_estimate_bounds_m_s2=bounds)
+
+
+def test_projection_keeps_v_non_increasing_with_g_inside_the_bounds():
+    """xi(0) = 0 lies outside [0.5 g, 1.5 g]: clipped at the start, then V still decreases."""
+    model = StandInModel()
+    controller = make_controller(load_mass_kg=16.0,
+                                 gravity_estimate_bounds_m_s2=(0.5 * 9.81, 1.5 * 9.81))
+    target = (0.1, math.radians(50.0), math.radians(-40.0))
+    log = simulate(model, controller, lambda t: JointReference(target, None, None), 4.0, Q0,
+                   load_mass_kg=16.0, control_dt_s=1e-3)
+    g_hat = log.gravity_estimate_m_s2
+    assert np.all((g_hat >= 0.5 * 9.81 - 1e-12) & (g_hat <= 1.5 * 9.81 + 1e-12))
+    v = log.lyapunov
+    assert np.all(v[1:] - v[:-1] <= 1e-12 * v[0])
+    assert g_hat[-1] == pytest.approx(9.81, abs=1e-3)
+
+
 # --------------------------------------------------- closed loop (stand-in)
 
 @pytest.mark.parametrize('control_dt_s', [1e-3, 1e-2])
