@@ -31,6 +31,7 @@ Usage: python bench/bench_latency_cpu.py [--seconds 60] [--settle 5] [--json PAT
 """
 
 import argparse
+import functools
 import math
 import os
 import sys
@@ -48,10 +49,10 @@ JOINTS = ['base_joint', 'lower_arm_joint', 'upper_arm_joint']
 class Probe:
     """Operator stand-in and latency probe (one rclpy node in its own context)."""
 
-    def __init__(self, context, namespace):
+    def __init__(self, context, namespace, stages=False):
         import rclpy
         from crane_control.reference import SineReference
-        from crane_description.ros_params import command_qos, sensor_qos
+        from crane_description.ros_params import command_qos, publisher_qos
         from crane_msgs.msg import ActuatorCurrents, AdcFrame, JointReference
         from std_msgs.msg import Float64
 
@@ -64,16 +65,28 @@ class Probe:
                                                     command_qos())
         self._reference = JointReference
         self._float = Float64
-        self.node.create_subscription(AdcFrame, 'io/adc', self._on_adc, sensor_qos())
+        # deep reader queues: two answers arriving together (after a stall of this probe)
+        # must not overwrite each other and count as a cycle without answer
+        self.node.create_subscription(AdcFrame, 'io/adc', self._on_adc, publisher_qos())
         self.node.create_subscription(ActuatorCurrents, 'io/actuator_currents',
-                                      self._on_currents, command_qos())
+                                      self._on_currents, publisher_qos())
+        self.stages = {}       # topic -> {stamp ns: publish (source) time ns}
+        if stages:
+            from sensor_msgs.msg import Imu, JointState
+            for msg_type, topic in ((Imu, 'imu/upper_arm'), (JointState, 'joint_states')):
+                self.stages[topic] = {}
+                self.node.create_subscription(
+                    msg_type, topic, functools.partial(self._on_stage, topic), publisher_qos())
+            self.stages['io/actuator_currents'] = {}
         self.recording = False
         self.adc = {}          # stamp ns -> publish (source) time ns
         self.currents = {}     # stamp ns -> first receive time ns
         self.t0_ns = None
         self._speed_phase = None
 
-    def _on_adc(self, msg, info=None):
+    # (msg, info) without a default: rclpy passes the message info (its middleware
+    # timestamps) only to a callback that cannot be called with the message alone.
+    def _on_adc(self, msg, info):
         stamp = msg.header.stamp.sec * 1000000000 + msg.header.stamp.nanosec
         if self.t0_ns is None:
             self.t0_ns = stamp
@@ -91,15 +104,41 @@ class Probe:
             self._speed_phase = phase
             self.pub_speed.publish(self._float(data=(0.05, 0.0, -0.05, 0.0)[phase]))
 
-    def _on_currents(self, msg, info=None):
+    def _on_currents(self, msg, info):
         if not self.recording:
             return
         stamp = msg.header.stamp.sec * 1000000000 + msg.header.stamp.nanosec
         if stamp not in self.currents:
             self.currents[stamp] = info['received_timestamp'] if info else time.time_ns()
+            if self.stages:
+                self.stages['io/actuator_currents'][stamp] = info['source_timestamp']
+
+    def _on_stage(self, topic, msg, info):
+        if self.recording:
+            stamp = msg.header.stamp.sec * 1000000000 + msg.header.stamp.nanosec
+            self.stages[topic].setdefault(stamp, info['source_timestamp'])
 
 
-def measure(seconds, settle_s, load_kg=6.0, log_dir=None):
+STAGES = (('io/adc', 'imu/upper_arm', 'sensor_driver'), ('imu/upper_arm', 'joint_states',
+                                                         'estimator'),
+          ('joint_states', 'io/actuator_currents', 'position_controller'))
+
+
+def stage_latencies(probe):
+    """Return [(stage name, [ms])]: publish time of a stage's input -> of its output."""
+    times = dict(probe.stages, **{'io/adc': probe.adc})
+    out = []
+    for source, target, name in STAGES:
+        values = [(times[target][s] - times[source][s]) * 1e-6 for s in times[target]
+                  if s in times[source]]
+        out.append((name, values))
+    delivery = [(probe.currents[s] - t) * 1e-6
+                for s, t in probe.stages['io/actuator_currents'].items() if s in probe.currents]
+    out.append(('delivery to the probe', delivery))
+    return out
+
+
+def measure(seconds, settle_s, load_kg=6.0, log_dir=None, stages=False):
     """Run the real-time lab; return a dict of latencies [ms], misses and CPU shares."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -123,7 +162,7 @@ def measure(seconds, settle_s, load_kg=6.0, log_dir=None):
     probe = None
     try:
         lab.start()
-        probe = Probe(context, graph.namespace)
+        probe = Probe(context, graph.namespace, stages=stages)
         executor.add_node(probe.node)
         deadline = time.monotonic() + 60.0
         # up = answers arrive (every node started and matched)
@@ -185,6 +224,7 @@ def measure(seconds, settle_s, load_kg=6.0, log_dir=None):
         'max_gap_ms': max(gaps) if gaps else float('nan'),
         'publish_lag_ms': (percentile(lags, 50), percentile(lags, 99)) if lags else None,
         'cpu': cpu, 'wall_s': wall, 'dead': dead, 'log_dir': log_dir,
+        'stages': stage_latencies(probe) if stages else [],
     }
 
 
@@ -193,9 +233,12 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--seconds', type=float, default=60.0, help='measured window [s]')
     parser.add_argument('--settle', type=float, default=5.0, help='settling time [s]')
+    parser.add_argument('--stages', action='store_true',
+                        help='also subscribe to imu/upper_arm and joint_states and print the '
+                        'latency of each stage (publish -> publish); adds two readers')
     add_json_argument(parser)
     args = parser.parse_args(argv)
-    r = measure(args.seconds, args.settle)
+    r = measure(args.seconds, args.settle, stages=args.stages)
     lat = r['latencies_ms']
     p50, p99 = percentile(lat, 50), percentile(lat, 99)
     print('%d samples in %.1f s; dead nodes: %s; node logs: %s' % (
@@ -207,6 +250,10 @@ def main(argv=None):
     print('latency io/adc published -> io/actuator_currents received [ms]: p50 %.3f  p99 %.3f'
           '  max %.3f' % (percentile(pub, 50), percentile(pub, 99),
                           max(pub) if pub else float('nan')))
+    for name, values in r['stages']:
+        print('stage %-22s [ms]: p50 %.3f  p90 %.3f  p99 %.3f  (%d samples)' % (
+            name, percentile(values, 50), percentile(values, 90), percentile(values, 99),
+            len(values)))
     if r['publish_lag_ms']:
         print('plant publish lag (io/adc source time - stamp) [ms]: p50 %.3f  p99 %.3f; '
               'largest gap between ticks %.2f ms' % (r['publish_lag_ms'] + (r['max_gap_ms'],)))

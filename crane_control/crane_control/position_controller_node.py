@@ -11,6 +11,7 @@ input give zero current (the self-locking actuators hold the arms).
 Parameters, topics and the safety behaviour: crane_control/README.md.
 """
 
+from array import array
 import math
 
 from crane_control.backstepping import (BacksteppingGains, check_sampled_stability,
@@ -188,6 +189,9 @@ class PositionControllerNode(Node):
         # reference samples stamped for later control instants, sorted by stamp
         self._pending_references = []
         self._saturated = (False,) * 3
+        self._reported_gravity = None
+        self._msg_currents = ActuatorCurrents(joints=list(JOINT_NAMES))
+        self._msg_status = ControllerStatus(joints=list(JOINT_NAMES))
 
         self.pub_currents = self.create_publisher(ActuatorCurrents, 'io/actuator_currents',
                                                   command_publisher_qos())
@@ -420,41 +424,50 @@ class PositionControllerNode(Node):
             self.diagnostics.set_status(OK, 'controlling')
 
     # ------------------------------------------------------------------ outputs
+    # The output messages are created once and reused (publish serialises at once);
+    # float arrays go in as array.array, which the generated setters take without a
+    # per-element check, and the joint names are set only once.
     def _publish_currents(self, currents, stamp):
-        msg = ActuatorCurrents()
+        msg = self._msg_currents
         if stamp is None:
             msg.header.stamp = self.get_clock().now().to_msg()
         else:
             msg.header.stamp = stamp
-        msg.joints = list(JOINT_NAMES)
-        msg.current = [float(v) for v in currents]
+        msg.current = array('d', currents)
         self.pub_currents.publish(msg)
         return msg.header.stamp
 
     def _publish(self, out, stamp):
         stamp = self._publish_currents(out.currents_a, stamp)
-        if any(s and not p for s, p in zip(out.saturated, self._saturated)):
-            self.diagnostics.count('saturations')
-        self._saturated = tuple(out.saturated)
+        saturated = out.saturated
+        if saturated != self._saturated:
+            if any(s and not p for s, p in zip(saturated, self._saturated)):
+                self.diagnostics.count('saturations')
+            self._saturated = tuple(saturated)
         if out.integral_reset:
             self.diagnostics.count('integral_resets')
-        status = ControllerStatus()
-        status.header.stamp = stamp
-        status.joints = list(JOINT_NAMES)
-        status.reference = [float(v) for v in out.reference.position]
-        status.reference_velocity = [float(v) for v in out.reference.velocity]
-        status.z1 = [float(v) for v in out.z1]
-        status.z2 = [float(v) for v in out.z2]
-        status.force = [float(v) for v in out.forces]
-        status.current = [float(v) for v in out.currents_a]
-        status.saturated = [bool(v) for v in out.saturated]
-        # xi = g_hat / K_i is undefined for K_i = 0: publish 0 then, never NaN
-        status.xi = float(out.xi) if math.isfinite(out.xi) else 0.0
-        status.gravity_estimate = float(out.gravity_estimate_m_s2)
-        status.holding = bool(out.holding)
-        status.hold_reason = out.hold_reason
-        self.pub_status.publish(status)
-        self.diagnostics.set_value('gravity_estimate_m_s2', round(out.gravity_estimate_m_s2, 4))
+        # nobody listening (a VOLATILE reader not yet matched would miss it as well):
+        # skip building the status
+        if self.pub_status.get_subscription_count():
+            status = self._msg_status
+            status.header.stamp = stamp
+            status.reference = array('d', out.reference.position)
+            status.reference_velocity = array('d', out.reference.velocity)
+            status.z1 = array('d', out.z1)
+            status.z2 = array('d', out.z2)
+            status.force = array('d', out.forces)
+            status.current = self._msg_currents.current
+            status.saturated = [bool(v) for v in saturated]
+            # xi = g_hat / K_i is undefined for K_i = 0: publish 0 then, never NaN
+            status.xi = float(out.xi) if math.isfinite(out.xi) else 0.0
+            status.gravity_estimate = float(out.gravity_estimate_m_s2)
+            status.holding = bool(out.holding)
+            status.hold_reason = out.hold_reason
+            self.pub_status.publish(status)
+        gravity = out.gravity_estimate_m_s2
+        if gravity != self._reported_gravity:
+            self._reported_gravity = gravity
+            self.diagnostics.set_value('gravity_estimate_m_s2', round(gravity, 4))
         self._update_status()
 
 

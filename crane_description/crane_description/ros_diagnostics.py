@@ -8,6 +8,7 @@ node clock and on every level change.
 """
 
 import collections
+import time
 
 OK, WARN, ERROR, STALE = 0, 1, 2, 3
 
@@ -23,6 +24,10 @@ class NodeDiagnostics:
         self.values = collections.OrderedDict()
         self.level = OK
         self.message = 'starting'
+        #: optional ``before_publish()`` that sets values just before each publication
+        #: (figures that change every sample need not be formatted every sample)
+        self.before_publish = None
+        self._throttle = {}
         self._timer = node.create_timer(period, self.publish)
 
     def count(self, key, increment=1):
@@ -31,10 +36,19 @@ class NodeDiagnostics:
         return self.counters[key]
 
     def reject(self, topic, reason, throttle_s=1.0):
-        """Count and log (throttled) one rejected input message; return the count."""
+        """Count and log (throttled per topic) one rejected input message; return the count.
+
+        The throttle is checked here, before the logger: rclpy's logger inspects the
+        caller's frame on every call, even a throttled one (~0.5-1 ms), which a stream
+        of bad input would pay per message.
+        """
         total = self.count('rejected_' + topic.replace('/', '_'))
-        self._node.get_logger().warn('rejected message on %s: %s (%d rejected so far)' % (
-            topic, reason, total), throttle_duration_sec=throttle_s)
+        now = time.monotonic()
+        last = self._throttle.get(topic)
+        if last is None or now - last >= throttle_s:
+            self._throttle[topic] = now
+            self._node.get_logger().warn('rejected message on %s: %s (%d rejected so far)' % (
+                topic, reason, total))
         return total
 
     def set_value(self, key, value):
@@ -52,6 +66,8 @@ class NodeDiagnostics:
     def publish(self):
         """Publish the node's DiagnosticStatus now."""
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+        if self.before_publish is not None:
+            self.before_publish()
         status = DiagnosticStatus()
         status.level = bytes([self.level])
         status.name = self._node.get_fully_qualified_name()

@@ -230,6 +230,40 @@ def all_finite(values):
 EXECUTOR_ENV = 'CRANE_EXECUTOR'
 """Environment variable choosing the node executor: ``events`` (default) or ``single``."""
 
+PROFILE_ENV = 'CRANE_PROFILE_DIR'
+"""Environment variable: a directory; every node then runs under cProfile (bench/)."""
+
+
+class NodeProfiler:
+    """cProfile of a node process while ``CRANE_PROFILE_DIR`` is set, else a no-op.
+
+    ``start()`` before the spin loop, ``stop(name)`` after it writes
+    ``$CRANE_PROFILE_DIR/<name>-<pid>.prof`` (read with ``python -m pstats``).
+    """
+
+    def __init__(self):
+        import os
+        self.directory = os.environ.get(PROFILE_ENV) or None
+        self._profile = None
+
+    def start(self):
+        """Start profiling (no-op without ``CRANE_PROFILE_DIR``)."""
+        if self.directory is not None:
+            import cProfile
+            self._profile = cProfile.Profile()
+            self._profile.enable()
+
+    def stop(self, name):
+        """Stop profiling and write the statistics file."""
+        if self._profile is None:
+            return
+        import os
+        self._profile.disable()
+        os.makedirs(self.directory, exist_ok=True)
+        self._profile.dump_stats(os.path.join(self.directory, '%s-%d.prof' % (
+            name, os.getpid())))
+        self._profile = None
+
 
 def run_node(node_factory, args=None):
     """Create the node and spin it until Ctrl-C / SIGTERM; shut down cleanly.
@@ -249,8 +283,10 @@ def run_node(node_factory, args=None):
     # SIGTERM (process-group stop) ends the spin like Ctrl-C.
     signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
     node = None
+    profiler = NodeProfiler()
     try:
         node = node_factory()
+        profiler.start()
         if os.environ.get(EXECUTOR_ENV, 'events') == 'single':
             rclpy.spin(node)
         else:
@@ -263,5 +299,6 @@ def run_node(node_factory, args=None):
         pass
     finally:
         if node is not None:
+            profiler.stop(node.get_name())
             node.destroy_node()
         rclpy.try_shutdown()

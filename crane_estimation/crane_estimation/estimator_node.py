@@ -16,6 +16,7 @@ empty - it still marks the sample, so a lockstep controller can answer it), and
 ``estimator/reset`` (std_srvs/Trigger) re-initialises the filters.
 """
 
+from array import array
 import math
 
 from builtin_interfaces.msg import Time
@@ -71,6 +72,10 @@ class EstimatorNode(Node):
         self._stale = False
         self._invalid = {}
         self.samples = 0
+        self._last_output = None
+        self._msg_joints = JointState()
+        self._joint_names = []
+        self.diagnostics.before_publish = self._diagnostic_values
         self.diagnostics.set_status(OK, 'waiting for imu/lower_arm and imu/upper_arm')
 
     def _now_s(self):
@@ -158,14 +163,23 @@ class EstimatorNode(Node):
             self._stale = False
             stamp = _stamp(output.stamp_ns)
             # published for every sample, empty when no joint is valid (the sample still
-            # happened: a controller answers it with its hold command)
-            joints = JointState(name=list(output.names), position=list(output.positions),
-                                velocity=list(output.velocities))
+            # happened: a controller answers it with its hold command).  The message is
+            # reused (publish serialises it at once), float arrays go in as array.array
+            # (no per-element check in the setters), names only when they change.
+            joints = self._msg_joints
+            names = output.names
+            if names != self._joint_names:
+                self._joint_names = list(names)
+                joints.name = self._joint_names
+            joints.position = array('d', output.positions)
+            joints.velocity = array('d', output.velocities)
             joints.header.stamp = stamp
             self.pub_joints.publish(joints)
-            state = EstimatorState(**EstimatorCore.state_fields(output))
-            state.header.stamp = stamp
-            self.pub_state.publish(state)
+            # estimator/state is diagnostics: built only while someone subscribes
+            if self.pub_state.get_subscription_count():
+                state = EstimatorState(**EstimatorCore.state_fields(output))
+                state.header.stamp = stamp
+                self.pub_state.publish(state)
             self._report(output)
 
     def _report(self, output):
@@ -185,12 +199,18 @@ class EstimatorNode(Node):
                 '%s invalid (%s)' % item for item in sorted(invalid.items())))
         else:
             self.diagnostics.set_status(OK, 'estimating %s' % ', '.join(output.names))
-        est = output.estimate
+        self._last_output = output
+
+    def _diagnostic_values(self):
+        """Set the figures of /diagnostics (called just before each publication)."""
         self.diagnostics.set_value('samples', self.samples)
-        self.diagnostics.set_value('lower_arm_gyro_bias_deg_s',
-                                   '%.4f' % math.degrees(est.lower.bias_rad_s))
-        self.diagnostics.set_value('upper_arm_gyro_bias_deg_s',
-                                   '%.4f' % math.degrees(est.upper.bias_rad_s))
+        output = self._last_output
+        if output is not None:
+            est = output.estimate
+            self.diagnostics.set_value('lower_arm_gyro_bias_deg_s',
+                                       '%.4f' % math.degrees(est.lower.bias_rad_s))
+            self.diagnostics.set_value('upper_arm_gyro_bias_deg_s',
+                                       '%.4f' % math.degrees(est.upper.bias_rad_s))
         for key, value in self.core.counters.items():
             self.diagnostics.set_value(key, value)
 

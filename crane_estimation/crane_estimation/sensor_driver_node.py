@@ -73,6 +73,8 @@ class SensorDriverNode(Node):
                                          check_all=check_driver_parameters)
         self.core = SensorDriverCore.from_parameters(sensors, self.params)
         self._not_available = _not_available()
+        self._imu_messages = {}       # arm -> the reused Imu message
+        self._imu_covariances = {}    # arm -> [gyro, accel] covariance lists it holds
         self._update_covariances()
         qos = sensor_qos()
         self._imu_publishers = {
@@ -153,24 +155,36 @@ class SensorDriverNode(Node):
         self.diagnostics.set_value('frames', self.frames)
 
     def _imu(self, stamp, arm, gyro, accel):
-        msg = Imu()
+        # One message per arm, reused (publish serialises it at once): only the stamp,
+        # the two measured fields and - when they change - the covariances are set.
+        msg = self._imu_messages.get(arm)
+        if msg is None:
+            msg = self._imu_messages[arm] = Imu()
+            msg.orientation_covariance[0] = NOT_AVAILABLE
+            self._imu_covariances[arm] = [None, None]
+        covariances = self._imu_covariances[arm]
         msg.header.stamp = stamp
         msg.header.frame_id = self.params['frame_id.' + arm]
-        msg.orientation_covariance[0] = NOT_AVAILABLE
         if gyro is not None and gyro.status == READING_OK:
-            if arm == 'base':
-                msg.angular_velocity.z = IMU_SLEW_SIGN * gyro.value
-                msg.angular_velocity_covariance = self._cov['base_gyro']
-            else:
-                msg.angular_velocity.y = IMU_PITCH_SIGN * gyro.value
-                msg.angular_velocity_covariance = self._cov[arm + '_gyro']
+            rate = gyro.value
+            cov = self._cov['base_gyro' if arm == 'base' else arm + '_gyro']
         else:
-            msg.angular_velocity_covariance = self._not_available
+            rate = 0.0
+            cov = self._not_available
+        if arm == 'base':
+            msg.angular_velocity.z = IMU_SLEW_SIGN * rate
+        else:
+            msg.angular_velocity.y = IMU_PITCH_SIGN * rate
+        if cov is not covariances[0]:
+            msg.angular_velocity_covariance = covariances[0] = cov
         if accel is not None and accel.status == READING_OK:
             msg.linear_acceleration.x = accel.value
-            msg.linear_acceleration_covariance = self._cov[arm + '_accel']
+            cov = self._cov[arm + '_accel']
         else:
-            msg.linear_acceleration_covariance = self._not_available
+            msg.linear_acceleration.x = 0.0
+            cov = self._not_available
+        if cov is not covariances[1]:
+            msg.linear_acceleration_covariance = covariances[1] = cov
         return msg
 
     # ------------------------------------------------------------------ calibration

@@ -37,7 +37,8 @@ from builtin_interfaces.msg import Time as TimeMsg
 
 from crane_description.ros_diagnostics import NodeDiagnostics, OK, WARN
 from crane_description.ros_params import (command_qos, declare_parameters, latched_qos,
-                                          ParameterSpec, publisher_qos, sensor_qos)
+                                          NodeProfiler, ParameterSpec, publisher_qos,
+                                          sensor_qos)
 from crane_description.ros_params import check_parameter_file as _check_parameter_file
 from crane_description.ros_params import check_preset as _check_preset
 from crane_msgs.msg import ActuatorCurrents, AdcFrame, DigitalInputs, WinchCommand, WinchFeedback
@@ -188,6 +189,8 @@ class PlantNode(Node):
         self._touchdowns_published = self.plant.touchdown_count
         self._sim_ns = 0
         self._published_ns = None
+        self._ahead_ns = 0          # real time: stepped this far past the last sample [ns]
+        self._init_messages()
         if self.lockstep:
             self._stamp_base_ns = 0
             self.timer = None
@@ -241,6 +244,11 @@ class PlantNode(Node):
 
     def _on_currents(self, msg):
         self._answer_ns['currents'] = _stamp_ns(msg.header.stamp)
+        self._on_command_currents(msg)
+        if self.timer is not None:
+            self._step_ahead_if_answered()
+
+    def _on_command_currents(self, msg):
         joints = list(msg.joints)
         values = list(msg.current)
         if len(joints) != len(values):
@@ -264,6 +272,11 @@ class PlantNode(Node):
 
     def _on_winch(self, msg):
         self._answer_ns['winch'] = _stamp_ns(msg.header.stamp)
+        self._on_command_winch(msg)
+        if self.timer is not None:
+            self._step_ahead_if_answered()
+
+    def _on_command_winch(self, msg):
         if msg.mode not in (WinchCommand.MODE_BRAKE, WinchCommand.MODE_VOLTAGE,
                             WinchCommand.MODE_SPEED):
             return self._reject('io/winch_command', 'unknown mode %d' % msg.mode)
@@ -325,6 +338,32 @@ class PlantNode(Node):
         if publish:
             self._publish_sample()
 
+    def _step_ahead_if_answered(self):
+        """Real time: advance the period after the last sample once every command answered it.
+
+        The commands that answer sample k are the ones the next tick would apply over
+        [t_k, t_k+1]; stepping on their arrival instead of at the tick takes the physics
+        (about 0.1-0.6 ms) off the path from the tick to the next io/adc.  The tick then
+        only publishes.  A command or estop that comes after the answers, before the
+        tick, acts from the next period on (before: from t_k, back-dated) - either way
+        within one period of its arrival.
+        """
+        if self._ahead_ns or self._published_ns is None or self.params['paused'] \
+                or not self._answered(self._stamp_base_ns + self._sim_ns):
+            return
+        self._advance(publish=False)
+        self._ahead_ns = self._period_ns
+
+    def _answered(self, stamp_ns):
+        """Return True when every command topic with a publisher (or required) answered."""
+        required = self.params['lockstep_required_commands']
+        for key, topic, sub in (('currents', COMMAND_TOPICS[0], self.sub_currents),
+                                ('winch', COMMAND_TOPICS[1], self.sub_winch)):
+            if self._answer_ns[key] != stamp_ns and (
+                    topic in required or sub.get_publisher_count() > 0):
+                return False
+        return True
+
     def _on_timer(self):
         if self.params['paused']:
             return
@@ -334,15 +373,23 @@ class PlantNode(Node):
         # the periods missed are simulated with the commands at hand and not published
         # (the subscribers see the gap in the stamps).  Behind by more than
         # MAX_CATCH_UP_PERIODS (a stall, a pause), the stamps are re-based instead.
+        # The period after the last sample may have been stepped already, when its
+        # commands came (_step_ahead_if_answered).
+        ahead_ns = self._ahead_ns
+        self._ahead_ns = 0
+        sim_ns = self._sim_ns - ahead_ns
         behind_ns = self.get_clock().now().nanoseconds - (
-            self._stamp_base_ns + self._sim_ns + self._period_ns)
+            self._stamp_base_ns + sim_ns + self._period_ns)
         missed = behind_ns // self._period_ns if behind_ns > 0 else 0
         if missed > MAX_CATCH_UP_PERIODS:
             self._stamp_base_ns += missed * self._period_ns
             missed = 0
         for _ in range(missed):
             self._advance(publish=False)
-        self._advance()
+        if ahead_ns:
+            self._publish_sample()
+        else:
+            self._advance()
 
     def lockstep_ready(self):
         """Return True when every command topic with a publisher (or required) answered k."""
@@ -350,13 +397,7 @@ class PlantNode(Node):
         if self.params['lockstep_driver'] and (
                 self._driver_ns is None or self._driver_ns < t_k + self._period_ns):
             return False
-        required = self.params['lockstep_required_commands']
-        for key, topic, sub in (('currents', COMMAND_TOPICS[0], self.sub_currents),
-                                ('winch', COMMAND_TOPICS[1], self.sub_winch)):
-            if (topic in required or sub.get_publisher_count() > 0) \
-                    and self._answer_ns[key] != t_k:
-                return False
-        return True
+        return self._answered(t_k)
 
     def _required_publishers_matched(self):
         """Return True when every required command topic has a matched publisher."""
@@ -412,7 +453,23 @@ class PlantNode(Node):
         return True
 
     # ------------------------------------------------------------------ output
+    def _init_messages(self):
+        """Create the sample messages once; each sample only updates their fields."""
+        self._msg_adc = AdcFrame()
+        self._adc_channels = None
+        self._msg_digital = DigitalInputs()
+        self._digital_channels = None
+        self._msg_winch = WinchFeedback()
+        self._msg_joints = JointState(name=list(JOINT_NAMES))
+        self._msg_load = PointStamped()
+        self._msg_load.header.frame_id = 'base_link'
+        self._msg_bias = Vector3Stamped()
+
     def _publish_sample(self):
+        # Messages are reused (publish serialises them at once) and array fields handed
+        # over as array.array (the generated setters then skip their per-element checks).
+        # The ground-truth streams sim/* are built only while someone subscribes (a
+        # VOLATILE reader that is not matched would not get the sample anyway).
         plant = self.plant
         self._published_ns = self._sim_ns
         stamp_ns = self._stamp_base_ns + self._sim_ns
@@ -420,35 +477,44 @@ class PlantNode(Node):
         if self.pub_clock is not None:
             self.pub_clock.publish(Clock(clock=stamp))
         channels, counts = plant.sample_io()
-        # array.array: the generated setters take it without a per-element check
-        adc = AdcFrame(channels=channels, counts=array('h', counts))
+        adc = self._msg_adc
+        if channels != self._adc_channels:
+            adc.channels = self._adc_channels = list(channels)
+        adc.counts = array('h', counts)
         adc.header.stamp = stamp
         self.pub_adc.publish(adc)
         names, states = plant.digital_inputs()
-        digital = DigitalInputs(channels=names, state=states)
+        digital = self._msg_digital
+        if names != self._digital_channels:
+            digital.channels = self._digital_channels = list(names)
+        digital.state = states
         digital.header.stamp = stamp
         self.pub_digital.publish(digital)
-        fb = plant.winch_feedback()
-        winch = WinchFeedback(**fb)
+        winch = self._msg_winch
+        for key, value in plant.winch_feedback().items():
+            setattr(winch, key, value)
         winch.header.stamp = stamp
         self.pub_winch.publish(winch)
-        joints = JointState(name=list(JOINT_NAMES), position=array('d', plant.q),
-                            velocity=array('d', plant.dq),
-                            effort=array('d', plant.generalized_actuator_force()))
-        joints.header.stamp = stamp
-        self.pub_joints.publish(joints)
-        load = PointStamped()
-        load.header.stamp = stamp
-        load.header.frame_id = 'base_link'
-        load.point.x, load.point.y, load.point.z = plant.load_position
-        self.pub_load.publish(load)
-        bias = plant.sensors.gyro_bias_rad_s
-        truth = Vector3Stamped()
-        truth.header.stamp = stamp
-        truth.vector.x = float(bias.get('gyro_lower_arm', 0.0))
-        truth.vector.y = float(bias.get('gyro_upper_arm', 0.0))
-        truth.vector.z = float(bias.get('gyro_base', 0.0))
-        self.pub_bias.publish(truth)
+        if self.pub_joints.get_subscription_count():
+            joints = self._msg_joints
+            joints.position = array('d', plant.q)
+            joints.velocity = array('d', plant.dq)
+            joints.effort = array('d', plant.generalized_actuator_force())
+            joints.header.stamp = stamp
+            self.pub_joints.publish(joints)
+        if self.pub_load.get_subscription_count():
+            load = self._msg_load
+            load.header.stamp = stamp
+            load.point.x, load.point.y, load.point.z = plant.load_position
+            self.pub_load.publish(load)
+        if self.pub_bias.get_subscription_count():
+            bias = plant.sensors.gyro_bias_rad_s
+            truth = self._msg_bias
+            truth.header.stamp = stamp
+            truth.vector.x = float(bias.get('gyro_lower_arm', 0.0))
+            truth.vector.y = float(bias.get('gyro_upper_arm', 0.0))
+            truth.vector.z = float(bias.get('gyro_base', 0.0))
+            self.pub_bias.publish(truth)
         if plant.touchdown_count != self._touchdowns_published:
             self._touchdowns_published = plant.touchdown_count
             self.pub_touchdown.publish(Float64(data=float(plant.touchdown_speed)))
@@ -479,9 +545,11 @@ def main(args=None):
     rclpy.init(args=args)
     signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
     node = None
+    profiler = NodeProfiler()
     try:
         node = PlantNode()
         executor = make_executor()
+        profiler.start()
         executor.add_node(node)
         if node.lockstep:
             while rclpy.ok():
@@ -494,6 +562,7 @@ def main(args=None):
         pass
     finally:
         if node is not None:
+            profiler.stop(node.get_name())
             node.destroy_node()
         rclpy.try_shutdown()
 

@@ -8,9 +8,10 @@ output-affecting decision is there; thesis Sec. 4.2, ERRATA 36-44).  The node
   ``winch/status``;
 * takes ``winch/speed_reference`` (std_msgs/Float64, m/s, + pays out) and ``estop``
   (std_msgs/Bool, latched);
-* serves ``winch/soft_land`` (crane_msgs/action/SoftLand).  The execute callback is a
-  coroutine that awaits an rclpy Future resolved from the io/winch callback when the
-  core's landing ends, so the single-threaded executor is never blocked; a second goal
+* serves ``winch/soft_land`` (crane_msgs/action/SoftLand).  An accepted goal starts the
+  landing at once; when the io/winch callback sees the core's landing end, the goal is
+  executed by a plain callback that finishes it with the result, so the single-threaded
+  executor is never blocked and nothing polls while the landing runs; a second goal
   is rejected in the goal callback (reason logged and put on winch/status.message);
 * runs a watchdog timer (node clock) that brakes and aborts a landing when io/winch
   is stale, and keeps sending the brake while there is no feedback.
@@ -30,7 +31,6 @@ from crane_msgs.action import SoftLand
 from crane_msgs.msg import WinchCommand, WinchFeedback, WinchStatus
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.node import Node
-from rclpy.task import Future
 from rclpy.time import Time
 from std_msgs.msg import Bool, Float64
 
@@ -79,6 +79,9 @@ class WinchControllerNode(Node):
         self.params.update(structural)
         self.core = WinchControlCore(dict(self.params))
 
+        self._msg_command = WinchCommand()
+        self._msg_status = WinchStatus()
+        self._reported_mode = None
         self.pub_command = self.create_publisher(WinchCommand, 'io/winch_command',
                                                  command_publisher_qos())
         self.pub_status = self.create_publisher(WinchStatus, 'winch/status', publisher_qos())
@@ -89,10 +92,11 @@ class WinchControllerNode(Node):
         self.sub_estop = self.create_subscription(Bool, 'estop', self._on_estop, latched_qos())
         self.action_server = ActionServer(
             self, SoftLand, 'winch/soft_land', execute_callback=self._execute,
-            goal_callback=self._on_goal, cancel_callback=self._on_cancel)
+            goal_callback=self._on_goal, cancel_callback=self._on_cancel,
+            handle_accepted_callback=self._on_accepted)
         self._goal_reserved = False
         self._goal_handle = None
-        self._landing_future = None
+        self._landing_result = None
         self._last_action_feedback = None
         self._last_stamp = None
         self._stale_counted = False
@@ -108,7 +112,7 @@ class WinchControllerNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _publish_command(self, command, stamp):
-        msg = WinchCommand()
+        msg = self._msg_command     # reused: publish serialises it at once
         msg.header.stamp = stamp
         msg.mode = int(command.mode)
         voltage, speed = float(command.voltage), float(command.speed)
@@ -121,7 +125,14 @@ class WinchControllerNode(Node):
 
     def _publish_status(self, stamp):
         st = self.core.status
-        msg = WinchStatus()
+        if st['mode_name'] != self._reported_mode:
+            self._reported_mode = st['mode_name']
+            self.diagnostics.set_value('mode', st['mode_name'])
+        # winch/status is for monitors and recorders: nobody subscribed (a VOLATILE
+        # reader not yet matched would miss it as well) -> not built
+        if not self.pub_status.get_subscription_count():
+            return
+        msg = self._msg_status      # reused: publish serialises it at once
         msg.header.stamp = stamp
         msg.mode = int(st['mode'])
         msg.mode_name = st['mode_name']
@@ -132,7 +143,6 @@ class WinchControllerNode(Node):
         msg.estop = bool(self.core.estop)
         msg.message = self.core.message
         self.pub_status.publish(msg)
-        self.diagnostics.set_value('mode', st['mode_name'])
 
     def _update_health(self):
         if self.core.estop:
@@ -237,25 +247,41 @@ class WinchControllerNode(Node):
             return CancelResponse.ACCEPT
         return CancelResponse.REJECT
 
-    async def _execute(self, goal_handle):
+    # The landing runs without a waiting coroutine: rclpy's EventsExecutor posts a task
+    # that is not done straight back to its loop, so an execute callback awaiting the end
+    # of the landing was re-run ~17000 times a second (a busy loop: about a third of a
+    # core for as long as a landing ran, measured in lockstep).  Instead the accepted goal
+    # starts the landing at once; when the io/winch callback sees it end, the goal is
+    # executed with a plain callback that finishes it with the result.  (While landing, the
+    # goal's status is ACCEPTED rather than EXECUTING; feedback and cancel work the same.)
+    def _on_accepted(self, goal_handle):
         goal = goal_handle.request
         reason = self.core.start_landing(goal.distance, goal.max_speed, goal.profile_a1,
                                          goal.profile_a2, goal.profile_a3, self._now())
         if reason is not None:
             self._goal_reserved = False
             self.get_logger().warn('winch/soft_land goal aborted at start: %s' % reason)
-            goal_handle.abort()
-            return SoftLand.Result(success=False, message='aborted: %s' % reason)
+            goal_handle.execute(lambda handle: self._abort_at_start(handle, reason))
+            return
         self.get_logger().info('soft landing: %.3f m' % goal.distance)
         self._goal_handle = goal_handle
-        self._landing_future = Future()
+        self._landing_result = None
         self._last_action_feedback = None
-        try:
-            result = await self._landing_future
-        finally:
-            self._goal_handle = None
-            self._landing_future = None
-            self._goal_reserved = False
+
+    @staticmethod
+    def _abort_at_start(goal_handle, reason):
+        goal_handle.abort()
+        return SoftLand.Result(success=False, message='aborted: %s' % reason)
+
+    def _execute(self, goal_handle):
+        """Finish the goal with the landing's result (runs once the landing has ended)."""
+        result = self._landing_result
+        if goal_handle is not self._goal_handle or result is None:   # not reached; belt
+            goal_handle.abort()
+            return SoftLand.Result(success=False, message='aborted: no landing result')
+        self._goal_handle = None
+        self._landing_result = None
+        self._goal_reserved = False
         if result.state == 'canceled' and goal_handle.is_cancel_requested:
             goal_handle.canceled()
         elif result.state == 'succeeded':
@@ -287,11 +313,12 @@ class WinchControllerNode(Node):
             k: float(v) for k, v in self.core.landing_feedback().items()}))
 
     def _resolve_landing(self):
-        if self._landing_future is None or self._landing_future.done():
+        if self._goal_handle is None or self._landing_result is not None:
             return
         result = self.core.pop_landing_result()
         if result is not None:
-            self._landing_future.set_result(result)
+            self._landing_result = result
+            self._goal_handle.execute()     # -> _execute, on the next executor turn
 
 
 #: the node's executor loop (EventsExecutor by default), kept under its old name
