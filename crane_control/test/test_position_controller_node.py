@@ -60,9 +60,10 @@ class FakeEstimator:
         self.pub.publish(msg)
         if not wait:
             return None
-        # The first sample can go before the node's side of the match completes (DDS
-        # discovery is not symmetric in time): publish it again, same stamp, until it is
-        # answered; the node ignores a repeated stamp it has already answered.
+        # The first sample, or the node's answer to it, can go before both sides of the
+        # matches are complete (DDS discovery is not symmetric in time): send the sample
+        # again with the next stamp until one is answered (the node ignores a stamp it
+        # has already answered, so repeating the same stamp could never succeed).
         for attempt in range(10):
             try:
                 self.graph.spin_until(lambda: any(_ns(m.header.stamp) == stamp_ns
@@ -72,6 +73,9 @@ class FakeEstimator:
             except AssertionError:
                 if attempt == 9:
                     raise
+                self.t += self.period
+                msg.header.stamp = self.stamp()
+                stamp_ns = int(round(self.t * 1e9))
                 self.pub.publish(msg)
         self.graph.spin_until(lambda: any(_ns(m.header.stamp) == stamp_ns
                                           for m in self.status.messages[-5:]),

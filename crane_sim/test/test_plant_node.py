@@ -7,6 +7,7 @@ from crane_description.ros_params import command_qos, latched_qos, sensor_qos
 from crane_msgs.msg import ActuatorCurrents, AdcFrame, DigitalInputs, WinchCommand, WinchFeedback
 from geometry_msgs.msg import PointStamped
 import pytest
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
@@ -248,8 +249,11 @@ def test_load_touchdown_reported_on_sim_load(ros_graph):
 
 
 def test_paused_lockstep_publishes_sample_zero_only_when_released(ros_graph):
-    adc = ros_graph.collect(AdcFrame, 'io/adc', sensor_qos())
-    clock = ros_graph.collect(Clock, '/clock', sensor_qos())
+    # released without command publishers the plant runs as fast as it can: deep readers,
+    # so that the first samples are not overwritten in this node's queue
+    deep = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
+    adc = ros_graph.collect(AdcFrame, 'io/adc', deep)
+    clock = ros_graph.collect(Clock, '/clock', deep)
     ros_graph.start('crane_sim', 'plant', parameters={'lockstep': True, 'paused': True,
                                                       'lockstep_timeout': 0.05})
     ros_graph.wait_for_node('/plant')
