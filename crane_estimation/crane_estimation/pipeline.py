@@ -411,7 +411,7 @@ ESTIMATOR_DEFAULTS = {
     'upper_arm.process_noise': list(DEFAULT_Q_RAD2),
     'initial_covariance': list(LAB_INITIAL_COVARIANCE),
     'kalman_gyro_input': 'raw',
-    'kalman_backend': 'filterpy',
+    'kalman_backend': 'scalar',
     'sensor_timeout': DEFAULT_SENSOR_TIMEOUT_S,
     'sync_tolerance': 0.05,
     'warmup': 0.5,

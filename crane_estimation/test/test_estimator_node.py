@@ -284,4 +284,4 @@ def test_starts_with_bringup_defaults_in_namespace(ros_graph):
                     params_files=[config / 'estimator.yaml'])
     got = ros_graph.get_parameters('/crane/estimator', ['lower_arm.tau', 'sensor_timeout',
                                                         'kalman_backend'])
-    assert got == {'lower_arm.tau': 0.1, 'sensor_timeout': 0.1, 'kalman_backend': 'filterpy'}
+    assert got == {'lower_arm.tau': 0.1, 'sensor_timeout': 0.1, 'kalman_backend': 'scalar'}
