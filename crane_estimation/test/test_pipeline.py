@@ -154,7 +154,7 @@ def test_estimator_apply_keeps_state_and_rejects():
         core.apply({'lower_arm.tau': -1.0})
     with pytest.raises(ValueError, match='unknown'):
         core.apply({'gain': 1.0})
-    core.apply({'kalman_backend': 'scalar'})          # structural: re-initialised
+    core.apply({'kalman_backend': 'filterpy'})        # structural: re-initialised
     assert not core.joint.lower.initialized
 
 
