@@ -98,6 +98,14 @@ class _Runner:
         self.events = scenario.events()
         self.next_event = 0
         self.manual_speed = None       # winch speed [m/s] of the active 'speed' action
+        # A SoftLand goal starts its landing at the first io/winch sample the winch
+        # controller handles after accepting it.  To start it at the event's sample as
+        # in-process, the runner withholds everything from the event's time on (the plant
+        # then waits at the sample before it, lockstep/driver_time), sends the goal once
+        # the winch has answered that sample, and releases the rest on acceptance.
+        self._deferred = []            # sample times [s] whose publish_for waits
+        self._goal_in_flight = None    # send_goal future the withheld samples wait for
+        self._withheld_driver_s = None  # lockstep/driver_time sent once the goal is in
         self.sim_ns = None
         self.goal_futures = []
         self.rejections = []
@@ -115,9 +123,52 @@ class _Runner:
 
     def publish_for(self, t_s):
         """Publish what the controllers need at sample time ``t_s`` (events, then stream)."""
+        if self._deferred or self._goal_in_flight is not None:
+            self._deferred.append(t_s)
+        elif not self._publish_for(t_s):
+            self._deferred.append(t_s)
+
+    def _goal_may_go(self, t_event):
+        """Return True once the plant waits at the sample before ``t_event``, answered."""
+        before_ns = int(round((t_event - scenario_defs.CONTROL_PERIOD_S) * NS))
+        if before_ns < 0:
+            return True
+        if self.sim_ns is None or self.sim_ns < before_ns:
+            return False
+        if self.recorder is None:
+            return True
+        answered = self.recorder.last_stamp_ns.get(
+            self.namespace.rstrip('/') + '/io/winch_command', -1)
+        return answered >= before_ns
+
+    @property
+    def waiting(self):
+        """Return True while samples are withheld for a SoftLand goal."""
+        return bool(self._deferred) or self._goal_in_flight is not None
+
+    def poll(self):
+        """Send a withheld goal when its time has come; release the samples on acceptance."""
+        if self._goal_in_flight is not None:
+            if not self._goal_in_flight.done():
+                return
+            self._goal_in_flight = None
+            if self._withheld_driver_s is not None:
+                self.pub_driver_time.publish(self._clock(clock=self._stamp(
+                    self._withheld_driver_s)))
+                self._withheld_driver_s = None
+        while self._deferred and self._goal_in_flight is None:
+            if not self._publish_for(self._deferred[0]):
+                return
+            self._deferred.pop(0)
+
+    def _publish_for(self, t_s):
+        """Publish for ``t_s``; return False if it waits for a SoftLand goal (see poll)."""
         events = self.events
         while self.next_event < len(events) and events[self.next_event][0] <= t_s + 1e-9:
             t_event, kind, payload = events[self.next_event]
+            if kind == 'winch' and payload.kind == 'soft_land' and \
+                    not self._goal_may_go(t_event):
+                return False
             self.next_event += 1
             if kind == 'estop_release':
                 self.pub_estop.publish(self._bool(data=False))
@@ -129,7 +180,9 @@ class _Runner:
             elif payload.kind == 'soft_land':
                 goal = self._goal_type(distance=payload.distance_m,
                                        max_speed=payload.u_max_m_s)
-                self.goal_futures.append((t_event, self.soft_land.send_goal_async(goal)))
+                future = self.soft_land.send_goal_async(goal)
+                self.goal_futures.append((t_event, future))
+                self._goal_in_flight = future
             elif payload.kind == 'speed':
                 self.manual_speed = payload.speed_m_s
             else:
@@ -147,7 +200,13 @@ class _Runner:
                             acceleration=list(ref.acceleration))
             msg.header.stamp = self._stamp(t_s)
             self.pub_reference.publish(msg)
+        if self._goal_in_flight is not None:
+            # lockstep/driver_time of t_s (which lets the plant publish sample t_s) goes
+            # out once the goal is accepted (poll): the landing starts at that sample
+            self._withheld_driver_s = t_s
+            return True
         self.pub_driver_time.publish(self._clock(clock=self._stamp(t_s)))
+        return True
 
     def _on_clock(self, msg):
         ns = msg.clock.sec * NS + msg.clock.nanosec
@@ -294,7 +353,8 @@ def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, outpu
         last_progress_wall = time.monotonic()
         last_ns = -1
         while runner.sim_ns is None or runner.sim_ns < end_ns:
-            executor.spin_once(timeout_sec=0.05)
+            executor.spin_once(timeout_sec=0.01 if runner.waiting else 0.05)
+            runner.poll()
             if runner.sim_ns is not None and runner.sim_ns != last_ns:
                 last_ns = runner.sim_ns
                 last_progress_wall = time.monotonic()

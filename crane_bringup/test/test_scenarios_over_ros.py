@@ -54,8 +54,8 @@ def test_scenarios_complete_over_ros_with_their_metrics(tmp_path, preset, name):
     assert metrics.all_ok(results), metrics.table(results)
 
 
-def test_manual_reel_in_over_ros_follows_the_in_process_run(tmp_path):
-    """A 'speed' winch action is a stream over ROS too (regression).
+def test_winch_actions_over_ros_follow_the_in_process_run(tmp_path):
+    """A SoftLand goal starts at its event's sample; a 'speed' action is a stream.
 
     The runner published winch/speed_reference once per action; the winch controller
     stops a reference older than manual.reference_timeout (0.5 s), so over ROS the
@@ -71,4 +71,17 @@ def test_manual_reel_in_over_ros_follows_the_in_process_run(tmp_path):
     # follows at 0.1 m/s until the brake action - in both runs
     reeled = remote.wire_on_reel[-1] - np.min(remote.wire_on_reel[before:])
     assert reeled > 1.0, reeled
-    assert np.max(np.abs(remote.wire_on_reel - local.wire_on_reel)) < 0.02
+    # the landing starts at the event's sample over ROS as in-process (the runner holds
+    # the plant until the goal is accepted; before, it started 30 ms early and the wire
+    # differed by 15 mm); the +-24 V chattering of the thesis law (ERRATA 44) amplifies
+    # 1e-6 m differences from 5 s on to a few 0.1 mm
+    first = [log.t[np.argmax(log.winch_mode == 1)] for log in (local, remote)]
+    assert first[0] == pytest.approx(scenario.winch_actions[0].time_s)
+    assert first[1] == pytest.approx(first[0]), first
+    landing = remote.t < start
+    landing_diff = np.max(np.abs(remote.wire_on_reel[landing] - local.wire_on_reel[landing]))
+    print('landing: max |wire_on_reel ROS - in-process| = %.3g m' % landing_diff)
+    assert landing_diff < 2e-3
+    diff = np.max(np.abs(remote.wire_on_reel - local.wire_on_reel))
+    print("max |wire_on_reel ROS - in-process| = %.3g m" % diff)
+    assert diff < 0.02
