@@ -37,11 +37,16 @@ def test_in_process_and_ros_runs_agree(tmp_path):
 
 
 @pytest.mark.parametrize('preset, name', [
-    ('thesis', 'lift'), ('thesis', 'lower'), ('thesis', 'sine'), ('thesis', 'heave'),
-    ('thesis', 'soft_landing'), ('lab', 'filters'), ('lab', 'soft_landing'),
+    ('thesis', 'lift'), ('lab', 'filters'), ('lab', 'soft_landing'),
     ('lab', 'lower'), ('lab', 'lift'), ('lab', 'sine'), ('lab', 'heave')])
 def test_scenarios_complete_over_ros_with_their_metrics(tmp_path, preset, name):
     """Each scenario over ROS: its metrics as documented (pass, or the known misses).
+
+    Every scenario name runs over ROS once, in the lab preset (estimator in the loop)
+    where it has one, plus the thesis lift.  The other thesis runs are elsewhere: the
+    sine in crane_control/test/test_control_over_ros.py, the soft landing (with its
+    metrics) in the winch-action test below; all of them run in-process in
+    test_inprocess.py, and ROS and in-process runs agree (the tests in this file).
 
     ``filters`` runs in the lab preset: there the estimator closes the loop, so the lockstep
     plant waits for it; with the thesis preset's true-state feedback nothing waits for the
@@ -65,6 +70,8 @@ def test_winch_actions_over_ros_follow_the_in_process_run(tmp_path):
     scenario = scenarios.build('soft_landing', 'thesis', 16.0, reel_in=True)
     local = InProcessLab('thesis', seed=0).run(scenario)
     remote = run_on_ros(scenario, str(tmp_path), seed=0)
+    results = metrics.evaluate(scenario, remote)       # the Fig. 4.7 metrics, over ROS
+    assert results and metrics.all_ok(results), metrics.table(results)
     start, _ = scenario.phases['reel in']
     before = np.searchsorted(remote.t, start)
     # the thesis landing is still running at the action (it ends ~28 s): the reel-in then
