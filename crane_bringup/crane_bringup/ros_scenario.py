@@ -440,6 +440,12 @@ def _by_name(names, values, order):
             for n in order]
 
 
+#: The recorded topics (relative to the namespace) :func:`log_from_recording` reads.
+LOG_TOPICS = ('sim/touchdown', 'sim/joint_states', 'joint_states', 'position_controller/status',
+              'io/actuator_currents', 'io/winch', 'io/winch_command', 'winch/status',
+              'sim/load', 'estimator/state', 'imu/lower_arm', 'imu/upper_arm', 'sim/gyro_bias')
+
+
 def log_from_recording(path, scenario, namespace='/crane'):
     """Build a :class:`ScenarioLog` (rows = sample stamps) from a scenario recording."""
     from crane_bringup.recording import read_messages
@@ -451,7 +457,10 @@ def log_from_recording(path, scenario, namespace='/crane'):
     nan = float('nan')
     per_topic = {}
     touchdowns = []
-    for topic, _type, log_ns, msg in read_messages(path):
+    wanted = [ns + '/' + topic for topic in LOG_TOPICS]
+    # file order, only the topics the log is built from: every message is keyed by its
+    # header stamp below, so the merge by log time is not needed (about half the time)
+    for topic, _type, log_ns, msg in read_messages(path, topics=wanted, time_order=False):
         if topic == ns + '/sim/touchdown':
             touchdowns.append((log_ns, msg.data))
             continue
@@ -460,6 +469,7 @@ def log_from_recording(path, scenario, namespace='/crane'):
             continue
         per_topic.setdefault(topic[len(ns) + 1:] if topic.startswith(ns) else topic,
                              {})[_ns(header.stamp)] = msg
+    touchdowns.sort()
     truth = per_topic.get('sim/joint_states', {})
     # the plant runs on while the runner drains and stops the graph: keep the scenario's span
     end_ns = int(round(scenario.duration_s * NS))
