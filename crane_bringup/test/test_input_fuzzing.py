@@ -93,13 +93,16 @@ def _wait_discovered(graph, names, timeout=20.0):
     return {name: discover_inputs(graph.node, name, NAMESPACE) for name in names}
 
 
-#: Not reliably passing yet (issue 9 stays open for it): under fuzzed imu input the
-#: estimator's joint_states stop for 1.5-2.2 s (bound 0.5 s) on clean-clone runs - a
-#: fuzzed stamp ahead of the real ones makes the real samples "late" (rejecting stamps
-#: > 1 s ahead of the node clock shortened it; a tighter bound stopped it entirely and
-#: was not understood in time).  The node survives, rejects and counts the input.
-KNOWN_FLAKY = {'crane_estimation': 'estimator joint_states gaps of 1.5-2.2 s under fuzzed '
-               'imu stamps (bound 0.5 s); see the comment above'}
+#: Not passing (issue 9 stays open for it): while its three imu topics are fuzzed the
+#: estimator's joint_states nearly stop - 0-1.3 Hz, longest gap 2.85-3.0 s, i.e. the
+#: whole 3 s phase, in three runs of 2026-12-14 (the previous session saw gaps of
+#: 1.5-2.2 s); 1 s after the fuzzing they are back at 100 Hz.  The node survives,
+#: rejects and counts the input.  Suspect: the sync of the three streams by stamp, which
+#: forged samples with plausible stamps (up to 30 ms ahead, or duplicates) at 5x the real
+#: rate keep ahead of the real samples, so these arrive "late"; not confirmed.
+KNOWN_FLAKY = {'crane_estimation': 'estimator joint_states nearly stop (0-1.3 Hz, gap up to '
+               '3 s = the whole phase; bound 0.5 s) under fuzzed imu input; see the comment '
+               'above'}
 
 
 @pytest.mark.parametrize('package', [
