@@ -93,16 +93,19 @@ def _wait_discovered(graph, names, timeout=20.0):
     return {name: discover_inputs(graph.node, name, NAMESPACE) for name in names}
 
 
-#: Not passing (issue 9 stays open for it): while its three imu topics are fuzzed the
-#: estimator's joint_states nearly stop - 0-1.3 Hz, longest gap 2.85-3.0 s, i.e. the
-#: whole 3 s phase, in three runs of 2026-12-14 (the previous session saw gaps of
-#: 1.5-2.2 s); 1 s after the fuzzing they are back at 100 Hz.  The node survives,
-#: rejects and counts the input.  Suspect: the sync of the three streams by stamp, which
-#: forged samples with plausible stamps (up to 30 ms ahead, or duplicates) at 5x the real
-#: rate keep ahead of the real samples, so these arrive "late"; not confirmed.
-KNOWN_FLAKY = {'crane_estimation': 'estimator joint_states nearly stop (0-1.3 Hz, gap up to '
-               '3 s = the whole phase; bound 0.5 s) under fuzzed imu input; see the comment '
-               'above'}
+#: Not passing (issue 9 stays open for it): while its three imu topics are fuzzed this
+#: test receives the estimator's joint_states at 0-1.3 Hz (longest gap 1.7-3.0 s, the
+#: whole 3 s phase, in four runs of 2026-12-14; 100 Hz again 1 s after).  An instrumented
+#: run showed the estimator itself did not stop: it took ~1550 imu samples/s, processed
+#: the forged ones whose stamps are plausible, and published joint_states at ~900 Hz
+#: during the phase (late / incomplete samples counted).  So the gap is measured where the
+#: flood is made: this process publishes 1500 messages/s and checks every output, and
+#: gets few of them.  To fix: measure the output rate in a process of its own (as the
+#: fault relay does), and decide whether ~900 Hz of outputs driven by forged stamps is
+#: acceptable for the estimator.
+KNOWN_FLAKY = {'crane_estimation': 'this flooded test process receives the estimator '
+               'joint_states at 0-1.3 Hz (gap up to 3 s; bound 0.5 s) while the estimator '
+               'publishes ~900 Hz; see the comment above'}
 
 
 @pytest.mark.parametrize('package', [
