@@ -29,3 +29,4 @@
     sensor_timeout: 0.1           # no valid sample of a sensor for longer -> its joint leaves joint_states [s]; 10 PLC cycles (thesis silent)
     warmup: 0.5                   # after start and estimator/reset the arm joints are withheld from joint_states (empty messages) this long while the filters converge [s]; 0 = off; design choice (a restarted estimator's first estimates jolted the controller)
     sync_tolerance: 0.05          # wait this long (node clock) for the partner sample of a stamp, then treat it as missing [s]; 5 PLC cycles, design choice
+    min_sample_interval: 0.005    # a sample closer than this to its stream's newest one is rejected (too_frequent) [s]; half the 10 ms PLC cycle, design choice; 0 = off

@@ -93,19 +93,14 @@ def _wait_discovered(graph, names, timeout=20.0):
     return {name: discover_inputs(graph.node, name, NAMESPACE) for name in names}
 
 
-#: Not passing (issue 9 stays open for it): while its three imu topics are fuzzed this
-#: test receives the estimator's joint_states at 0-1.3 Hz (longest gap 1.7-3.0 s, the
-#: whole 3 s phase, in four runs of 2026-12-14; 100 Hz again 1 s after).  An instrumented
-#: run showed the estimator itself did not stop: it took ~1550 imu samples/s, processed
-#: the forged ones whose stamps are plausible, and published joint_states at ~900 Hz
-#: during the phase (late / incomplete samples counted).  So the gap is measured where the
-#: flood is made: this process publishes 1500 messages/s and checks every output, and
-#: gets few of them.  To fix: measure the output rate in a process of its own (as the
-#: fault relay does), and decide whether ~900 Hz of outputs driven by forged stamps is
-#: acceptable for the estimator.
-KNOWN_FLAKY = {'crane_estimation': 'this flooded test process receives the estimator '
-               'joint_states at 0-1.3 Hz (gap up to 3 s; bound 0.5 s) while the estimator '
-               'publishes ~900 Hz; see the comment above'}
+#: Cases that do not pass reliably, and why (none at the moment).  The estimator case was
+#: one until 2026-12-14: its joint_states reached this process at 0-1.3 Hz while the imu
+#: topics were fuzzed, because forged samples with plausible stamps (5x the real rate)
+#: were processed and drove the estimator to ~900 outputs/s, which this flooded process
+#: could not take.  The estimator now rejects a sample stamped closer than
+#: ``min_sample_interval`` (5 ms) to its stream's newest one (counted): 3 of 3 runs then
+#: passed with 320-430 Hz during the phase and longest gaps of 0.25-0.30 s.
+KNOWN_FLAKY = {}
 
 
 @pytest.mark.parametrize('package', [

@@ -157,8 +157,16 @@ def test_bad_joint_states_are_rejected_and_node_survives(ros_graph):
 
 def test_stale_joint_states_hold_within_timeout_and_recover_without_jump(ros_graph):
     est = start(ros_graph, state_timeout=0.1)
-    for _ in range(20):
-        before, _ = est.send()
+    # steady state first: a hold of its own (the first samples of a slow start can be
+    # more than state_timeout apart) restarts the 0.5 s fade-in, so wait for 60 answered
+    # samples in a row without a hold (the fade takes 50)
+    steady = 0
+    for _ in range(500):
+        before, status = est.send()
+        steady = 0 if status.holding else steady + 1
+        if steady >= 60:
+            break
+    assert steady >= 60, 'no steady control within 500 samples'
     stopped = time.monotonic()
     ros_graph.spin_until(lambda: est.status.last.holding, 2.0, 'the stale hold')
     held_after = time.monotonic() - stopped

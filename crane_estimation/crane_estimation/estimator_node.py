@@ -130,15 +130,21 @@ class EstimatorNode(Node):
                                     % (stamp_ns * 1e-9, stamp_ns * 1e-9 - now))
             return
         self._last_arrival_s = now
-        late_before = self.core.counters['late_samples']
+        counters = self.core.counters
+        late_before = counters['late_samples']
+        frequent_before = counters['too_frequent_samples']
         try:
             outputs = self.core.add(part, stamp_ns, gyro, accel, now)
         except ValueError as error:
             self.diagnostics.reject(topic, str(error))
             return
-        if self.core.counters['late_samples'] != late_before:
+        if counters['late_samples'] != late_before:
             self.diagnostics.reject(topic, 'stamp %.6f s not after the last processed '
                                     'sample' % (stamp_ns * 1e-9))
+        elif counters['too_frequent_samples'] != frequent_before:
+            self.diagnostics.reject(topic, 'stamp %.6f s closer than min_sample_interval '
+                                    '%.3g s to the stream\'s newest sample'
+                                    % (stamp_ns * 1e-9, self.params['min_sample_interval']))
         self._publish(outputs)
 
     def _on_watchdog(self):

@@ -414,6 +414,7 @@ ESTIMATOR_DEFAULTS = {
     'kalman_backend': 'scalar',
     'sensor_timeout': DEFAULT_SENSOR_TIMEOUT_S,
     'sync_tolerance': 0.05,
+    'min_sample_interval': 0.005,
     'warmup': 0.5,
     'base.gyro_bias': 0.0,
     'base.initial_angle': 0.0,
@@ -543,6 +544,11 @@ def estimator_parameter_specs():
                       'wait this long (node clock) for the other arm sample of a stamp '
                       'before treating it as missing [s]', 0.0, 10.0,
                       check=_check_positive('sync_tolerance')),
+        ParameterSpec('min_sample_interval', d['min_sample_interval'],
+                      'a sample stamped closer than this after the last accepted sample of '
+                      'its stream is rejected (counted as too_frequent): a 100 Hz stream '
+                      'never has two samples 2 ms apart, a flood of forged ones has; '
+                      '0 = off [s]', 0.0, 1.0),
         ParameterSpec('base.gyro_bias', d['base.gyro_bias'],
                       'base gyro bias subtracted before integration (standstill '
                       'calibration) [rad/s]', -10.0, 10.0),
@@ -613,7 +619,8 @@ class EstimatorCore:
         self.values = dict(ESTIMATOR_DEFAULTS)
         self.values.update(values or {})
         self.gravity_m_s2 = float(gravity_m_s2)
-        self.counters = {'late_samples': 0, 'duplicate_samples': 0, 'incomplete_samples': 0}
+        self.counters = {'late_samples': 0, 'duplicate_samples': 0, 'incomplete_samples': 0,
+                         'too_frequent_samples': 0}
         self._build()
 
     @classmethod
@@ -808,6 +815,11 @@ class EstimatorCore:
             self.counters['late_samples'] += 1
             return []
         latest = self._latest_ns[part]
+        interval_ns = self.values['min_sample_interval'] * 1e9
+        if latest is not None and interval_ns > 0.0 and \
+                abs(stamp_ns - latest) < interval_ns and stamp_ns != latest:
+            self.counters['too_frequent_samples'] += 1
+            return []
         if latest is None or stamp_ns > latest:
             self._latest_ns[part] = stamp_ns
         group = self._groups.get(stamp_ns)

@@ -188,3 +188,21 @@ def test_warmup_withholds_the_arm_joints_after_start_and_reset():
     core.reset()
     again = [core.step(0.8 + 0.01 * k, *rest) for k in range(60)]
     assert not again[0].names and again[55].names
+
+
+def test_samples_closer_than_min_sample_interval_are_rejected():
+    """A 100 Hz stream passes; forged samples 2 ms after a real one are counted, not used."""
+    core = EstimatorCore()
+    outputs = []
+    for k in range(20):
+        stamp = 1_000_000_000 + k * 10_000_000
+        for part in ('lower_arm', 'upper_arm'):
+            outputs += core.add(part, stamp, 0.0, 6.9, stamp * 1e-9 + 0.001)
+            # a forged sample 2 ms later on the same stream
+            outputs += core.add(part, stamp + 2_000_000, 0.0, 6.9, stamp * 1e-9 + 0.0015)
+    assert core.counters['too_frequent_samples'] == 40
+    assert [o.stamp_ns for o in outputs] == [1_000_000_000 + k * 10_000_000 for k in range(20)]
+    off = EstimatorCore({'min_sample_interval': 0.0})
+    off.add('lower_arm', 10_000_000, 0.0, 6.9, 0.011)
+    off.add('lower_arm', 12_000_000, 0.0, 6.9, 0.0115)
+    assert off.counters['too_frequent_samples'] == 0

@@ -41,7 +41,12 @@ class DriverHarness:
         self.pub = ros_graph.publisher(AdcFrame, 'io/adc', sensor_qos())
         ros_graph.wait_for_subscribers(self.pub)
         ros_graph.wait_for_node('sensor_driver')
+        # both directions matched from this side (the answers come on imu/*)
+        ros_graph.spin_until(lambda: self.lower.subscription.get_publisher_count() > 0
+                             and self.upper.subscription.get_publisher_count() > 0, 20.0,
+                             'the imu publishers of the driver')
         self.stamp_ns = 1_000_000_000
+        self._answered = False
 
     def frame(self, counts, channels=CHANNELS, stamp_ns=None):
         """Return an AdcFrame (next 10 ms stamp unless given)."""
@@ -58,8 +63,21 @@ class DriverHarness:
         n = len(self.upper)
         msg = self.frame(counts, channels)
         self.pub.publish(msg)
-        self.graph.spin_until(lambda: len(self.upper) > n and len(self.lower) > n, 10.0,
-                              'imu answers of frame %d' % self.stamp_ns)
+        # The first frame can go before the driver's side of the match is complete (DDS
+        # discovery is not symmetric in time): until one frame is answered, a frame
+        # without an answer in 1 s is sent again with the next stamp.
+        for attempt in range(1 if self._answered else 10):
+            try:
+                self.graph.spin_until(lambda: len(self.upper) > n and len(self.lower) > n,
+                                      10.0 if self._answered else 1.0,
+                                      'imu answers of frame %d' % self.stamp_ns)
+                break
+            except AssertionError:
+                if self._answered or attempt == 9:
+                    raise
+                msg = self.frame(counts, channels)
+                self.pub.publish(msg)
+        self._answered = True
         assert self.upper.last.header.stamp == msg.header.stamp
         return self.lower.last, self.upper.last
 
