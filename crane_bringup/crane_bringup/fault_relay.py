@@ -125,45 +125,43 @@ class FrameCorruptor:
         self.corrupted = {'adc': 0, 'digital': 0}
 
     # -- configuration -------------------------------------------------------------
-    @staticmethod
-    def _unknown(stuck, seen, kind):
-        if seen is None:
-            return None
-        unknown = [name for name in stuck if name not in seen]
+    _PARSERS = {'adc': parse_stuck_adc, 'digital': parse_stuck_digital}
+
+    def _parse(self, kind, text):
+        """Return the fault dict of a ``stuck_<kind>`` text (ValueError with the reason).
+
+        Once frames have been seen, a channel they do not carry is refused too.
+        """
+        stuck = self._PARSERS[kind](text)
+        seen = getattr(self, kind + '_channels')
+        unknown = [] if seen is None else [name for name in stuck if name not in seen]
         if unknown:
-            return '%s channel(s) %s not in the frames (they carry %s)' % (
-                kind, ', '.join(unknown), ', '.join(seen))
+            raise ValueError('stuck_%s channel(s) %s not in the frames (they carry %s)' % (
+                kind, ', '.join(unknown), ', '.join(seen)))
+        return stuck
+
+    def _check(self, kind, text):
+        try:
+            self._parse(kind, text)
+        except ValueError as error:
+            return str(error)
         return None
 
     def check_stuck_adc(self, text):
         """Return why ``text`` is no valid ``stuck_adc`` setting, or None."""
-        try:
-            stuck = parse_stuck_adc(text)
-        except ValueError as error:
-            return str(error)
-        return self._unknown(stuck, self.adc_channels, 'stuck_adc')
+        return self._check('adc', text)
 
     def check_stuck_digital(self, text):
         """Return why ``text`` is no valid ``stuck_digital`` setting, or None."""
-        try:
-            stuck = parse_stuck_digital(text)
-        except ValueError as error:
-            return str(error)
-        return self._unknown(stuck, self.digital_channels, 'stuck_digital')
+        return self._check('digital', text)
 
     def set_stuck_adc(self, text):
         """Set the stuck ADC channels from a ``stuck_adc`` text (ValueError if invalid)."""
-        reason = self.check_stuck_adc(text)
-        if reason is not None:
-            raise ValueError(reason)
-        self.stuck_adc = parse_stuck_adc(text)
+        self.stuck_adc = self._parse('adc', text)
 
     def set_stuck_digital(self, text):
         """Set the stuck digital inputs from a ``stuck_digital`` text (ValueError if invalid)."""
-        reason = self.check_stuck_digital(text)
-        if reason is not None:
-            raise ValueError(reason)
-        self.stuck_digital = parse_stuck_digital(text)
+        self.stuck_digital = self._parse('digital', text)
 
     # -- frames --------------------------------------------------------------------
     @staticmethod
@@ -180,6 +178,9 @@ class FrameCorruptor:
         return (values, False) if out is None else (out, True)
 
     def _frame(self, kind, stuck, channels, values):
+        seen = getattr(self, kind + '_channels')
+        if seen is None or len(channels) != len(seen):
+            setattr(self, kind + '_channels', tuple(channels))
         if len(channels) != len(values):
             raise ValueError('%d channels but %d values' % (len(channels), len(values)))
         self.forwarded[kind] += 1
@@ -193,14 +194,10 @@ class FrameCorruptor:
 
         Units: counts (int16).
         """
-        if self.adc_channels is None or len(channels) != len(self.adc_channels):
-            self.adc_channels = tuple(channels)
         return self._frame('adc', self.stuck_adc, channels, counts)
 
     def digital(self, channels, states):
         """Return (states to forward, corrupted?) of one digital-input frame."""
-        if self.digital_channels is None or len(channels) != len(self.digital_channels):
-            self.digital_channels = tuple(channels)
         return self._frame('digital', self.stuck_digital, channels, states)
 
 
