@@ -179,6 +179,9 @@ class PlantNode(Node):
         self.sub_winch = self.create_subscription(
             WinchCommand, 'io/winch_command', self._on_winch, command_qos())
         self.sub_estop = self.create_subscription(Bool, 'estop', self._on_estop, latched_qos())
+        # (answer key, topic, subscription) of the command topics lockstep waits for
+        self._command_streams = (('currents', COMMAND_TOPICS[0], self.sub_currents),
+                                 ('winch', COMMAND_TOPICS[1], self.sub_winch))
         self._driver_ns = None
         if self.lockstep and p['lockstep_driver']:
             self.create_subscription(Clock, 'lockstep/driver_time', self._on_driver_time,
@@ -357,8 +360,7 @@ class PlantNode(Node):
     def _answered(self, stamp_ns):
         """Return True when every command topic with a publisher (or required) answered."""
         required = self.params['lockstep_required_commands']
-        for key, topic, sub in (('currents', COMMAND_TOPICS[0], self.sub_currents),
-                                ('winch', COMMAND_TOPICS[1], self.sub_winch)):
+        for key, topic, sub in self._command_streams:
             if self._answer_ns[key] != stamp_ns and (
                     topic in required or sub.get_publisher_count() > 0):
                 return False
@@ -402,9 +404,8 @@ class PlantNode(Node):
     def _required_publishers_matched(self):
         """Return True when every required command topic has a matched publisher."""
         required = self.params['lockstep_required_commands']
-        return all(sub.get_publisher_count() > 0 for topic, sub in (
-            (COMMAND_TOPICS[0], self.sub_currents), (COMMAND_TOPICS[1], self.sub_winch))
-            if topic in required)
+        return all(sub.get_publisher_count() > 0 for _, topic, sub in self._command_streams
+                   if topic in required)
 
     def _readers_matched(self):
         """Return True when each sample publisher matched every reader seen in the graph."""
