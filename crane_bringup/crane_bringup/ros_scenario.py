@@ -123,9 +123,8 @@ class _Runner:
 
     def publish_for(self, t_s):
         """Publish what the controllers need at sample time ``t_s`` (events, then stream)."""
-        if self._deferred or self._goal_in_flight is not None:
-            self._deferred.append(t_s)
-        elif not self._publish_for(t_s):
+        # in order: behind withheld samples, or withheld itself (it waits for a goal)
+        if self._deferred or self._goal_in_flight is not None or not self._publish_for(t_s):
             self._deferred.append(t_s)
 
     def _goal_may_go(self, t_event):
@@ -415,8 +414,8 @@ DRAIN_TIMEOUT_S = 20.0
 
 def _drain_recorder(recorder, executor, namespace, last_ns, timeout_s=DRAIN_TIMEOUT_S):
     """Spin until the recorder holds every per-period topic up to ``last_ns`` (or timeout)."""
-    prefix = '/' + namespace.strip('/') + '/' if namespace.strip('/') else '/'
-    topics = [prefix + t for t in PER_PERIOD_TOPICS if prefix + t in recorder.last_stamp_ns]
+    ns = namespace.rstrip('/')
+    topics = [ns + '/' + t for t in PER_PERIOD_TOPICS if ns + '/' + t in recorder.last_stamp_ns]
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline and last_ns is not None and any(
             recorder.last_stamp_ns.get(t, -1) < last_ns for t in topics):
