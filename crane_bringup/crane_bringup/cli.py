@@ -84,12 +84,11 @@ def _run_dir(args, output, scenario):
         scenario.name, args.preset, scenario.load_mass_kg))
 
 
-def _run_one_load(args, output, load, progress):
-    """Run one load of ``args.name`` over ROS in lockstep; return its ScenarioLog."""
+def _run_one_load(args, output, scenario, progress):
+    """Run ``scenario`` (one load of ``args.name``) over ROS in lockstep; return its log."""
     import os
 
     from crane_bringup.ros_scenario import run_on_ros
-    scenario = _scenario_for(args, load)
     run_dir = _run_dir(args, output, scenario)
     print('[crane] %s (%s, %g kg) over ROS in lockstep: %.0f s of sim time; node logs '
           'in %s' % (scenario.name, args.preset, scenario.load_mass_kg,
@@ -105,18 +104,19 @@ def _load_worker(args, output, load, index, sim_times, results):
     def progress(t_s, _duration_s):
         sim_times[index] = t_s
     try:
-        results.put((index, _run_one_load(args, output, load, progress), None))
+        scenario = _scenario_for(args, load)
+        results.put((index, _run_one_load(args, output, scenario, progress), None))
     except BaseException:  # noqa: B902 - reported by the parent, with the traceback
         results.put((index, None, traceback.format_exc()))
 
 
-def _run_loads_in_parallel(args, output, loads):
+def _run_loads_in_parallel(args, output, loads, durations):
     """Run every load in its own process (own leased domain); return their logs in order.
 
     A lockstep run is a chain (plant -> driver -> estimator -> controllers -> plant), so
     most of the time one node process computes and the others wait: two runs on two
     cores take little longer than one.  Progress (sim time per load, ETA) is shown on a
-    terminal only.
+    terminal only.  ``durations`` [s]: the simulated time of each load's scenario.
     """
     import multiprocessing
     import queue
@@ -128,7 +128,6 @@ def _run_loads_in_parallel(args, output, loads):
     workers = [context.Process(target=_load_worker, name='crane-scenario-%g' % (load or 0),
                                args=(args, output, load, i, sim_times, results))
                for i, load in enumerate(loads)]
-    durations = [_scenario_for(args, load).duration_s for load in loads]
     show = sys.stderr.isatty() and not args.quiet
     start = time.monotonic()
     for worker in workers:
@@ -187,6 +186,7 @@ def cmd_scenario(args):
               % ', '.join('%g' % load for load in loads), file=sys.stderr)
         return 2
     output = args.output or os.path.join('output', args.name)
+    scenario_list = [_scenario_for(args, load) for load in loads]
     jobs = args.jobs if args.jobs > 0 else min(len(loads), os.cpu_count() or 1)
     if args.environment_domain:
         jobs = 1                     # one shared domain: the runs would see each other
@@ -194,13 +194,14 @@ def cmd_scenario(args):
         if jobs < len(loads):
             print('[crane] --jobs %d < %d loads: running all %d at once' % (
                 jobs, len(loads), len(loads)), file=sys.stderr)
-        logs = _run_loads_in_parallel(args, output, loads)
+        logs = _run_loads_in_parallel(args, output, loads,
+                                      [scenario.duration_s for scenario in scenario_list])
     else:
-        logs = [_run_one_load(args, output, load,
-                              None if args.quiet else print_progress()) for load in loads]
-    tables, scenario_list, status = [], [], 0
-    for load, log in zip(loads, logs):
-        scenario = _scenario_for(args, load)
+        logs = [_run_one_load(args, output, scenario,
+                              None if args.quiet else print_progress())
+                for scenario in scenario_list]
+    tables, reported, status = [], [], 0
+    for scenario, log in zip(scenario_list, logs):
         if log is None:
             status = 1
             continue
@@ -215,12 +216,11 @@ def cmd_scenario(args):
         if not metrics.all_ok(results):
             status = 1
         tables.append(results)
-        scenario_list.append(scenario)
+        reported.append(scenario)
     if not tables:
         return status
     from crane_bringup.report import write_report
-    path = write_report([log for log in logs if log is not None], tables, output,
-                        scenario_list)
+    path = write_report([log for log in logs if log is not None], tables, output, reported)
     print('[crane] report: %s' % path)
     return status
 
