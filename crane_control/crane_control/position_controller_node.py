@@ -387,11 +387,10 @@ class PositionControllerNode(Node):
             # a driver may serve more inputs than the stop sensors: the known channels
             # still apply; the others are counted and named (throttled)
             total = self.diagnostics.count('unknown_io_digital_channels', len(unknown))
-            self.get_logger().warn(
-                'io/digital: ignored unknown channel(s) %s (expected <joint>/lower_stop or '
-                '<joint>/upper_stop; %d ignored so far)' % (', '.join(map(repr, unknown[:4])),
-                                                            total),
-                throttle_duration_sec=5.0)
+            self.diagnostics.warn_throttled(
+                'unknown_io_digital_channels', lambda: 'io/digital: ignored unknown '
+                'channel(s) %s (expected <joint>/lower_stop or <joint>/upper_stop; %d ignored '
+                'so far)' % (', '.join(map(repr, unknown[:4])), total), 5.0)
         self.core.set_stop_sensors(lower, upper)
 
     def _on_estop(self, msg):

@@ -35,20 +35,27 @@ class NodeDiagnostics:
         self.counters[key] = self.counters.get(key, 0) + increment
         return self.counters[key]
 
-    def reject(self, topic, reason, throttle_s=1.0):
-        """Count and log (throttled per topic) one rejected input message; return the count.
+    def warn_throttled(self, key, text, throttle_s=1.0):
+        """Log ``text`` as a warning at most once per ``throttle_s`` per ``key``.
 
         The throttle is checked here, before the logger: rclpy's logger inspects the
         caller's frame on every call, even a throttled one (~0.5-1 ms), which a stream
-        of bad input would pay per message.
+        of bad input would pay per message.  ``text`` may be a callable returning the
+        text (built only when it is logged).  Returns True if it was logged.
         """
-        total = self.count('rejected_' + topic.replace('/', '_'))
         now = time.monotonic()
-        last = self._throttle.get(topic)
-        if last is None or now - last >= throttle_s:
-            self._throttle[topic] = now
-            self._node.get_logger().warn('rejected message on %s: %s (%d rejected so far)' % (
-                topic, reason, total))
+        last = self._throttle.get(key)
+        if last is not None and now - last < throttle_s:
+            return False
+        self._throttle[key] = now
+        self._node.get_logger().warn(text() if callable(text) else text)
+        return True
+
+    def reject(self, topic, reason, throttle_s=1.0):
+        """Count and log (throttled per topic) one rejected input message; return the count."""
+        total = self.count('rejected_' + topic.replace('/', '_'))
+        self.warn_throttled(topic, lambda: 'rejected message on %s: %s (%d rejected so far)'
+                            % (topic, reason, total), throttle_s)
         return total
 
     def set_value(self, key, value):

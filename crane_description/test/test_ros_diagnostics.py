@@ -22,6 +22,10 @@ def test_rejections_and_status_reach_diagnostics():
         diagnostics = NodeDiagnostics(node, period=0.05)
         assert diagnostics.reject('io/adc', 'NaN in counts') == 1
         assert diagnostics.reject('io/adc', 'wrong length') == 2
+        # one log line per key and throttle period; other keys have their own
+        assert diagnostics.warn_throttled('x', 'first', 60.0)
+        assert not diagnostics.warn_throttled('x', 'again', 60.0)
+        assert diagnostics.warn_throttled('y', 'other key', 60.0)
         diagnostics.set_status(WARN, 'sensor stale')
         for _ in range(200):
             executor.spin_once(timeout_sec=0.02)

@@ -159,7 +159,6 @@ class PlantNode(Node):
         self._winch_time_ns = None
         self._estop = False
         self._holding_reason = None
-        self._reject_loggers = {}
         # lockstep bookkeeping: stamp [ns] of the last command per topic
         self._answer_ns = {'currents': None, 'winch': None}
 
@@ -237,13 +236,8 @@ class PlantNode(Node):
     # ------------------------------------------------------------------ commands
     def _reject(self, what, reason):
         self.diagnostics.count('rejected_' + what.replace('/', '_'))
-        # one logger per topic: rclpy throttles per logger and call site
-        logger = self._reject_loggers.get(what)
-        if logger is None:
-            logger = self._reject_loggers[what] = self.get_logger().get_child(
-                what.replace('/', '_'))
-        logger.warn('rejected %s: %s (keeping the last valid command)' % (what, reason),
-                    throttle_duration_sec=1.0)
+        self.diagnostics.warn_throttled(what, lambda: 'rejected %s: %s (keeping the last '
+                                        'valid command)' % (what, reason))
 
     def _on_currents(self, msg):
         self._answer_ns['currents'] = _stamp_ns(msg.header.stamp)
