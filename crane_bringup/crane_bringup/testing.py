@@ -269,22 +269,38 @@ class RosTestGraph:
         self.spin_until(lambda: client.services_are_ready(), timeout,
                         'parameter services of %s' % node_name)
 
-    def set_parameters(self, node_name, values, timeout=10.0):
-        """Set parameters of a running node; return the list of SetParametersResult."""
+    def _parameter_call(self, node_name, call, what, timeout):
+        """Call a parameter service (``call(client)`` -> future) and return its response.
+
+        A node can receive the request before its reply writer has matched this node's
+        reply reader (DDS discovery is not symmetric in time); the server then drops the
+        reply ("failed to send response (timeout)").  Parameter get/set requests are
+        idempotent, so an unanswered one is sent again (every 2 s, until ``timeout``).
+        """
         client = self._parameter_client(node_name)
         self.wait_for_node(node_name, timeout)
+        deadline = time.monotonic() + timeout
+        while True:
+            future = call(client)
+            attempt = min(2.0, max(0.1, deadline - time.monotonic()))
+            try:
+                return self.spin_until_future(future, attempt, '%s on %s' % (what, node_name))
+            except AssertionError:
+                if time.monotonic() >= deadline:
+                    raise
+
+    def set_parameters(self, node_name, values, timeout=10.0):
+        """Set parameters of a running node; return the list of SetParametersResult."""
         params = [Parameter(name, value=value) for name, value in values.items()]
-        response = self.spin_until_future(client.set_parameters(params), timeout,
-                                          'set_parameters on %s' % node_name)
+        response = self._parameter_call(node_name, lambda c: c.set_parameters(params),
+                                        'set_parameters', timeout)
         return list(response.results)
 
     def get_parameters(self, node_name, names, timeout=10.0):
         """Return a dict name -> python value of parameters of a running node."""
         from rclpy.parameter import parameter_value_to_python
-        client = self._parameter_client(node_name)
-        self.wait_for_node(node_name, timeout)
-        response = self.spin_until_future(client.get_parameters(list(names)), timeout,
-                                          'get_parameters on %s' % node_name)
+        response = self._parameter_call(node_name, lambda c: c.get_parameters(list(names)),
+                                        'get_parameters', timeout)
         return {name: parameter_value_to_python(value)
                 for name, value in zip(names, response.values)}
 
