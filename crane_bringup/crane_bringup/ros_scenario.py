@@ -227,29 +227,48 @@ class _Runner:
         self.node.destroy_node()
 
 
+def _own_subscriptions(runner, topic):
+    """Return how many of ``topic``'s subscriptions are the runner's own (its recorder)."""
+    recorder = runner.recorder
+    if recorder is None:
+        return 0
+    return 1 if topic in getattr(recorder, '_subscriptions', {}) else 0
+
+
 def _wait_graph_up(runner, executor, namespace, feedback, timeout_s, lab):
-    """Spin until every node's topics are matched (or raise naming what is missing)."""
+    """Spin until every node's topics are matched (or raise naming what is missing).
+
+    The runner's recorder subscribes to every topic under the namespace, the runner's own
+    publishers included; those subscriptions are on this node and match at once, so they
+    are not counted: a topic the runner publishes is up when a subscription of *another*
+    node is matched to it (the controllers' reference, the winch's speed reference, the
+    plant's driver time).  Counting the recorder let a run start before the position
+    controller's reference subscription had matched: its first reference samples were
+    lost and the arms sagged for ~10 periods (7 A peak instead of 2.5 A, seen in CI).
+    """
     node = runner.node
     ns = namespace.rstrip('/')
     needs = [
         ('publisher', ns + '/io/actuator_currents'),
         ('publisher', ns + '/io/winch_command'),
         ('subscriber', ns + '/io/winch'),
-        ('subscriber', ns + '/position_controller/reference'),
-        ('subscriber', ns + '/winch/speed_reference'),
-        ('subscriber', ns + '/lockstep/driver_time'),
     ]
     if feedback == 'estimator':
         needs += [('subscriber', ns + '/io/adc'), ('publisher', ns + '/joint_states'),
                   ('subscriber', ns + '/imu/lower_arm'), ('subscriber', ns + '/joint_states')]
+    # the runner's publishers: matched to a subscription of another node
+    streams = (runner.pub_reference, runner.pub_speed, runner.pub_driver_time)
     deadline = time.monotonic() + timeout_s
     missing = needs
     while time.monotonic() < deadline:
         missing = [(kind, topic) for kind, topic in needs
                    if (node.count_publishers(topic) if kind == 'publisher'
-                       else node.count_subscribers(topic)) == 0]
-        if not missing and runner.soft_land.server_is_ready() \
-                and runner.pub_reference.get_subscription_count() > 0:
+                       else node.count_subscribers(topic) - _own_subscriptions(runner, topic))
+                   <= 0]
+        missing += [('matched subscriber', pub.topic_name) for pub in streams
+                    if pub.get_subscription_count()
+                    - _own_subscriptions(runner, pub.topic_name) <= 0]
+        if not missing and runner.soft_land.server_is_ready():
             return
         dead = lab.dead()
         if dead:
@@ -260,13 +279,37 @@ def _wait_graph_up(runner, executor, namespace, feedback, timeout_s, lab):
         timeout_s, ', '.join('%s on %s' % m for m in missing) or 'the soft_land server'))
 
 
-def _wait_recorder_matched(runner, executor, timeout_s):
-    """Spin until each recorder subscription is matched by a publisher (best effort)."""
+def _wait_recorder_matched(runner, executor, namespace, timeout_s):
+    """Spin until the recorder records every per-period topic from all its publishers.
+
+    The recorder subscribes once it sees a publisher in the graph; its subscription then
+    needs the DDS match with each publisher before it receives anything.  Without this
+    wait a run could start with the controllers' outputs of the first samples missing
+    from the recording.  Raises naming the topics still unmatched at ``timeout_s``.
+    """
+    recorder = runner.recorder
+    ns = namespace.rstrip('/')
+    node = runner.node
     deadline = time.monotonic() + timeout_s
-    subscriptions = list(getattr(runner.recorder, '_subscriptions', {}).values())
-    while time.monotonic() < deadline:
-        if all(_subscription(entry).get_publisher_count() > 0 for entry in subscriptions):
+    while True:
+        recorder.discover()
+        subscriptions = getattr(recorder, '_subscriptions', {})
+        unmatched = []
+        for relative in PER_PERIOD_TOPICS:
+            topic = ns + '/' + relative
+            publishers = node.count_publishers(topic)
+            entry = subscriptions.get(topic)
+            if entry is None:
+                if publishers:
+                    unmatched.append(topic)
+                continue
+            if _subscription(entry).get_publisher_count() < publishers:
+                unmatched.append(topic)
+        if not unmatched:
             return
+        if time.monotonic() >= deadline:
+            raise RuntimeError('the recorder did not match the publishers of %s within %.0f s'
+                               % (', '.join(unmatched), timeout_s))
         executor.spin_once(timeout_sec=0.05)
 
 
@@ -334,9 +377,9 @@ def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, outpu
         executor.add_node(runner.node)
         _wait_graph_up(runner, executor, graph.namespace, scenario.feedback,
                        startup_timeout_s, lab)
-        # let the recorder discover every topic before sample 0
+        # the recorder subscribes to every topic and matches its publishers before sample 0
         if runner.recorder is not None:
-            runner.recorder.discover()
+            _wait_recorder_matched(runner, executor, graph.namespace, startup_timeout_s)
         for k in range(LOOKAHEAD_PERIODS):
             runner.publish_for(k * scenario_defs.CONTROL_PERIOD_S)
         client = _parameter_client(runner.node, graph.namespace.rstrip('/') + '/plant')

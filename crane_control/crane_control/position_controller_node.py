@@ -186,6 +186,7 @@ class PositionControllerNode(Node):
         self.controller = self.core.controller
         self._sample_since_tick = False
         self._last_answer_stamp = None
+        self._early_stream_logged = False
         # reference samples stamped for later control instants, sorted by stamp
         self._pending_references = []
         self._saturated = (False,) * 3
@@ -361,8 +362,15 @@ class PositionControllerNode(Node):
                     dict(zip(index, velocities)),
                     dict(zip(index, accelerations)) if accelerations else None)
                 if not accepted:
-                    self.diagnostics.reject('position_controller/reference',
-                                            'stream sample before the first joint_states')
+                    # the core holds the measured pose for its first period (a stream
+                    # sample needs the state it starts from): expected at start-up, not
+                    # bad input - counted, logged once
+                    self.diagnostics.count('stream_samples_before_first_state')
+                    if not self._early_stream_logged:
+                        self._early_stream_logged = True
+                        self.get_logger().info(
+                            'stream samples before the first joint_states are dropped: the '
+                            'first control period holds the measured pose')
         except ValueError as error:
             self.diagnostics.reject('position_controller/reference', str(error))
 
