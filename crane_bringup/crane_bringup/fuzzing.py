@@ -25,6 +25,7 @@ import copy
 import math
 import random
 import re
+import time
 
 #: Topics that are infrastructure, not node inputs / outputs.
 INFRASTRUCTURE_TOPICS = ('/parameter_events', '/rosout', '/clock', '/diagnostics')
@@ -468,25 +469,45 @@ class OutputChecker:
 
 
 class RateMeter:
-    """Arrival times of the messages of one topic, for rate checks."""
+    """Publish times of the messages of one topic, for rate checks.
+
+    It is a two-argument subscription callback, so rclpy passes ``(msg, info)``: the time of a message is then its
+    *source timestamp* (when the node under test published it, system clock, mapped onto
+    ``clock``), not when this process got round to its callback.  A test process that
+    publishes thousands of fuzzed messages per second handles its subscriptions in
+    bursts; arrival times then show gaps the node never had (seen: 0.4 s "silences" of an
+    estimator that published steadily).  Without a source timestamp in ``info`` (None
+    or 0), the arrival time is used.
+    """
 
     def __init__(self, clock):
         self.clock = clock
         self.times = []
+        self.arrivals = []
+        # source timestamps are system-clock ns; map them onto ``clock``
+        self._offset = clock() - time.time()
 
-    def __call__(self, msg):
-        """Record one arrival."""
-        self.times.append(self.clock())
+    def __call__(self, msg, info):
+        """Record one message (its publish time if ``info`` has it, else its arrival)."""
+        arrival = self.clock()
+        self.arrivals.append(arrival)
+        source_ns = info.get('source_timestamp') if info else None
+        self.times.append(source_ns * 1e-9 + self._offset if source_ns else arrival)
 
     def rate(self, start, end):
-        """Return messages per second received in [start, end]."""
+        """Return messages per second published in [start, end]."""
         count = sum(1 for t in self.times if start <= t <= end)
         return count / max(1e-9, end - start)
 
-    def max_gap(self, start, end):
+    def max_gap(self, start, end, times=None):
         """Return the longest interval without a message within [start, end] [s]."""
-        times = [start] + [t for t in self.times if start <= t <= end] + [end]
+        times = self.times if times is None else times
+        times = [start] + sorted(t for t in times if start <= t <= end) + [end]
         return max(b - a for a, b in zip(times, times[1:]))
+
+    def max_arrival_gap(self, start, end):
+        """Return the longest interval without an arrival in this process [s]."""
+        return self.max_gap(start, end, self.arrivals)
 
 
 def diagnostic_counters(status):

@@ -141,21 +141,23 @@ def test_fuzzed_inputs_are_rejected_and_counted(ros_graph, package):
     output_types = {}
     for name in under_test:
         output_types.update(discover_outputs(ros_graph.node, name, NAMESPACE))
+    for name in under_test:
+        primary = PRIMARY_OUTPUT.get(name)
+        if primary and _topic(primary) in output_types:
+            meters[_topic(primary)] = meters[name] = RateMeter(clock)
+    # one subscription per output topic checks it and, for a primary output, feeds its
+    # meter (a second subscription doubled the callbacks of this process, which also
+    # publishes 1500 messages per second and must not fall behind)
     for topic, types in output_types.items():
         if '/_action/' in topic:
             continue
 
-        def check(msg, topic=topic):
+        def check(msg, info, topic=topic, meter=meters.get(topic)):
+            if meter is not None:
+                meter(msg, info)
             if topic not in fuzzed_now:
                 checker.check(topic, msg)
         ros_graph.node.create_subscription(message_class(types[0]), topic, check, reliable)
-    for name in under_test:
-        primary = PRIMARY_OUTPUT.get(name)
-        if primary and _topic(primary) in output_types:
-            meters[name] = RateMeter(clock)
-            ros_graph.node.create_subscription(
-                message_class(output_types[_topic(primary)][0]), _topic(primary),
-                meters[name], reliable)
     # the chain is up when every primary output flows (a slow machine needs a few seconds
     # for discovery and the estimator warmup); a node that never publishes is reported
     # below as 'published nothing before fuzzing'
@@ -240,6 +242,9 @@ def test_fuzzed_inputs_are_rejected_and_counted(ros_graph, package):
                 failures.append('%s: only %d /diagnostics statuses in %.1f s of fuzzing + '
                                 'recovery' % (name, len(window), after_end - fuzz_start))
             after = monitor.counters(fqn)
+            report.append('  %s counters grew: %s' % (name, ', '.join(
+                '%s +%d' % (k, v - before.get(k, 0)) for k, v in sorted(after.items())
+                if v != before.get(k, 0))))
             for topic, type_name in sorted(topics.items()):
                 if type_name == 'std_msgs/msg/Bool':
                     continue
@@ -257,8 +262,10 @@ def test_fuzzed_inputs_are_rejected_and_counted(ros_graph, package):
             during = meter.rate(fuzz_start, fuzz_end)
             gap = meter.max_gap(fuzz_start, fuzz_end)
             recovered = meter.rate(fuzz_end + 1.0, after_end)
-            report.append('  %s %s: %.1f Hz before, %.1f Hz during (longest gap %.3f s), '
-                          '%.1f Hz after' % (name, output, base, during, gap, recovered))
+            report.append('  %s %s: %.1f Hz before, %.1f Hz during (longest gap %.3f s '
+                          'published, %.3f s received here), %.1f Hz after' % (
+                              name, output, base, during, gap,
+                              meter.max_arrival_gap(fuzz_start, fuzz_end), recovered))
             if base <= 0.0:
                 failures.append('%s published nothing on %s before fuzzing' % (name, output))
             else:

@@ -545,10 +545,11 @@ def estimator_parameter_specs():
                       'before treating it as missing [s]', 0.0, 10.0,
                       check=_check_positive('sync_tolerance')),
         ParameterSpec('min_sample_interval', d['min_sample_interval'],
-                      'a sample stamped closer than this after the last accepted sample of '
-                      'its stream is rejected (counted as too_frequent): a 100 Hz stream '
-                      'never has two samples 2 ms apart, a flood of forged ones has; '
-                      '0 = off [s]', 0.0, 1.0),
+                      'a sample stamped closer than this to the last accepted sample of '
+                      'its stream, or with a new stamp this close to the newest of another '
+                      'stream (the streams of one ADC frame share its stamp), is rejected '
+                      '(counted as too_frequent): a 100 Hz stream never has two samples 2 ms '
+                      'apart, a flood of forged ones has; 0 = off [s]', 0.0, 1.0),
         ParameterSpec('base.gyro_bias', d['base.gyro_bias'],
                       'base gyro bias subtracted before integration (standstill '
                       'calibration) [rad/s]', -10.0, 10.0),
@@ -816,10 +817,21 @@ class EstimatorCore:
             return []
         latest = self._latest_ns[part]
         interval_ns = self.values['min_sample_interval'] * 1e9
-        if latest is not None and interval_ns > 0.0 and \
-                abs(stamp_ns - latest) < interval_ns and stamp_ns != latest:
-            self.counters['too_frequent_samples'] += 1
-            return []
+        if interval_ns > 0.0:
+            if latest is not None and abs(stamp_ns - latest) < interval_ns and \
+                    stamp_ns != latest:
+                self.counters['too_frequent_samples'] += 1
+                return []
+            # The streams of one ADC frame share its stamp: a new sample time closer than
+            # min_sample_interval to another stream's newest one is forged too (each lone
+            # forged stamp would otherwise become a sample of its own - a flood on three
+            # topics made ~470 joint_states per second out of a 100 Hz sensor stream).
+            if stamp_ns not in self._groups and any(
+                    other is not None and other != stamp_ns
+                    and abs(stamp_ns - other) < interval_ns
+                    for other in self._latest_ns.values()):
+                self.counters['too_frequent_samples'] += 1
+                return []
         if latest is None or stamp_ns > latest:
             self._latest_ns[part] = stamp_ns
         group = self._groups.get(stamp_ns)

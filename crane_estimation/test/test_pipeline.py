@@ -206,3 +206,30 @@ def test_samples_closer_than_min_sample_interval_are_rejected():
     off.add('lower_arm', 10_000_000, 0.0, 6.9, 0.011)
     off.add('lower_arm', 12_000_000, 0.0, 6.9, 0.0115)
     assert off.counters['too_frequent_samples'] == 0
+
+
+def test_lone_forged_stamps_between_the_frames_are_rejected_across_streams():
+    """Forged samples with their own stamps on other streams do not become samples.
+
+    The real frames (lower, upper, base share a stamp) come every 10 ms; a forger sends
+    one sample per stream with a fresh stamp 3, 4 and 5 ms after each frame.  Each would
+    be a lone sample time (processed as incomplete): 4 outputs per frame instead of 1.
+    """
+    core = EstimatorCore()
+    outputs = []
+    frames = [1_000_000_000 + k * 10_000_000 for k in range(30)]
+    for stamp in frames:
+        for part in ('lower_arm', 'upper_arm', 'base'):
+            outputs += core.add(part, stamp, 0.0, 6.9, stamp * 1e-9 + 0.001)
+        for offset_ms, part in ((3, 'lower_arm'), (4, 'upper_arm'), (5, 'base')):
+            forged = stamp + offset_ms * 1_000_000
+            outputs += core.add(part, forged, 0.0, 6.9, forged * 1e-9 + 0.0001)
+    outputs += core.poll(10.0)
+    # the forged stamps 3 and 4 ms after a frame are within 5 ms of the frame's stamp on
+    # the other streams and are rejected; the one 5 ms after it is exactly
+    # min_sample_interval away and passes: one lone sample per frame instead of three
+    # (min_sample_interval 0: 120 outputs)
+    assert [o.stamp_ns for o in outputs if o.stamp_ns in frames] == frames
+    assert len(outputs) == 2 * len(frames)
+    assert core.counters['too_frequent_samples'] == 2 * len(frames)
+    assert core.counters['incomplete_samples'] == len(frames)

@@ -195,7 +195,10 @@ class Plant:
                                       seed=seed, noise_scale=_finite('noise_scale', noise_scale))
         if noise_scale < 0.0:
             raise ValueError('noise_scale must be >= 0, got %r' % noise_scale)
-        self.physics_dt = self._check_dt(physics_dt)
+        self._physics_dt = None
+        self._time_offset_s = 0.0      # time at the last physics_dt change [s]
+        self._step_offset = 0          # step_count at the last physics_dt change
+        self.physics_dt = physics_dt
         self.max_stop_penetration_rad = _finite('max_stop_penetration_rad',
                                                 max_stop_penetration_rad)
         if self.max_stop_penetration_rad <= 0.0:
@@ -290,8 +293,27 @@ class Plant:
     # ------------------------------------------------------------------ inputs
     @property
     def time(self):
-        """Return the simulated time [s] (whole physics steps since the start)."""
-        return self.step_count * self.physics_dt
+        """Return the simulated time [s] (whole physics steps since the start).
+
+        Steps taken before a change of :attr:`physics_dt` keep their old length: the time
+        at the change is kept as an offset, so the clock never jumps (a run-time
+        ``physics_dt`` change once rewound it to ``step_count * new_dt``, and the sensor
+        emulation got a negative sample interval).
+        """
+        return self._time_offset_s + (self.step_count - self._step_offset) * self._physics_dt
+
+    @property
+    def physics_dt(self):
+        """Return the physics step [s]."""
+        return self._physics_dt
+
+    @physics_dt.setter
+    def physics_dt(self, value):
+        dt = self._check_dt(value)
+        if getattr(self, '_physics_dt', None) is not None:
+            self._time_offset_s = self.time
+            self._step_offset = self.step_count
+        self._physics_dt = dt
 
     def set_load_mass(self, load_mass_kg):
         """Set the true load [kg] (>= 0); takes effect at the next step."""
@@ -743,7 +765,7 @@ class Plant:
                      'friction', 'winch_mode', 'winch_voltage_cmd', 'winch_speed_cmd',
                      'landed', 'touchdown_speed', 'touchdown_time', 'touchdown_count',
                      '_landed_position', 'axial_load', 'load_mass_kg', 'ground_height',
-                     '_last_sample_time')
+                     '_last_sample_time', '_physics_dt', '_time_offset_s', '_step_offset')
 
     def snapshot(self):
         """Return a copy of the whole dynamic state (incl. sensor biases and RNG)."""

@@ -375,6 +375,31 @@ def test_snapshot_restore_reproduces_the_run():
     assert first == second
 
 
+def test_physics_dt_change_keeps_the_clock_continuous():
+    """A run-time physics_dt change (plant node parameter) must not rewind time.
+
+    Time was step_count * physics_dt: halving the step at t = 0.97 s set it to 0.485 s and
+    the next ADC sample raised 'dt_s must be >= 0' (the plant node died in the parameter
+    fuzzing test).
+    """
+    plant = make('lab', seed=3)
+    plant.step(0.97)
+    plant.sample_io()
+    assert plant.time == pytest.approx(0.97, abs=1e-12)
+    plant.physics_dt = 0.0005
+    assert plant.time == pytest.approx(0.97, abs=1e-12)
+    plant.step(0.01)
+    assert plant.steps_per_period(0.01) == 20
+    assert plant.time == pytest.approx(0.98, abs=1e-12)
+    plant.sample_io()                     # a positive sample interval again
+    plant.physics_dt = 0.002
+    plant.step(0.02)
+    assert plant.time == pytest.approx(1.00, abs=1e-12)
+    with pytest.raises(ValueError):
+        plant.physics_dt = 0.0
+    assert plant.physics_dt == 0.002
+
+
 def test_hold_zeroes_currents_and_brakes():
     plant = make('lab')
     plant.set_actuator_currents([1.0, 2.0, 3.0])
