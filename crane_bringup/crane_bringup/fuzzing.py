@@ -471,8 +471,8 @@ class OutputChecker:
 class RateMeter:
     """Publish times of the messages of one topic, for rate checks.
 
-    It is a two-argument subscription callback, so rclpy passes ``(msg, info)``: the time of a message is then its
-    *source timestamp* (when the node under test published it, system clock, mapped onto
+    It is a two-argument subscription callback, so rclpy passes ``(msg, info)``: the time
+    of a message is then its *source timestamp* (when the node under test published it, system clock, mapped onto
     ``clock``), not when this process got round to its callback.  A test process that
     publishes thousands of fuzzed messages per second handles its subscriptions in
     bursts; arrival times then show gaps the node never had (seen: 0.4 s "silences" of an
@@ -508,6 +508,19 @@ class RateMeter:
     def max_arrival_gap(self, start, end):
         """Return the longest interval without an arrival in this process [s]."""
         return self.max_gap(start, end, self.arrivals)
+
+
+def subscribers_matched(node, publisher):
+    """Return True when ``publisher`` reaches every subscription of its topic in the graph.
+
+    ...and at least one of them belongs to another node: a subscription of ``node`` itself
+    on the topic (e.g. a test that also listens to what it fuzzes) matches at once and
+    must not make a publisher look ready before the node under test has matched it.
+    """
+    infos = node.get_subscriptions_info_by_topic(publisher.topic_name)
+    own = sum(1 for info in infos if info.node_name == node.get_name()
+              and info.node_namespace == node.get_namespace())
+    return len(infos) > own and publisher.get_subscription_count() >= len(infos)
 
 
 def diagnostic_counters(status):

@@ -306,11 +306,22 @@ def _wait_recorder_matched(runner, executor, namespace, timeout_s):
             if _subscription(entry).get_publisher_count() < publishers:
                 unmatched.append(topic)
         if not unmatched:
+            # this side's match does not mean the publishers' writers have matched the
+            # recorder's readers yet (each side matches when the other's endpoint
+            # announcement arrives; seen: a winch_command of sample 0 not recorded although
+            # the recorder had matched its writer); give them WRITER_MATCH_MARGIN_S
+            settle = time.monotonic() + WRITER_MATCH_MARGIN_S
+            while time.monotonic() < settle:
+                executor.spin_once(timeout_sec=0.02)
             return
         if time.monotonic() >= deadline:
             raise RuntimeError('the recorder did not match the publishers of %s within %.0f s'
                                % (', '.join(unmatched), timeout_s))
         executor.spin_once(timeout_sec=0.05)
+
+
+#: Wait after the recorder has matched every publisher, for their writers to match it [s].
+WRITER_MATCH_MARGIN_S = 0.5
 
 
 def _subscription(entry):

@@ -240,9 +240,17 @@ class RosTestGraph:
         """Create a publisher on the test node."""
         return self.node.create_publisher(msg_type, topic, qos)
 
-    def wait_for_subscribers(self, publisher, count=1, timeout=10.0):
-        """Spin until ``publisher`` is matched by ``count`` subscriptions."""
-        self.spin_until(lambda: publisher.get_subscription_count() >= count, timeout,
+    def wait_for_subscribers(self, publisher, count=1, timeout=10.0, count_own=False):
+        """Spin until ``publisher`` is matched by ``count`` subscriptions of other nodes.
+
+        The test node's own subscriptions on the topic (a test that also collects what it
+        publishes) match at once; they are added to ``count``, so that they cannot make
+        the node under test look matched before it is.  ``count_own=True``: they count
+        (the subscriber under test is on the test node, e.g. a Recorder).
+        """
+        own = 0 if count_own else sum(1 for sub in self.node.subscriptions
+                                      if sub.topic_name == publisher.topic_name)
+        self.spin_until(lambda: publisher.get_subscription_count() >= count + own, timeout,
                         'a subscriber on %s' % publisher.topic_name)
 
     # -- services and parameters ---------------------------------------------------

@@ -31,7 +31,7 @@ import zlib
 from crane_bringup.fuzzing import (DiagnosticsMonitor, discover_inputs, discover_outputs,
                                    lab_entries, matching_qos, message_class, MessageFuzzer,
                                    OutputChecker, RateMeter, rejection_key, start_entry,
-                                   StreamClock)
+                                   StreamClock, subscribers_matched)
 from crane_msgs.msg import AdcFrame
 from diagnostic_msgs.msg import DiagnosticArray
 import pytest
@@ -197,7 +197,7 @@ def test_fuzzed_inputs_are_rejected_and_counted(ros_graph, package):
                                            clock_ns=stream_clock.clock_ns)
             publishers[topic] = ros_graph.node.create_publisher(
                 cls, topic, matching_qos(ros_graph.node, topic))
-        ros_graph.spin_until(lambda: all(p.get_subscription_count() > 0
+        ros_graph.spin_until(lambda: all(subscribers_matched(ros_graph.node, p)
                                          for p in publishers.values()), 10.0,
                              'subscribers on the fuzzed topics')
         fuzzed_now.clear()

@@ -287,7 +287,7 @@ def test_recorder_round_trip_in_a_ros_graph(ros_graph, tmp_path):
         ros_graph.spin_until(lambda: recorder.subscribed_topics == sorted(pubs), 10.0,
                              'the recorder to subscribe to %s' % sorted(pubs))
         for publisher in pubs.values():
-            ros_graph.wait_for_subscribers(publisher)
+            ros_graph.wait_for_subscribers(publisher, count_own=True)   # the recorder's
         count = 8
         for k in range(count):
             pubs['/crane/io/adc'].publish(adc(k))
