@@ -472,12 +472,13 @@ class RateMeter:
     """Publish times of the messages of one topic, for rate checks.
 
     It is a two-argument subscription callback, so rclpy passes ``(msg, info)``: the time
-    of a message is then its *source timestamp* (when the node under test published it, system clock, mapped onto
-    ``clock``), not when this process got round to its callback.  A test process that
-    publishes thousands of fuzzed messages per second handles its subscriptions in
-    bursts; arrival times then show gaps the node never had (seen: 0.4 s "silences" of an
-    estimator that published steadily).  Without a source timestamp in ``info`` (None
-    or 0), the arrival time is used.
+    of a message is its *source timestamp* (when the node under test published it, system
+    clock, mapped onto ``clock``), not when this process got round to its callback (a
+    test process that publishes 1500 fuzzed messages per second takes its callbacks in
+    bursts).  Messages the test process never received (a reliable KEEP_LAST writer
+    overwrites what a slow reader has not acknowledged) still look like a gap: keep the
+    test process's load low.  Without a source timestamp in ``info`` (None or 0), the
+    arrival time is used; :meth:`max_arrival_gap` gives the gap as received here.
     """
 
     def __init__(self, clock):
