@@ -394,6 +394,16 @@ def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, outpu
         for k in range(LOOKAHEAD_PERIODS):
             runner.publish_for(k * scenario_defs.CONTROL_PERIOD_S)
         client = _parameter_client(runner.node, graph.namespace.rstrip('/') + '/plant')
+        # sample 0 goes out once the plant's writers have matched every reader this node
+        # sees (the plant's own graph view may lag: the chain then lost sample 0)
+        expected = _expected_readers(runner.node, graph.namespace)
+        future = client.set_parameters([Parameter('lockstep_expected_readers',
+                                                  value=expected)])
+        executor.spin_until_future_complete(future, timeout_sec=10.0)
+        if not future.done() or not future.result().results[0].successful:
+            raise RuntimeError('could not set the plant\'s lockstep_expected_readers %s: %s'
+                               % (expected, future.result().results[0].reason
+                                  if future.done() else 'no answer'))
         future = client.set_parameters([Parameter('paused', value=False)])
         executor.spin_until_future_complete(future, timeout_sec=10.0)
         if not future.done() or not future.result().results[0].successful:
@@ -474,6 +484,20 @@ def _drain_recorder(recorder, executor, namespace, last_ns, timeout_s=DRAIN_TIME
     while time.monotonic() < deadline and last_ns is not None and any(
             recorder.last_stamp_ns.get(t, -1) < last_ns for t in topics):
         executor.spin_once(timeout_sec=0.02)
+
+
+#: The plant's sample topics (relative to the namespace; /clock absolute).
+SAMPLE_TOPICS = ('io/adc', 'io/digital', 'io/winch', 'sim/joint_states', '/clock')
+
+
+def _expected_readers(node, namespace):
+    """Return lockstep_expected_readers entries: the subscriptions this node sees."""
+    ns = namespace.rstrip('/')
+    entries = []
+    for topic in SAMPLE_TOPICS:
+        full = topic if topic.startswith('/') else ns + '/' + topic
+        entries.append('%s:%d' % (topic, node.count_subscribers(full)))
+    return entries
 
 
 def _parameter_client(node, node_name):

@@ -94,6 +94,14 @@ def parameter_specs():
         ParameterSpec('lockstep_driver', False, "lockstep: also wait until a scenario driver "
                       "has published everything for the next sample (its time on "
                       "'lockstep/driver_time', rosgraph_msgs/Clock) [bool]", read_only=True),
+        ParameterSpec('lockstep_expected_readers', [''], "lockstep: topic:count entries, "
+                      "e.g. 'io/adc:2' (topics io/adc, io/digital, io/winch, "
+                      "sim/joint_states, /clock): "
+                      "sample 0 waits (up to lockstep_timeout) until the plant's writer of "
+                      "the topic has matched that many subscriptions.  A driver that sees the "
+                      "whole graph sets it before un-pausing (the plant's own graph view can "
+                      "lag the driver's); [''] = the readers the plant's view shows [-]",
+                      check=_check_expected_readers),
         ParameterSpec('lockstep_timeout', 1.0, 'lockstep: longest wall-clock wait for the '
                       'commands of one sample [s]', 0.001, 3600.0),
         ParameterSpec('winch_speed_kp', 40.0, 'winch speed mode: proportional gain '
@@ -104,6 +112,37 @@ def parameter_specs():
 
 
 COMMAND_TOPICS = ('io/actuator_currents', 'io/winch_command')
+
+
+SAMPLE_TOPICS = ('io/adc', 'io/digital', 'io/winch', 'sim/joint_states', '/clock')
+
+
+def parse_expected_readers(value):
+    """Return ``{topic: count}`` of a lockstep_expected_readers value (ValueError if bad)."""
+    out = {}
+    for entry in value:
+        if not entry:
+            continue
+        topic, sep, count = entry.rpartition(':')
+        if not sep or topic not in SAMPLE_TOPICS:
+            raise ValueError("entry %r is not 'topic:count' with topic one of %s"
+                             % (entry, ', '.join(SAMPLE_TOPICS)))
+        try:
+            number = int(count)
+        except ValueError:
+            raise ValueError('entry %r: count %r is not an integer' % (entry, count)) from None
+        if not 0 <= number <= 1000:
+            raise ValueError('entry %r: count must be in [0, 1000]' % (entry,))
+        out[topic] = number
+    return out
+
+
+def _check_expected_readers(value):
+    try:
+        parse_expected_readers(value)
+    except ValueError as error:
+        return 'lockstep_expected_readers: %s' % error
+    return None
 
 
 def _check_required_commands(value):
@@ -402,12 +441,30 @@ class PlantNode(Node):
                    if topic in required)
 
     def _readers_matched(self):
-        """Return True when each sample publisher matched every reader seen in the graph."""
-        for pub in (self.pub_adc, self.pub_digital, self.pub_winch, self.pub_joints,
-                    self.pub_clock):
-            if pub.get_subscription_count() < self.count_subscribers(pub.topic_name):
-                return False
-        return True
+        """Return True when each sample publisher matched every reader it must reach.
+
+        That is the readers the plant's graph view shows, and at least the count of
+        ``lockstep_expected_readers`` (set by a driver whose view may be ahead: seen, the
+        sensor driver's io/adc subscription missing from the plant's view when sample 0
+        went out, so that the whole chain lost it and the run waited lockstep_timeout).
+        """
+        return not self._unmatched_readers()
+
+    def _unmatched_readers(self):
+        """Return ['topic matched/needed', ...] of the sample writers short of readers."""
+        expected = parse_expected_readers(self.params['lockstep_expected_readers'])
+        short = []
+        for relative, pub in (('io/adc', self.pub_adc), ('io/digital', self.pub_digital),
+                              ('io/winch', self.pub_winch),
+                              ('sim/joint_states', self.pub_joints),
+                              ('/clock', self.pub_clock)):
+            if pub is None:
+                continue
+            needed = max(self.count_subscribers(pub.topic_name), expected.get(relative, 0))
+            matched = pub.get_subscription_count()
+            if matched < needed:
+                short.append('%s %d/%d' % (pub.topic_name, matched, needed))
+        return short
 
     def lockstep_spin_timeout(self):
         """Return how long the executor may block before :meth:`lockstep_poll` [s]."""
@@ -429,7 +486,13 @@ class PlantNode(Node):
                 # the controllers are not matched yet: never start without them
                 self._wait_deadline = time.monotonic() + self.params['lockstep_timeout']
                 return False
-            if self._readers_matched() or time.monotonic() >= self._wait_deadline:
+            short = self._unmatched_readers()
+            if not short or time.monotonic() >= self._wait_deadline:
+                if short:
+                    self.get_logger().warn(
+                        'lockstep: sample 0 published after lockstep_timeout %.3g s with '
+                        'readers still unmatched (matched/needed): %s'
+                        % (self.params['lockstep_timeout'], ', '.join(short)))
                 self._publish_sample()
                 self._wait_deadline = time.monotonic() + self.params['lockstep_timeout']
                 return True

@@ -267,3 +267,41 @@ def test_paused_lockstep_publishes_sample_zero_only_when_released(ros_graph):
     stamps = [ns(m.header.stamp) for m in adc.messages]
     assert stamps[0] == 0
     assert all(b - a == PERIOD_NS for a, b in zip(stamps, stamps[1:]))
+
+
+def test_expected_readers_entries_are_parsed_and_checked():
+    from crane_sim.plant_node import parse_expected_readers
+    assert parse_expected_readers(['']) == {}
+    assert parse_expected_readers(['io/adc:2', '/clock:1', 'sim/joint_states:0']) == {
+        'io/adc': 2, '/clock': 1, 'sim/joint_states': 0}
+    for bad in (['io/adc'], ['io/adc:two'], ['io/other:1'], ['io/adc:-1'], ['io/adc:1e9']):
+        with pytest.raises(ValueError):
+            parse_expected_readers(bad)
+
+
+def test_sample_zero_waits_for_the_expected_readers(ros_graph):
+    """lockstep_expected_readers: sample 0 waits until the writer matched that many readers.
+
+    A driver sets it from its own graph view (the plant's may lag): without it, sample 0
+    went out while the sensor driver's io/adc subscription was not yet in the plant's view
+    and the whole chain lost the sample.
+    """
+    first = ros_graph.collect(AdcFrame, 'io/adc', sensor_qos())
+    ros_graph.start('crane_sim', 'plant', parameters={
+        'lockstep': True, 'paused': True, 'lockstep_timeout': 4.0,
+        'lockstep_expected_readers': ['io/adc:2']})
+    ros_graph.wait_for_node('/plant')
+    ros_graph.spin_until(lambda: first.subscription.get_publisher_count() > 0, 10.0,
+                         'the plant publisher')
+    assert ros_graph.set_parameters('/plant', {'paused': False})[0].successful
+    ros_graph.spin_for(1.0)
+    assert len(first) == 0, 'sample 0 went out with 1 of the 2 expected io/adc readers'
+    second = ros_graph.collect(AdcFrame, 'io/adc', sensor_qos())
+    start = time.monotonic()
+    ros_graph.wait_for_messages(second, 1, timeout=3.0)
+    assert time.monotonic() - start < 3.0          # before the 4 s lockstep_timeout
+    assert ns(second.messages[0].header.stamp) == 0
+    ros_graph.wait_for_messages(first, 1, timeout=3.0)
+    assert ns(first.messages[0].header.stamp) == 0
+    assert not ros_graph.set_parameters(
+        '/plant', {'lockstep_expected_readers': ['io/nothing:1']})[0].successful
