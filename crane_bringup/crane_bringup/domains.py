@@ -46,9 +46,55 @@ class DomainLease:
             self._handle = None
 
 
+#: Environment variables naming a Fast DDS XML profile file (Fast DDS 2.x reads the first,
+#: 3.x the second).
+PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
+
+
+def discovery_profile_path():
+    """Return the lab's Fast DDS discovery profile (config/fastdds_discovery.xml) or None."""
+    candidates = []
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        candidates.append(os.path.join(get_package_share_directory('crane_bringup'),
+                                       'config', 'fastdds_discovery.xml'))
+    except Exception:  # noqa: BLE001 - not installed: the source tree's copy
+        pass
+    candidates.append(os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(
+        __file__))), 'config', 'fastdds_discovery.xml'))
+    for path in candidates:
+        if os.path.isfile(path):
+            return path
+    return None
+
+
+def with_discovery_profile(env):
+    """Add the lab's discovery profile to ``env`` unless it names a profile file already.
+
+    Fast DDS's default discovery timing let two lab nodes started a second apart find each
+    other only ~3 s later (see config/fastdds_discovery.xml); the profile makes it tens of
+    milliseconds.  A user's own profile file wins.  Returns ``env``.
+    """
+    if any(env.get(name) for name in PROFILE_VARIABLES):
+        return env
+    path = discovery_profile_path()
+    if path is not None:
+        for name in PROFILE_VARIABLES:
+            env[name] = path
+    return env
+
+
+def use_discovery_profile():
+    """Apply :func:`with_discovery_profile` to this process (before its first rclpy.init)."""
+    with_discovery_profile(os.environ)
+
+
 def ros_environment(domain_id, base=None):
-    """Return an environment for ROS processes isolated in ``domain_id`` on this host."""
-    env = dict(os.environ if base is None else base)
+    """Return an environment for ROS processes isolated in ``domain_id`` on this host.
+
+    It also carries the lab's Fast DDS discovery profile (:func:`with_discovery_profile`).
+    """
+    env = with_discovery_profile(dict(os.environ if base is None else base))
     env['ROS_DOMAIN_ID'] = str(domain_id)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     env.pop('ROS_STATIC_PEERS', None)

@@ -43,7 +43,7 @@ import tempfile
 import threading
 import time
 
-from crane_bringup.domains import DomainLease, ros_environment
+from crane_bringup.domains import DomainLease, ros_environment, use_discovery_profile
 from crane_bringup.graph import load_graph
 from crane_bringup.launcher import executable_path, Lab, LabProcess
 
@@ -203,6 +203,7 @@ class FaultLab:
         self.node_names = [node.name for node in self.lab.nodes]
         self.relay_process = None
         self.context = rclpy.Context()
+        use_discovery_profile()          # this process's participant too
         rclpy.init(context=self.context, domain_id=self.domain_id)
         self.node = rclpy.create_node('crane_fault_injector', context=self.context)
         # one spin thread; the Python executor (not the EventsExecutor) because the

@@ -108,7 +108,8 @@ class Lab:
         self.graph = graph
         self.preset = preset
         self.lockstep = lockstep
-        self.env = dict(os.environ if env is None else env)
+        from crane_bringup.domains import with_discovery_profile
+        self.env = with_discovery_profile(dict(os.environ if env is None else env))
         self.env.setdefault('PYTHONUNBUFFERED', '1')
         self.env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
         self.output = output

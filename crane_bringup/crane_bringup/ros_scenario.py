@@ -347,7 +347,7 @@ def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, outpu
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    from crane_bringup.domains import DomainLease, ros_environment
+    from crane_bringup.domains import DomainLease, ros_environment, use_discovery_profile
     from crane_bringup.graph import load_graph
     from crane_bringup.launcher import Lab
     from rclpy.parameter import Parameter
@@ -365,6 +365,7 @@ def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, outpu
               extra_parameters=_node_parameters(scenario, seed), skip=('teleop',),
               remaps=remaps)
     context = rclpy.Context()
+    use_discovery_profile()          # the runner's participant too (the Lab's nodes have it)
     rclpy.init(context=context, domain_id=domain_id, args=[])
     recording_path = os.path.join(output_dir, 'recording')
     if os.path.exists(recording_path):

@@ -23,6 +23,7 @@ import tempfile
 import time
 
 from crane_bringup.domains import DomainLease, ros_environment  # noqa: F401 (re-export)
+from crane_bringup.domains import use_discovery_profile
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -138,6 +139,7 @@ class RosTestGraph:
         self.log_dir = log_dir or tempfile.mkdtemp(prefix='crane_test_')
         self.processes = []
         self.context = rclpy.Context()
+        use_discovery_profile()          # the test node's participant too
         rclpy.init(context=self.context, domain_id=self.domain_id)
         self.node = rclpy.create_node(name, context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
