@@ -162,9 +162,12 @@ def test_node_forwards_corrupts_on_parameter_and_rejects_bad_sets(ros_graph):
     results = ros_graph.set_parameters('/crane/fault_relay', {
         'stuck_adc': 'accel_lower_arm:32767', 'stuck_digital': 'lower_arm_joint/lower_stop:0'})
     assert all(r.successful for r in results), [r.reason for r in results]
-    adc_out.clear()
+    # the first phase sent stamp-1 frames until one came back: more may still be in
+    # flight, so wait for the frames stamped 2 (seen: a late stamp-1 frame taken for the
+    # corrupted one)
     send([1, 2, 3, 4], [True, False], 2)
-    ros_graph.wait_for_messages(adc_out, what='a corrupted ADC frame')
+    ros_graph.spin_until(lambda: adc_out.last.header.stamp.sec == 2, 5.0,
+                         'the corrupted ADC frame')
     ros_graph.spin_until(lambda: digital_out.last.header.stamp.sec == 2, 5.0,
                          'the corrupted digital frame')
     assert list(adc_out.last.counts) == [32767, 2, 3, 4]
@@ -183,7 +186,7 @@ def test_node_forwards_corrupts_on_parameter_and_rejects_bad_sets(ros_graph):
         'stuck_adc': 'accel_lower_arm:32767'}, 'a rejected set keeps the old value'
 
     ros_graph.set_parameters('/crane/fault_relay', {'stuck_adc': '', 'stuck_digital': ''})
-    adc_out.clear()
     send([5, 6, 7, 8], [True, True], 3)
-    ros_graph.wait_for_messages(adc_out, what='an ADC frame after the fault cleared')
+    ros_graph.spin_until(lambda: adc_out.last.header.stamp.sec == 3, 5.0,
+                         'an ADC frame after the fault cleared')
     assert list(adc_out.last.counts) == [5, 6, 7, 8]
