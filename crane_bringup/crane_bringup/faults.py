@@ -459,19 +459,32 @@ def _stamp_s(msg):
     return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
 
-def _resume_diagnosis(window):
+def _resume_diagnosis(window, statuses=()):
     """Return a text on why currents stepped after a resume (re-holds, command gaps).
 
     ``window``: [(time, ActuatorCurrents)].  Counts the drops back to zero current
     (the loop opened again: joint_states stale) and the largest gap between the
     stamps of consecutive commands (a stalled estimator / controller process: the
-    resume ramp, which runs on sample stamps, jumps over such a gap).
+    resume ramp, which runs on sample stamps, jumps over such a gap).  ``statuses``:
+    [(time, ControllerStatus)] of the same window; the hold reasons that came after the
+    first controlling status are named, with their time after it.
     """
     rehold = sum(1 for (_, a), (_, b) in zip(window, window[1:])
                  if _zero_currents(b) and not _zero_currents(a))
     gaps = [_stamp_s(b) - _stamp_s(a) for (_, a), (_, b) in zip(window, window[1:])]
-    return '%d drop(s) back to zero current (loop opened again); largest gap between ' \
+    text = '%d drop(s) back to zero current (loop opened again); largest gap between ' \
         'command stamps %.3f s' % (rehold, max(gaps, default=0.0))
+    controlling = [t for t, m in statuses if not m.holding]
+    if controlling:
+        reasons = []
+        for t, m in statuses:
+            if t > controlling[0] and m.holding and (not reasons or
+                                                     reasons[-1][1] != m.hold_reason):
+                reasons.append((t - controlling[0], m.hold_reason))
+        if reasons:
+            text += '; held again after resuming: %s' % ', '.join(
+                '%.2f s %s' % item for item in reasons[:4])
+    return text
 
 
 # ----------------------------------------------------------------------------- scenarios
@@ -539,7 +552,8 @@ def scenario_estimator_kill_and_restart(lab):
         '1 s: %.3f A (base, lower, upper: %s); %s currents on resuming: %s A; %s' % (
             '%.2f' % (t_js - t_restart) if t_js else 'never', max(steps),
             ', '.join('%.3f' % s for s in steps), JOINT_NAMES[worst], first,
-            _resume_diagnosis(window)))
+            _resume_diagnosis(window, lab.rec['position_controller/status'].since(
+                (t_resume or t_restart) - 0.05))))
     lab.wait_for(lab.controlling, 5.0)
     return [hold, resume]
 
@@ -802,7 +816,8 @@ def scenario_plant_kill_and_restart(lab):
         RESTART_DEADLINE_S, None if t_resume is None else t_resume - t_restart,
         t_resume is not None and max(steps) <= RESUME_JUMP_LIMIT_A,
         'largest current step in the first 1 s: %.3f A; %s' % (
-            max(steps), _resume_diagnosis(window))))
+            max(steps), _resume_diagnosis(window, lab.rec['position_controller/status'].since(
+                (t_resume or t_restart) - 0.05)))))
     return results
 
 

@@ -45,25 +45,18 @@ def fault_results(tmp_path_factory):
 
 #: Cases that do not pass reliably on this 2-core host, and why (issue 9 stays open for
 #: them).  They still run and print their measurement; xfail is not strict, so a pass is
-#: reported as XPASS.  Removed (passed 3 of 3 consecutive runs once the relay moved to
-#: its own process and reaction times use the DDS reception stamp): the ADC-rail flag /
-#: predict-only cases, the estimator- and plant-kill holds.
+#: reported as XPASS.  Removed once they passed every run: the ADC-rail flag /
+#: predict-only cases and the estimator- and plant-kill holds (3 of 3 runs once the relay
+#: had its own process and reaction times used the DDS reception stamp); the estimator
+#: restart and the stuck stop sensor (each passed 8 of 8 runs on 2026-12-14, after the
+#: controller resume ramp moved to advancing per command; the stuck-sensor failure seen
+#: once before - true joint at the hard stop, reference 2 deg away - was never explained,
+#: so it may come back: its report line names true, estimated and reference approach).
 UNRELIABLE = {
-    'stuck_stop_sensor_software_limits': 'failed 1 of 6 runs since the relay moved to its own '
-    'process: the true joint reached the hard stop (0.016 deg) although the controller '
-    'reference stayed 2 deg away; other runs 3.5-3.7 deg.  Undiagnosed - the suspect is the '
-    'estimate in motion (the lab estimator errs by up to 2.5-6.5 deg in friction '
-    'stick-slip, scenario known misses), which the 2 deg margin cannot absorb',
-    'estimator_restart_resumes_without_jump': 'intermittent (1 of 3 runs): a current step '
-    'of 1.27-1.35 A against 1 A per period after the estimator restarts; the new process '
-    'starving the 2-core host stalls the loop (gaps of ~0.33 s between command stamps, '
-    'the loop re-opens on stale joint_states) and the controller resume ramp, which ran '
-    'on sample stamps, jumped over the gap; the ramp now advances per command '
-    '(crane_control), passed in the one run since - kept here until 3 runs in a row pass',
-    'plant_restart_closes_the_loop': 'intermittent (1 of 3 runs): a current step of 1.4-1.5 A '
-    'against 1 A per period after the plant restarts, with a 0.33 s gap between command '
-    'stamps (stalled loop on the loaded host; the resume ramp jumped over it - it now '
-    'advances per command) or estimator transients after its re-initialisation',
+    'plant_restart_closes_the_loop': 'intermittent (1 of 5 runs on 2026-12-14, before: 1 of '
+    '3): a current step of 1.4-1.8 A against 1 A per period after the plant restarts; in '
+    'the failing run the loop opened again after resuming (1 drop back to zero current, '
+    'a 0.125 s gap between command stamps) - the hold reason is now in the report line',
 }
 
 
