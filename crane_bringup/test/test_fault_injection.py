@@ -53,10 +53,13 @@ def fault_results(tmp_path_factory):
 #: once before - true joint at the hard stop, reference 2 deg away - was never explained,
 #: so it may come back: its report line names true, estimated and reference approach).
 UNRELIABLE = {
-    'plant_restart_closes_the_loop': 'intermittent (1 of 5 runs on 2026-12-14, before: 1 of '
-    '3): a current step of 1.4-1.8 A against 1 A per period after the plant restarts; in '
-    'the failing run the loop opened again after resuming (1 drop back to zero current, '
-    'a 0.125 s gap between command stamps) - the hold reason is now in the report line',
+    'plant_restart_closes_the_loop': 'intermittent (4 of 13 runs on 2026-12-14): the loop '
+    'closes, then opens again - "held again after resuming: 0.17 s / 0.92 s joint_states '
+    'stale", current steps 1.6-2.1 A (the drop to zero of the hold), 0.18-0.33 s gaps '
+    'between command stamps.  In the restarted plant\'s first 1.3 s the estimator logged '
+    'three imu gaps of 0.10-0.12 s (> sensor_timeout 0.1 s): the new plant process (or the '
+    'chain behind it, fault_relay and sensor_driver) stutters while it warms up on the '
+    'loaded 2-core host.  Not fixed: the hold is the designed reaction to the gap'
 }
 
 
