@@ -487,6 +487,20 @@ def _resume_diagnosis(window, statuses=()):
     return text
 
 
+def _chain_gaps(lab, since):
+    """Return the largest stamp gap of each stage's output after ``since`` (which stutters).
+
+    sim/joint_states is the plant's, imu/lower_arm the sensor driver's (behind the fault
+    relay), joint_states the estimator's; a gap first seen downstream was made there.
+    """
+    parts = []
+    for topic in ('sim/joint_states', 'imu/lower_arm', 'joint_states'):
+        stamps = [_stamp_s(m) for _, m in lab.rec[topic].since(since)]
+        gaps = [b - a for a, b in zip(stamps, stamps[1:])]
+        parts.append('%s %s' % (topic, '%.3f s' % max(gaps) if gaps else 'no samples'))
+    return 'largest stamp gap after the restart: ' + ', '.join(parts)
+
+
 # ----------------------------------------------------------------------------- scenarios
 def scenario_estimator_kill_and_restart(lab):
     """Kill the estimator during a lift; restart it.  Returns two results."""
@@ -815,9 +829,9 @@ def scenario_plant_kill_and_restart(lab):
         'current jump (<= %.2g A per period)' % RESUME_JUMP_LIMIT_A,
         RESTART_DEADLINE_S, None if t_resume is None else t_resume - t_restart,
         t_resume is not None and max(steps) <= RESUME_JUMP_LIMIT_A,
-        'largest current step in the first 1 s: %.3f A; %s' % (
+        'largest current step in the first 1 s: %.3f A; %s; %s' % (
             max(steps), _resume_diagnosis(window, lab.rec['position_controller/status'].since(
-                (t_resume or t_restart) - 0.05)))))
+                (t_resume or t_restart) - 0.05)), _chain_gaps(lab, t_restart))))
     return results
 
 

@@ -53,13 +53,14 @@ def fault_results(tmp_path_factory):
 #: once before - true joint at the hard stop, reference 2 deg away - was never explained,
 #: so it may come back: its report line names true, estimated and reference approach).
 UNRELIABLE = {
-    'plant_restart_closes_the_loop': 'intermittent (4 of 13 runs on 2026-12-14): the loop '
-    'closes, then opens again - "held again after resuming: 0.17 s / 0.92 s joint_states '
-    'stale", current steps 1.6-2.1 A (the drop to zero of the hold), 0.18-0.33 s gaps '
-    'between command stamps.  In the restarted plant\'s first 1.3 s the estimator logged '
-    'three imu gaps of 0.10-0.12 s (> sensor_timeout 0.1 s): the new plant process (or the '
-    'chain behind it, fault_relay and sensor_driver) stutters while it warms up on the '
-    'loaded 2-core host.  Not fixed: the hold is the designed reaction to the gap'
+    'plant_restart_closes_the_loop': 'intermittent (5 of 17 runs on 2026-12-14): the loop '
+    'closes, then opens again - "held again after resuming: 0.17-0.93 s joint_states '
+    'stale", current steps 1.6-3.0 A (the drop to zero of the hold).  No sample is missing: '
+    'sim/joint_states, imu/lower_arm and joint_states have no stamp gap above 10 ms after '
+    'the restart (report line), but the estimator logged "no imu samples for 0.10-0.12 s" - '
+    'the samples came late, in a burst: a process of the chain stalled longer than the '
+    '0.1 s timeouts while the restarted plant process started up on the 2-core host.  The '
+    'hold is the designed reaction to data that old; not fixed'
 }
 
 
