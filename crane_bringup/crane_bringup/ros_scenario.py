@@ -227,12 +227,9 @@ class _Runner:
         self.node.destroy_node()
 
 
-def _own_subscriptions(runner, topic):
-    """Return how many of ``topic``'s subscriptions are the runner's own (its recorder)."""
-    recorder = runner.recorder
-    if recorder is None:
-        return 0
-    return 1 if topic in getattr(recorder, '_subscriptions', {}) else 0
+def _own_subscriptions(node, topic):
+    """Return how many subscriptions on ``topic`` are ``node``'s own (the recorder's)."""
+    return sum(1 for sub in node.subscriptions if sub.topic_name == topic)
 
 
 def _wait_graph_up(runner, executor, namespace, feedback, timeout_s, lab):
@@ -263,11 +260,11 @@ def _wait_graph_up(runner, executor, namespace, feedback, timeout_s, lab):
     while time.monotonic() < deadline:
         missing = [(kind, topic) for kind, topic in needs
                    if (node.count_publishers(topic) if kind == 'publisher'
-                       else node.count_subscribers(topic) - _own_subscriptions(runner, topic))
+                       else node.count_subscribers(topic) - _own_subscriptions(node, topic))
                    <= 0]
         missing += [('matched subscriber', pub.topic_name) for pub in streams
                     if pub.get_subscription_count()
-                    - _own_subscriptions(runner, pub.topic_name) <= 0]
+                    - _own_subscriptions(node, pub.topic_name) <= 0]
         if not missing and runner.soft_land.server_is_ready():
             return
         dead = lab.dead()
@@ -397,18 +394,17 @@ def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, outpu
         client = _parameter_client(runner.node, graph.namespace.rstrip('/') + '/plant')
         # sample 0 goes out once the plant's writers have matched every reader this node
         # sees (the plant's own graph view may lag: the chain then lost sample 0)
+        # (set in this order, in one request)
         expected = _expected_readers(runner.node, graph.namespace)
-        future = client.set_parameters([Parameter('lockstep_expected_readers',
-                                                  value=expected)])
+        future = client.set_parameters([
+            Parameter('lockstep_expected_readers', value=expected),
+            Parameter('paused', value=False)])
         executor.spin_until_future_complete(future, timeout_sec=10.0)
-        if not future.done() or not future.result().results[0].successful:
-            raise RuntimeError('could not set the plant\'s lockstep_expected_readers %s: %s'
-                               % (expected, future.result().results[0].reason
-                                  if future.done() else 'no answer'))
-        future = client.set_parameters([Parameter('paused', value=False)])
-        executor.spin_until_future_complete(future, timeout_sec=10.0)
-        if not future.done() or not future.result().results[0].successful:
-            raise RuntimeError('could not start the plant (set paused:=false)')
+        if not future.done() or not all(r.successful for r in future.result().results):
+            raise RuntimeError('could not start the plant (lockstep_expected_readers:=%s, '
+                               'paused:=false): %s' % (expected, '; '.join(
+                                   r.reason for r in future.result().results) if future.done()
+                                   else 'no answer'))
         wall_start = time.perf_counter()
         if on_run_start is not None:
             on_run_start(lab)
@@ -487,12 +483,9 @@ def _drain_recorder(recorder, executor, namespace, last_ns, timeout_s=DRAIN_TIME
         executor.spin_once(timeout_sec=0.02)
 
 
-#: The plant's sample topics (relative to the namespace; /clock absolute).
-SAMPLE_TOPICS = ('io/adc', 'io/digital', 'io/winch', 'sim/joint_states', '/clock')
-
-
 def _expected_readers(node, namespace):
     """Return lockstep_expected_readers entries: the subscriptions this node sees."""
+    from crane_sim.plant_node import SAMPLE_TOPICS
     ns = namespace.rstrip('/')
     entries = []
     for topic in SAMPLE_TOPICS:

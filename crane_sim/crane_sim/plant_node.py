@@ -114,6 +114,7 @@ def parameter_specs():
 COMMAND_TOPICS = ('io/actuator_currents', 'io/winch_command')
 
 
+#: The sample topics (relative; /clock absolute), in the order of the plant's writers.
 SAMPLE_TOPICS = ('io/adc', 'io/digital', 'io/winch', 'sim/joint_states', '/clock')
 
 
@@ -255,7 +256,7 @@ class PlantNode(Node):
         plant = self.plant
         if changed.get('paused') is False and self.lockstep and self._published_ns is None:
             # sample 0 of a run that started paused goes out from lockstep_poll once every
-            # reader this node has discovered is matched (see _readers_matched)
+            # reader it must reach is matched (see _unmatched_readers)
             self._wait_deadline = time.monotonic() + self.params['lockstep_timeout']
         if 'load_mass' in changed:
             plant.set_load_mass(changed['load_mass'])
@@ -440,24 +441,20 @@ class PlantNode(Node):
         return all(sub.get_publisher_count() > 0 for _, topic, sub in self._command_streams
                    if topic in required)
 
-    def _readers_matched(self):
-        """Return True when each sample publisher matched every reader it must reach.
-
-        That is the readers the plant's graph view shows, and at least the count of
-        ``lockstep_expected_readers`` (set by a driver whose view may be ahead: seen, the
-        sensor driver's io/adc subscription missing from the plant's view when sample 0
-        went out, so that the whole chain lost it and the run waited lockstep_timeout).
-        """
-        return not self._unmatched_readers()
-
     def _unmatched_readers(self):
-        """Return ['topic matched/needed', ...] of the sample writers short of readers."""
+        """Return ['topic matched/needed', ...] of the sample writers short of readers.
+
+        A writer must reach the readers the plant's graph view shows, and at least the
+        count of ``lockstep_expected_readers`` (set by a driver whose view may be ahead:
+        seen, the sensor driver's io/adc subscription missing from the plant's view when
+        sample 0 went out, so that the whole chain lost it and the run waited
+        lockstep_timeout).
+        """
         expected = parse_expected_readers(self.params['lockstep_expected_readers'])
         short = []
-        for relative, pub in (('io/adc', self.pub_adc), ('io/digital', self.pub_digital),
-                              ('io/winch', self.pub_winch),
-                              ('sim/joint_states', self.pub_joints),
-                              ('/clock', self.pub_clock)):
+        for relative, pub in zip(SAMPLE_TOPICS, (self.pub_adc, self.pub_digital,
+                                                 self.pub_winch, self.pub_joints,
+                                                 self.pub_clock)):
             if pub is None:
                 continue
             needed = max(self.count_subscribers(pub.topic_name), expected.get(relative, 0))
