@@ -550,7 +550,8 @@ def scenario_estimator_kill_and_restart(lab):
         t_resume = lab.rec['position_controller/status'].first_after(
             t_restart, lambda m: not m.holding)
         time.sleep(1.0)
-    window = lab.rec['io/actuator_currents'].since((t_resume or t_restart) - 0.05)
+    since = (t_resume or t_restart) - 0.05
+    window = lab.rec['io/actuator_currents'].since(since)
     steps = [_max_step([m.current[j] for _, m in window]) for j in range(3)] \
         if window else [float('inf')]
     worst = steps.index(max(steps)) if window else 0
@@ -566,8 +567,7 @@ def scenario_estimator_kill_and_restart(lab):
         '1 s: %.3f A (base, lower, upper: %s); %s currents on resuming: %s A; %s' % (
             '%.2f' % (t_js - t_restart) if t_js else 'never', max(steps),
             ', '.join('%.3f' % s for s in steps), JOINT_NAMES[worst], first,
-            _resume_diagnosis(window, lab.rec['position_controller/status'].since(
-                (t_resume or t_restart) - 0.05))))
+            _resume_diagnosis(window, lab.rec['position_controller/status'].since(since))))
     lab.wait_for(lab.controlling, 5.0)
     return [hold, resume]
 
@@ -820,7 +820,8 @@ def scenario_plant_kill_and_restart(lab):
         t_restart, lambda m: not m.holding) if t_resume else None
     if t_resume:
         time.sleep(1.0)
-    window = lab.rec['io/actuator_currents'].since((t_resume or t_restart) - 0.05)
+    since = (t_resume or t_restart) - 0.05
+    window = lab.rec['io/actuator_currents'].since(since)
     steps = [_max_step([m.current[j] for _, m in window]) for j in range(3)] \
         if window else [float('inf')]
     results.append(FaultResult(
@@ -831,7 +832,7 @@ def scenario_plant_kill_and_restart(lab):
         t_resume is not None and max(steps) <= RESUME_JUMP_LIMIT_A,
         'largest current step in the first 1 s: %.3f A; %s; %s' % (
             max(steps), _resume_diagnosis(window, lab.rec['position_controller/status'].since(
-                (t_resume or t_restart) - 0.05)), _chain_gaps(lab, t_restart))))
+                since)), _chain_gaps(lab, t_restart))))
     return results
 
 

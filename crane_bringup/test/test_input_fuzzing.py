@@ -144,7 +144,8 @@ def test_fuzzed_inputs_are_rejected_and_counted(ros_graph, package):
     for name in under_test:
         primary = PRIMARY_OUTPUT.get(name)
         if primary and _topic(primary) in output_types:
-            meters[_topic(primary)] = meters[name] = RateMeter(clock)
+            meters[name] = RateMeter(clock)
+    meter_of_topic = {_topic(PRIMARY_OUTPUT[name]): meter for name, meter in meters.items()}
     # one subscription per output topic checks it and, for a primary output, feeds its
     # meter (a second subscription doubled the callbacks of this process, which also
     # publishes 1500 messages per second and must not fall behind)
@@ -152,7 +153,7 @@ def test_fuzzed_inputs_are_rejected_and_counted(ros_graph, package):
         if '/_action/' in topic:
             continue
 
-        def check(msg, info, topic=topic, meter=meters.get(topic)):
+        def check(msg, info, topic=topic, meter=meter_of_topic.get(topic)):
             if meter is not None:
                 meter(msg, info)
             if topic not in fuzzed_now:
