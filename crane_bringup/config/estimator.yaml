@@ -25,6 +25,7 @@
     kalman_gyro_input: raw        # gyro signal driving the Kalman prediction [-]: raw (departure: no angle lag) | lowpass (ERRATA 48 reference)
     tilt_gate_rate: 0.5           # skip the tilt update while |raw gyro| is above this (eq. 5.2 is quasi-static, ERRATA 46) [rad/s]; 0 = never skip
     missing_gyro_rate_std: 5.0    # angle variance growth while a gyro sample is missing/saturated, as a rate std [rad/s] (the +-300 deg/s rail); 0 = none
+    max_gyro_bias: 0.08726646259971647  # bound of each arm's gyro-bias estimate [rad/s]: 5 deg/s, 10x Fig. 6.1's 0.5 deg/s (constrained Kalman filter); 0 = unbounded; design choice (crane_estimation README)
     kalman_backend: scalar        # Kalman implementation [-]: scalar | filterpy (same equations; scalar 11 us vs 59 us per sample, as in-process); changing it resets the filters
     sensor_timeout: 0.1           # no valid sample of a sensor for longer -> its joint leaves joint_states [s]; 10 PLC cycles (thesis silent)
     warmup: 0.5                   # after start and estimator/reset the arm joints are withheld from joint_states (empty messages) this long while the filters converge [s]; 0 = off; design choice (a restarted estimator's first estimates jolted the controller)

@@ -21,6 +21,7 @@
     gain_transition: 0.5           # new gains are blended in over this time [s] (no command jump); design choice
     anti_windup: true              # conditional integration while saturated + integral current clamp [bool]: Sec. 6.2 (wind-up observed in the lab)
     integral_reset_on_crossing: false  # reset K_i xi to g when an arm crosses its reference [bool]: the Sec. 6.2 remedy, off by default
+    integral_deadband: [0.008726646259971648, 0.008726646259971648, 0.008726646259971648]  # dead zone of the integral law [rad]: 0.5 deg per joint, ~2x the estimator's standstill RMS error; stops wind-up on estimate noise while stiction holds an arm (crane_control README); design choice
     max_joint_speed: [0.13962634015954636, 0.13962634015954636, 0.13962634015954636]  # speed limit of shaped (position-only) references [rad/s]: 8 deg/s, the Fig. 4.2 ramp
     max_joint_acceleration: [0.5, 0.5, 0.5]  # acceleration limit of shaped references and stream braking [rad/s^2]; thesis silent
     limit_margin: [0.05235987755982989, 0.03490658503988659, 0.03490658503988659]  # references stay this far inside the Table 4.3 limits [rad]: stop-sensor distance (2, 1, 1 deg, crane.yaml) + 1 deg

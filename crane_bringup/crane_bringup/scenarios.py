@@ -755,10 +755,11 @@ _AFTER_FAILED_LIFT = ('lab_day: starts from where a previous move that needs a l
                       'load ended (Sec. 6.2.2: the lower actuator cannot lift a load)')
 _LOAD_OFF_ARMS_RISE = (
     'integral wind-up against stiction: before the landing the upper arm sticks 2 deg below '
-    'its reference at 6.8 A (below the 7 A limit, so no anti-windup) and the gravity estimate '
-    'K_i xi has grown to 27 m/s^2 (2.8 g); when the load lands the axial load drops, the arm '
-    'breaks loose and overshoots 3.8 deg up (lifting the load off), the estimate unwinds to '
-    '-14 m/s^2 and drives it down again: second contact at 0.37 m/s (in-process, 16 kg).  '
+    'its reference at 7 A and the gravity estimate K_i xi has grown to 30 m/s^2 (3 g; a real '
+    '2.3 deg error, outside the 0.5 deg integral dead zone); when the load lands the axial '
+    'load drops, the arm breaks loose and overshoots 4.3 deg up (lifting the load off), the '
+    'estimate unwinds to -13 m/s^2 and drives it down again: second contact at 0.37 m/s '
+    '(in-process, 16 kg).  '
     'Projecting the estimate onto [0, 2 g] (BacksteppingController '
     'gravity_estimate_bounds_m_s2, off by default) makes that contact 0.010 m/s, but leaves '
     'the lab lower ramp 1.31 deg short (bound 1 deg): driving the self-locking actuator down '

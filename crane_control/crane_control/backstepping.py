@@ -51,6 +51,17 @@ Implementation choices (the thesis is silent; see README_cores.md):
 * Optional integral reset when an arm joint crosses its reference (the remedy
   proposed in Sec. 6.2): g_hat is set back to the model's g (the wind-up is
   removed, the nominal gravity compensation stays).
+* Dead zone of the integral law (``integral_deadband_rad``, the dead-zone
+  modification of robust adaptive control): a joint whose |z1| is within its band
+  adds nothing to xi'.  Outside the band V' is as above; inside, the dropped term
+  is bounded by the band, so the errors converge to a set of about the band's size
+  instead of 0.  Why: the lab's self-locking actuators hold an arm still by
+  stiction, while the estimated angle wanders by 0.1-0.45 deg around it (sensor
+  noise, bias estimate); integrating that error wound g_hat up from g to 34 m/s^2
+  in the 30 s before a soft landing, and when the load landed the arms broke loose
+  upwards and lifted it off again (dozens of contacts, 0.10 m/s in one run over
+  ROS).  ``lab`` default 0.5 deg per joint (about 2x the estimator's standstill RMS
+  error, half the 1 deg bar of the ramp tests), ``thesis`` 0 (the appendix law).
 * The integration of xi is forward Euler at the controller rate, the command
   uses the value at the start of the step.
 * ``lab`` default gains (``LAB_GAINS``) keep Table 6.3's P1, P2, K_i and the
@@ -93,6 +104,21 @@ TABLE_6_3_GAINS = {'p1': (0.1, 0.01, 0.001), 'p2': (0.1, 0.1, 0.1),
 # crane_control/test/test_lab_estimator_loop.py runs the lab with the estimator.
 LAB_GAINS = {'p1': (0.1, 0.01, 0.001), 'p2': (0.1, 0.1, 0.1),
              'q1': (1.0, 1.0, 0.1), 'q2': (1.0, 4.0, 10.0), 'k_i': 50.0}
+
+
+LAB_INTEGRAL_DEADBAND_RAD = (math.radians(0.5),) * 3
+"""``lab`` dead zone of the integral law per joint [rad] (module docstring): about twice
+the estimator's standstill RMS angle error (0.21 deg, lab_day filters), half the 1 deg
+bar of the lab ramp tests."""
+
+
+def default_integral_deadband(preset):
+    """Return the integral dead zone of a preset [rad]: lab 0.5 deg per joint, thesis 0."""
+    if preset == 'lab':
+        return LAB_INTEGRAL_DEADBAND_RAD
+    if preset == 'thesis':
+        return (0.0, 0.0, 0.0)
+    raise ValueError("preset must be 'lab' or 'thesis', got %r" % (preset,))
 
 
 def default_gains(preset):
@@ -348,6 +374,9 @@ class BacksteppingController:
         keeps the scalar integral from winding up to physically meaningless values
         (e.g. -2.5 g) against stiction.  Off by default (the lab trade-off is in
         crane_bringup.scenarios, known miss of the lab_day hardest touchdown).
+    :param integral_deadband_rad: dead zone of the integral law per joint (3 values
+        >= 0) [rad]: joint i adds nothing to xi' while |z1_i| <= band_i (0 = always
+        integrate); see the module docstring.
     :param gain_transition_s: blending time of :meth:`set_gains` [s], >= 0.
     :param control_period_s: if given, gains that are unstable when sampled
         at this period (:func:`sampled_spectral_radius`) are rejected.
@@ -357,7 +386,8 @@ class BacksteppingController:
                  current_limit_a=None, saturate=True, anti_windup=True,
                  integral_reset_on_crossing=False, reset_joints=(1, 2),
                  initial_gravity_estimate_m_s2=0.0, gain_transition_s=0.5,
-                 control_period_s=None, gravity_estimate_bounds_m_s2=None):
+                 control_period_s=None, gravity_estimate_bounds_m_s2=None,
+                 integral_deadband_rad=(0.0, 0.0, 0.0)):
         self.model = model
         self.actuators = actuators
         self.g = float(model.g)
@@ -396,6 +426,8 @@ class BacksteppingController:
         self.initial_gravity_estimate_m_s2 = initial
         self.gravity_estimate_bounds_m_s2 = None
         self.set_gravity_estimate_bounds(gravity_estimate_bounds_m_s2)
+        self.integral_deadband_rad = (0.0, 0.0, 0.0)
+        self.set_integral_deadband(integral_deadband_rad)
         # Current per unit force of each actuator (integral clamp; scalar hot path if linear).
         unit = np.asarray(actuators.force_to_current(np.ones(NUM_JOINTS)), dtype=float)
         zero = np.asarray(actuators.force_to_current(np.zeros(NUM_JOINTS)), dtype=float)
@@ -422,7 +454,8 @@ class BacksteppingController:
         """Build model, actuators and controller for ``'lab'`` or ``'thesis'``.
 
         Defaults per preset: gains ``LAB_GAINS`` / Table 4.1, feed-forward on / off
-        (ERRATA 16), initial g_hat = g / 0 (ERRATA 23).  ``kwargs`` override.
+        (ERRATA 16), initial g_hat = g / 0 (ERRATA 23), integral dead zone
+        :data:`LAB_INTEGRAL_DEADBAND_RAD` / 0.  ``kwargs`` override.
         """
         from crane_description.actuators import ActuatorModel
         from crane_description.crane_model import CraneModel
@@ -435,6 +468,7 @@ class BacksteppingController:
         kwargs.setdefault('gains', default_gains(name))
         kwargs.setdefault('feedforward', name == 'lab')
         kwargs.setdefault('initial_gravity_estimate_m_s2', model.g if name == 'lab' else 0.0)
+        kwargs.setdefault('integral_deadband_rad', default_integral_deadband(name))
         return cls(model, actuators, load_mass_kg=load_mass_kg, **kwargs)
 
     # ------------------------------------------------------------ settings
@@ -503,6 +537,17 @@ class BacksteppingController:
             value = min(max(value, bounds[0]), bounds[1])
         self.gravity_estimate_m_s2 = value
         self._previous_z1 = None
+
+    def set_integral_deadband(self, deadband_rad):
+        """Set the dead zone of the integral law per joint [rad] (3 values >= 0)."""
+        try:
+            values = tuple(float(v) for v in deadband_rad)
+        except (TypeError, ValueError):
+            raise ValueError('integral_deadband_rad must be 3 values, got %r' % (deadband_rad,))
+        if len(values) != NUM_JOINTS or any(not (v >= 0.0 and math.isfinite(v)) for v in values):
+            raise ValueError('integral_deadband_rad must be 3 finite values >= 0, got %r'
+                             % (deadband_rad,))
+        self.integral_deadband_rad = values
 
     def set_gravity_estimate_bounds(self, bounds_m_s2):
         """Set the projection bounds ``(low, high)`` of g_hat [m/s^2] (None = unbounded).
@@ -655,7 +700,12 @@ class BacksteppingController:
         dinv = _inverse3(dmat)
         d_phi = [dinv[i][0] * phi[0] + dinv[i][1] * phi[1] + dinv[i][2] * phi[2]
                  for i in range(3)]
-        xi_dot = d_phi[0] * p2[0] * z2[0] + d_phi[1] * p2[1] * z2[1] + d_phi[2] * p2[2] * z2[2]
+        # Dead zone (set_integral_deadband): a joint at rest within its band adds nothing.
+        band = self.integral_deadband_rad
+        xi_terms = [0.0 if (abs(z1[i]) <= band[i] and band[i] > 0.0 and xd_dot[i] == 0.0
+                            and xd_ddot[i] == 0.0)
+                    else d_phi[i] * p2[i] * z2[i] for i in range(3)]
+        xi_dot = xi_terms[0] + xi_terms[1] + xi_terms[2]
         g_hat_dot = k_i * xi_dot
         frozen = False
         if self.anti_windup and any(saturated):

@@ -15,7 +15,7 @@ from array import array
 import math
 
 from crane_control.backstepping import (BacksteppingGains, check_sampled_stability,
-                                        default_gains)
+                                        default_gains, default_integral_deadband)
 from crane_control.position_control import (DEFAULT_LIMIT_MARGIN_RAD,
                                             DEFAULT_MAX_JOINT_ACCELERATION_RAD_S2,
                                             DEFAULT_MAX_JOINT_SPEED_RAD_S, JOINT_NAMES,
@@ -120,6 +120,10 @@ def parameter_specs(preset):
                       'driven further into its current limit (Sec. 6.2) [bool]'),
         ParameterSpec('integral_reset_on_crossing', False, 'reset K_i xi to g when an arm '
                       'joint crosses its reference (Sec. 6.2 remedy) [bool]'),
+        ParameterSpec('integral_deadband', list(default_integral_deadband(preset)),
+                      'dead zone of the integral law: a joint with |z1| within its band adds '
+                      'nothing to xi (lab 0.5 deg, thesis 0), base/lower/upper [rad]',
+                      0.0, 0.2, length=3, check=_range_list(0.0, 0.2)),
         ParameterSpec('max_joint_speed', list(DEFAULT_MAX_JOINT_SPEED_RAD_S), 'speed limit of '
                       'shaped (position-only) references, base/lower/upper [rad/s]',
                       1e-6, 10.0, length=3, check=_range_list(1e-6, 10.0)),
@@ -182,6 +186,7 @@ class PositionControllerNode(Node):
             gains=gains, feedforward=p['reference_feedforward'],
             anti_windup=p['anti_windup'],
             integral_reset_on_crossing=p['integral_reset_on_crossing'],
+            integral_deadband_rad=p['integral_deadband'],
             gain_transition_s=p['gain_transition'])
         self.controller = self.core.controller
         self._sample_since_tick = False
@@ -242,6 +247,8 @@ class PositionControllerNode(Node):
                 controller.anti_windup = bool(p['anti_windup'])
             if 'integral_reset_on_crossing' in changed:
                 controller.integral_reset_on_crossing = bool(p['integral_reset_on_crossing'])
+            if 'integral_deadband' in changed:
+                controller.set_integral_deadband(p['integral_deadband'])
             if 'gain_transition' in changed:
                 controller.gain_transition_s = float(p['gain_transition'])
             reference_keys = ('limit_margin', 'max_joint_speed', 'max_joint_acceleration',

@@ -515,3 +515,94 @@ def test_step_is_cheap():
     per_call = min(timeit.repeat(lambda: controller.step(0.01, Q0, dq, ref), number=200,
                                  repeat=3)) / 200
     assert per_call < 1e-3
+
+
+# ----------------------------------------------------------------------------- dead zone
+def test_integral_deadband_stops_wind_up_on_estimate_error_of_a_stuck_arm():
+    """A stuck arm with an estimate 0.15-0.45 deg off: g_hat stays put inside the band.
+
+    The lab case: stiction holds the arms at the reference, the estimate errs by up to
+    0.45 deg (noise plus a 0.3 deg offset).  Without a dead zone g_hat integrates that
+    error and winds up; with the 0.5 deg band it does not move at all.
+    """
+    rng = np.random.default_rng(1)
+    ref = JointReference(Q0, None, None)
+    band = math.radians(0.5)
+    plain = make_controller(initial_gravity_estimate_m_s2=9.81)
+    banded = make_controller(initial_gravity_estimate_m_s2=9.81,
+                             integral_deadband_rad=(band, band, band))
+    for _ in range(3000):
+        error = math.radians(0.3) + rng.uniform(-math.radians(0.15), math.radians(0.15), 2)
+        q = (Q0[0], Q0[1] + error[0], Q0[2] - error[1])
+        plain.step(0.01, q, (0.0, 0.0, 0.0), ref)
+        banded.step(0.01, q, (0.0, 0.0, 0.0), ref)
+    assert abs(plain.gravity_estimate_m_s2 - 9.81) > 2.0      # 30 s of wind-up
+    assert banded.gravity_estimate_m_s2 == 9.81
+
+
+def test_integral_deadband_outside_the_band_is_the_plain_law():
+    """Outside the band the law is unchanged; a joint inside drops only its own term.
+
+    Every joint outside its band: the same g_hat as without a dead zone, step by step.
+    One arm inside its band: only the other arm's term of xi' remains.
+    """
+    band = math.radians(0.5)
+    ref = JointReference(Q0, None, None)
+    dq = (0.0, 0.01, -0.02)
+    q_out = (Q0[0] + 0.02, Q0[1] + 0.03, Q0[2] - 0.02)
+    plain = make_controller(initial_gravity_estimate_m_s2=9.81)
+    banded = make_controller(initial_gravity_estimate_m_s2=9.81,
+                             integral_deadband_rad=(band, band, band))
+    for _ in range(20):
+        a = plain.step(0.01, q_out, dq, ref)
+        b = banded.step(0.01, q_out, dq, ref)
+        assert b.currents_a == a.currents_a
+        assert banded.gravity_estimate_m_s2 == plain.gravity_estimate_m_s2
+    # upper arm inside (0.2 deg), lower outside: g_hat moves by the lower term alone
+    q_mixed = (Q0[0], Q0[1] + 0.03, Q0[2] + math.radians(0.2))
+    lower_only = make_controller(initial_gravity_estimate_m_s2=9.81)
+    mixed = make_controller(initial_gravity_estimate_m_s2=9.81,
+                            integral_deadband_rad=(band, band, band))
+    model = StandInModel()
+    dmat, _, grav, tau_l, _ = model.dynamics_terms(q_mixed, (0.0, 0.0, 0.0), 0.0)
+    d_phi = np.linalg.solve(dmat, (tau_l - grav) / model.g)
+    gains = lower_only.gains
+    z1 = np.array(q_mixed) - np.array(Q0)
+    z2 = -np.array(gains.a1) * z1
+    mixed.step(0.01, q_mixed, (0.0, 0.0, 0.0), ref)
+    expected = 9.81 + 0.01 * gains.k_i * d_phi[1] * gains.p2[1] * z2[1]
+    assert mixed.gravity_estimate_m_s2 == pytest.approx(expected, rel=1e-12)
+    lower_only.step(0.01, q_mixed, (0.0, 0.0, 0.0), ref)
+    assert lower_only.gravity_estimate_m_s2 != pytest.approx(expected, rel=1e-6)
+
+
+def test_integral_deadband_closed_loop_converges_into_the_band():
+    """From a wrong g_hat (0) and a 4 deg step the loop still settles, within the band."""
+    model = StandInModel()
+    band = math.radians(0.5)
+    controller = make_controller(load_mass_kg=16.0, initial_gravity_estimate_m_s2=0.0,
+                                 integral_deadband_rad=(band, band, band))
+    target = (0.0, math.radians(49.0), math.radians(-41.0))
+    log = simulate(model, controller, lambda t: JointReference(target, None, None), 6.0, Q0,
+                   load_mass_kg=16.0, control_dt_s=1e-3)
+    final_error = np.abs(np.asarray(log.q)[-1] - np.asarray(target))
+    assert np.all(final_error[1:] <= band)
+    assert np.all(np.abs(np.asarray(log.dq)[-1]) < 1e-3)
+
+
+@pytest.mark.parametrize('band', [(0.1, 0.1), (-0.1, 0.0, 0.0), (float('nan'), 0.0, 0.0),
+                                  (float('inf'), 0.0, 0.0), 0.1, 'abc'])
+def test_integral_deadband_validation(band):
+    with pytest.raises(ValueError, match='integral_deadband_rad'):
+        make_controller(integral_deadband_rad=band)
+    controller = make_controller()
+    with pytest.raises(ValueError, match='integral_deadband_rad'):
+        controller.set_integral_deadband(band)
+    assert controller.integral_deadband_rad == (0.0, 0.0, 0.0)
+
+
+def test_integral_deadband_preset_defaults():
+    lab = BacksteppingController.from_preset('lab')
+    thesis = BacksteppingController.from_preset('thesis')
+    assert lab.integral_deadband_rad == pytest.approx((math.radians(0.5),) * 3)
+    assert thesis.integral_deadband_rad == (0.0, 0.0, 0.0)

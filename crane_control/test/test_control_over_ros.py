@@ -211,8 +211,11 @@ def test_thesis_sine_tracking_with_true_state_over_ros(ros_graph):
 
 
 @pytest.mark.xfail(strict=False, reason=(
-    'intermittent: passed in most runs (RMS <= 0.5 deg, max <= 1.5 deg), but one clean-clone '
-    'run diverged (RMS 6.0 / 19.2 deg); not understood yet - issue 5 stays open'))
+    'intermittent start-up: with friction off the arms fall onto their end stops at 0 A '
+    'during the estimator warm-up; the first tilt samples are taken in the fall (upper arm '
+    'estimate 30 deg off: -60 vs -90 deg) and the estimate is wrong for seconds (a bias of '
+    '36-45 deg/s froze it before max_gyro_bias; bounded, 1 of 2 runs still diverged, RMS '
+    '12.7 / 30.9 deg, the other passed, 0.05 / 0.35 deg).  Not fixed - issue 5 stays open'))
 def test_lab_sine_tracking_with_estimator_over_ros(ros_graph, tmp_path):
     """Estimator in the loop: settle at q0 first (shaped target), then the sine for 16 s.
 

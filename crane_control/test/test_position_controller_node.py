@@ -225,12 +225,17 @@ def test_invalid_gains_rejected_with_reason(ros_graph):
         # Table 6.3 verbatim: unstable at the 10 ms period (README, backstepping.py)
         ({'gains.a1': [-5.0, -50.0, -500.0], 'gains.a2': [-5.0, -5.0, -5.0]}, 'unstable'),
         ({'gains.a1': [-5.0, 0.0, -100.0]}, 'all 0'),
+        ({'integral_deadband': [0.0, -0.01, 0.0]}, r'in \[0, 0.2\]|>= 0'),
+        ({'integral_deadband': [0.0, float('inf'), 0.0]}, 'finite'),
+        ({'integral_deadband': [0.01, 0.01]}, '3 (entries|elements)'),
     ]
     for values, reason in cases:
         results = ros_graph.set_parameters(NODE, values)
         assert not all(r.successful for r in results), values
         assert any(re.search(reason, r.reason) for r in results), [r.reason for r in results]
-    got = ros_graph.get_parameters(NODE, ['gains.p1', 'gains.k_i', 'gains.a1'])
+    got = ros_graph.get_parameters(NODE, ['gains.p1', 'gains.k_i', 'gains.a1',
+                                          'integral_deadband'])
+    assert got['integral_deadband'] == pytest.approx([0.5 * DEG] * 3)
     assert got['gains.p1'] == pytest.approx([0.1, 0.01, 0.001])
     assert got['gains.k_i'] == 50.0 and got['gains.a1'] == pytest.approx([0.0, 0.0, 0.0])
 
@@ -257,6 +262,29 @@ def test_gain_change_takes_effect_without_jump(ros_graph):
     assert change > 0.05  # stiffer A1 (-100 instead of -50): more lifting current
     assert max(steps) < 0.25 * change  # blended over 20 samples, no jump
     assert ros_graph.get_parameters(NODE, ['gains.q1'])['gains.q1'] == [1.0, 2.0, 0.2]
+
+
+def test_integral_dead_zone_is_a_live_parameter(ros_graph):
+    """Set at run time, the dead zone takes effect on the next sample.
+
+    A 0.3 deg error inside the lab's 0.5 deg band: the integral (K_i 50) stands still;
+    with the band set to 0 it integrates and the lower current drifts.
+    """
+    est = start(ros_graph, state_timeout=5.0, gain_transition=0.0)
+    est.send()
+    ref = ros_graph.publisher(JointReference, 'position_controller/reference', command_qos())
+    ros_graph.wait_for_subscribers(ref)
+    msg = JointReference(name=ARMS, position=[Q0[0] + 0.3 * DEG, Q0[1]], velocity=[0.0, 0.0],
+                         acceleration=[0.0, 0.0])
+    msg.header.stamp = est.stamp()
+    ref.publish(msg)
+    ros_graph.spin_for(0.2)
+    inside = [est.send()[0].current[1] for _ in range(20)]
+    assert inside[-1] == pytest.approx(inside[1], abs=1e-12)
+    results = ros_graph.set_parameters(NODE, {'integral_deadband': [0.0, 0.0, 0.0]})
+    assert all(r.successful for r in results)
+    plain = [est.send()[0].current[1] for _ in range(20)]
+    assert abs(plain[-1] - plain[1]) > 1e-4
 
 
 def test_stop_sensor_keeps_reference_from_moving_further(ros_graph):
@@ -333,9 +361,9 @@ def test_position_target_is_clamped_to_limits_minus_margin(ros_graph):
 def test_thesis_preset_defaults(ros_graph):
     start(ros_graph, preset='thesis')
     got = ros_graph.get_parameters(NODE, ['gains.p1', 'gains.q1', 'gains.k_i',
-                                          'reference_feedforward'])
+                                          'reference_feedforward', 'integral_deadband'])
     assert got == {'gains.p1': [0.01] * 3, 'gains.q1': [1.0] * 3, 'gains.k_i': 400.0,
-                   'reference_feedforward': False}
+                   'reference_feedforward': False, 'integral_deadband': [0.0] * 3}
 
 
 @pytest.mark.parametrize('preset, path', [

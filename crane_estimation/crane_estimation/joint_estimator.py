@@ -29,6 +29,15 @@ Two options beyond the thesis (both off by default here, so the class reproduces
   filter re-locks on the tilt within a few samples once the motion has ended instead
   of trusting a lost angle.
 
+A third option, ``max_bias_rad_s`` (inf by default here; the node's lab default 5 deg/s):
+the bias estimate is projected onto [-max, +max] after every step (a constrained
+Kalman filter; the gyro's bias is known to be small, Fig. 6.1: 0.5 deg/s).  Without it
+a violent start-up (friction off, the arms fall onto their end stops during the 0.5 s
+warm-up) put 36-45 deg/s into the upper arm's bias estimate; while the arm then moved
+at that rate the tilt gate (raw rate above it) kept the tilt from correcting it, the
+bias-corrected rate read 0, the estimate froze, and the position controller drove the
+arm from one end stop to the other (over ROS, crane_control test_control_over_ros).
+
 The arm sensors read *absolute* inclination and rate (ERRATA 46): the upper-arm
 estimator tracks theta_u = theta2 + theta3, and :class:`JointEstimator` returns the
 relative joint angle theta3 = theta_u - theta2 and rate theta3_dot = w_u - w_2.
@@ -129,6 +138,8 @@ class ArmEstimator:
         [rad/s] or the gyro sample is missing (module docstring); inf (default) = never.
     :param missing_rate_std_rad_s: angle process noise std [rad/s] added while the gyro
         sample is missing: P00 += (std dt)^2 per sample; 0 (default) = none.
+    :param max_bias_rad_s: the bias estimate is clipped to +-this after every step
+        [rad/s] (> 0; inf, the default, = no bound; module docstring).
     """
 
     def __init__(self, tau_s=0.1, lowpass_gain=1.0, measurement_variance_rad2=DEFAULT_R_RAD2,
@@ -136,7 +147,8 @@ class ArmEstimator:
                  initial_bias_rad_s=0.0, kalman_gyro_input='lowpass', gravity_m_s2=9.81,
                  sensor_timeout_s=DEFAULT_SENSOR_TIMEOUT_S, kalman_backend='filterpy',
                  rate_output_tau_s=None, tilt_gate_rate_rad_s=math.inf,
-                 missing_rate_std_rad_s=0.0):
+                 missing_rate_std_rad_s=0.0, max_bias_rad_s=math.inf):
+        self.max_bias_rad_s = max_bias_rad_s
         self.lowpass = LowPassFilter(tau_s, lowpass_gain)
         self.rate_lowpass = None
         self.rate_output_tau_s = rate_output_tau_s
@@ -203,6 +215,18 @@ class ArmEstimator:
         if not value > 0.0:
             raise ValueError('tilt_gate_rate_rad_s must be > 0 (inf = off), got %r' % value)
         self._tilt_gate = value
+
+    @property
+    def max_bias_rad_s(self):
+        """Return the bound of the bias estimate [rad/s] (> 0, inf = none; settable)."""
+        return self._max_bias
+
+    @max_bias_rad_s.setter
+    def max_bias_rad_s(self, value):
+        value = float(value)
+        if not value > 0.0:
+            raise ValueError('max_bias_rad_s must be > 0 (inf = no bound), got %r' % value)
+        self._max_bias = value
 
     @property
     def missing_rate_std_rad_s(self):
@@ -319,6 +343,8 @@ class ArmEstimator:
                     kalman.process_noise_rad2 = nominal
             else:
                 innovation = kalman.step(u, measurement, dt_s)
+            if abs(kalman.bias_rad_s) > self._max_bias:
+                kalman.set_bias(math.copysign(self._max_bias, kalman.bias_rad_s))
 
         bias = kalman.bias_rad_s
         filtered = self.lowpass.value if self.rate_lowpass is None else self.rate_lowpass.value

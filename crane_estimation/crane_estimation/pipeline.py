@@ -405,6 +405,7 @@ ESTIMATOR_DEFAULTS = {
     'upper_arm.rate_tau': LAB_RATE_TAU_S,
     'tilt_gate_rate': 0.5,
     'missing_gyro_rate_std': 5.0,
+    'max_gyro_bias': 5.0 * DEG_TO_RAD,
     'lower_arm.measurement_variance': DEFAULT_R_RAD2,
     'upper_arm.measurement_variance': DEFAULT_R_RAD2,
     'lower_arm.process_noise': list(DEFAULT_Q_RAD2),
@@ -439,10 +440,13 @@ four departures for closed-loop use (the controller feeds back theta and theta_d
 * ``tilt_gate_rate: 0.5`` rad/s (29 deg/s, above every scenario's reference rate) and
   ``missing_gyro_rate_std: 5`` rad/s (the +-300 deg/s rail): eq. 5.2 is quasi-static
   (ERRATA 46); see crane_estimation.joint_estimator.
+* ``max_gyro_bias: 5 deg/s`` (thesis: unbounded): the bias estimate is projected onto
+  +-5 deg/s, ten times the bias of Fig. 6.1; a violent start-up otherwise put 45 deg/s
+  into it and froze the estimate of a moving arm (crane_estimation.joint_estimator).
 
 Thesis filter (Tables 6.1/6.2 as the reference reads them): ``kalman_gyro_input: lowpass``,
 ``<arm>.rate_tau: 0``, ``initial_covariance: [1, 1]``, ``tilt_gate_rate: 0``,
-``missing_gyro_rate_std: 0``.
+``missing_gyro_rate_std: 0``, ``max_gyro_bias: 0``.
 """
 
 
@@ -508,6 +512,9 @@ def estimator_parameter_specs():
         ParameterSpec('missing_gyro_rate_std', d['missing_gyro_rate_std'],
                       'angle process noise std while a gyro sample is missing or saturated: '
                       'P00 += (std dt)^2 per sample; 0 = none [rad/s]', 0.0, 1000.0),
+        ParameterSpec('max_gyro_bias', d['max_gyro_bias'],
+                      'the gyro-bias estimate of each arm is clipped to +-this after every '
+                      'step (Fig. 6.1 bias: 0.5 deg/s); 0 = unbounded [rad/s]', 0.0, 10.0),
     ]
     for arm in ARMS:
         specs += [
@@ -643,7 +650,8 @@ class EstimatorCore:
                     sensor_timeout_s=v['sensor_timeout'], kalman_backend=v['kalman_backend'],
                     rate_output_tau_s=v[arm + '.rate_tau'] or None,
                     tilt_gate_rate_rad_s=v['tilt_gate_rate'] or math.inf,
-                    missing_rate_std_rad_s=v['missing_gyro_rate_std'])
+                    missing_rate_std_rad_s=v['missing_gyro_rate_std'],
+                    max_bias_rad_s=v['max_gyro_bias'] or math.inf)
 
     def _build(self):
         v = self.values
@@ -712,6 +720,8 @@ class EstimatorCore:
                 estimator.tilt_gate_rate_rad_s = changed['tilt_gate_rate'] or math.inf
             if 'missing_gyro_rate_std' in changed:
                 estimator.missing_rate_std_rad_s = changed['missing_gyro_rate_std']
+            if 'max_gyro_bias' in changed:
+                estimator.max_bias_rad_s = changed['max_gyro_bias'] or math.inf
         if 'lowpass_gain' in changed:
             joint.base.lowpass.gain = changed['lowpass_gain']
         if 'base.tau' in changed:

@@ -278,3 +278,39 @@ def test_scalar_kalman_backend_gives_the_same_estimates():
         arm_kwargs={'kalman_backend': 'scalar'}))
     for key in ('q2_est', 'q3_est', 'w2_est', 'w3_est', 'b_lower_est', 'b_upper_est'):
         np.testing.assert_allclose(fast[key], ref[key], rtol=0, atol=1e-10)
+
+
+@pytest.mark.parametrize('bound', [5.0 * DEG, math.inf])
+def test_bias_bound_keeps_a_moving_arm_estimate_moving(bound):
+    """A corrupted bias estimate (45 deg/s, as a violent start-up left it) is clipped.
+
+    The arm then rises at 45 deg/s, above the tilt gate, so only the gyro can move the
+    estimate: bounded (5 deg/s) it follows within 5 deg/s, unbounded it stays frozen.
+    """
+    from crane_estimation.joint_estimator import ArmEstimator
+    arm = ArmEstimator(kalman_gyro_input='raw', kalman_backend='scalar',
+                       tilt_gate_rate_rad_s=0.5, initial_covariance=[[1.5e-3, 0.0],
+                                                                     [0.0, 1.2e-3]],
+                       max_bias_rad_s=bound)
+    g = 9.81
+    arm.update(0.0, DT, 0.5 * DEG, g * math.sin(0.0))
+    arm.kalman.set_bias(45.0 * DEG)
+    rate = 45.0 * DEG
+    start = arm.kalman.angle_rad
+    for k in range(1, 101):
+        angle = rate * k * DT
+        estimate = arm.update(k * DT, DT, rate + 0.5 * DEG, g * math.sin(angle))
+    moved = estimate.angle_rad - start
+    if math.isinf(bound):
+        assert abs(moved) < 2.0 * DEG              # the failure: frozen
+        assert estimate.bias_rad_s == pytest.approx(45.0 * DEG, abs=1.0 * DEG)
+    else:
+        assert abs(estimate.bias_rad_s) <= bound
+        assert moved == pytest.approx(45.0 * DEG, abs=5.0 * DEG + 1e-9)
+
+
+@pytest.mark.parametrize('value', [0.0, -1.0, float('nan')])
+def test_bias_bound_validation(value):
+    from crane_estimation.joint_estimator import ArmEstimator
+    with pytest.raises(ValueError, match='max_bias_rad_s'):
+        ArmEstimator(max_bias_rad_s=value)
