@@ -52,16 +52,19 @@ Implementation choices (the thesis is silent; see README_cores.md):
   proposed in Sec. 6.2): g_hat is set back to the model's g (the wind-up is
   removed, the nominal gravity compensation stays).
 * Dead zone of the integral law (``integral_deadband_rad``, the dead-zone
-  modification of robust adaptive control): a joint whose |z1| is within its band
-  adds nothing to xi'.  Outside the band V' is as above; inside, the dropped term
-  is bounded by the band, so the errors converge to a set of about the band's size
-  instead of 0.  Why: the lab's self-locking actuators hold an arm still by
-  stiction, while the estimated angle wanders by 0.1-0.45 deg around it (sensor
-  noise, bias estimate); integrating that error wound g_hat up from g to 34 m/s^2
-  in the 30 s before a soft landing, and when the load landed the arms broke loose
-  upwards and lifted it off again (dozens of contacts, 0.10 m/s in one run over
-  ROS).  ``lab`` default 0.5 deg per joint (about 2x the estimator's standstill RMS
-  error, half the 1 deg bar of the ramp tests), ``thesis`` 0 (the appendix law).
+  modification of robust adaptive control): a joint whose reference is at rest
+  (x_d' = x_d'' = 0) and whose |z1| is within its band adds nothing to xi'.  While
+  the reference moves the law integrates as printed (there is no stiction to wind
+  up against then, and a frozen estimate would leave the tracking error at the
+  band).  Outside the band V' is as above; inside, the dropped term is bounded by
+  the band, so the errors converge to a set of about the band's size instead of 0.
+  Why: the lab's self-locking actuators hold an arm still by stiction, while the
+  estimated angle wanders by 0.1-0.45 deg around it (sensor noise, bias estimate);
+  integrating that error wound g_hat up from g to 34 m/s^2 in the 30 s before a
+  soft landing, and when the load landed the arms broke loose upwards and lifted it
+  off again (dozens of contacts, 0.10 m/s in one run over ROS).  ``lab`` default
+  0.5 deg per joint (about 2x the estimator's standstill RMS error, half the 1 deg
+  bar of the ramp tests), ``thesis`` 0 (the appendix law).
 * The integration of xi is forward Euler at the controller rate, the command
   uses the value at the start of the step.
 * ``lab`` default gains (``LAB_GAINS``) keep Table 6.3's P1, P2, K_i and the
@@ -375,8 +378,8 @@ class BacksteppingController:
         (e.g. -2.5 g) against stiction.  Off by default (the lab trade-off is in
         crane_bringup.scenarios, known miss of the lab_day hardest touchdown).
     :param integral_deadband_rad: dead zone of the integral law per joint (3 values
-        >= 0) [rad]: joint i adds nothing to xi' while |z1_i| <= band_i (0 = always
-        integrate); see the module docstring.
+        >= 0) [rad]: joint i adds nothing to xi' while its reference is at rest and
+        |z1_i| <= band_i (0 = always integrate); see the module docstring.
     :param gain_transition_s: blending time of :meth:`set_gains` [s], >= 0.
     :param control_period_s: if given, gains that are unstable when sampled
         at this period (:func:`sampled_spectral_radius`) are rejected.

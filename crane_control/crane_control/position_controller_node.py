@@ -121,8 +121,9 @@ def parameter_specs(preset):
         ParameterSpec('integral_reset_on_crossing', False, 'reset K_i xi to g when an arm '
                       'joint crosses its reference (Sec. 6.2 remedy) [bool]'),
         ParameterSpec('integral_deadband', list(default_integral_deadband(preset)),
-                      'dead zone of the integral law: a joint with |z1| within its band adds '
-                      'nothing to xi (lab 0.5 deg, thesis 0), base/lower/upper [rad]',
+                      'dead zone of the integral law: a joint at a resting reference with '
+                      '|z1| within its band adds nothing to xi (lab 0.5 deg, thesis 0), '
+                      'base/lower/upper [rad]',
                       0.0, 0.2, length=3, check=_range_list(0.0, 0.2)),
         ParameterSpec('max_joint_speed', list(DEFAULT_MAX_JOINT_SPEED_RAD_S), 'speed limit of '
                       'shaped (position-only) references, base/lower/upper [rad/s]',

@@ -590,6 +590,21 @@ def test_integral_deadband_closed_loop_converges_into_the_band():
     assert np.all(np.abs(np.asarray(log.dq)[-1]) < 1e-3)
 
 
+def test_integral_deadband_only_at_a_resting_reference():
+    """A moving reference (x_d' != 0): inside the band the law integrates as printed."""
+    band = math.radians(0.5)
+    q = (Q0[0], Q0[1] + math.radians(0.2), Q0[2] - math.radians(0.3))
+    ref = JointReference(Q0, (0.0, 0.05, 0.05), (0.0, 0.0, 0.0))
+    plain = make_controller(initial_gravity_estimate_m_s2=9.81)
+    banded = make_controller(initial_gravity_estimate_m_s2=9.81,
+                             integral_deadband_rad=(band, band, band))
+    for _ in range(10):
+        plain.step(0.01, q, (0.0, 0.05, 0.05), ref)
+        banded.step(0.01, q, (0.0, 0.05, 0.05), ref)
+    assert banded.gravity_estimate_m_s2 == plain.gravity_estimate_m_s2
+    assert banded.gravity_estimate_m_s2 != 9.81
+
+
 @pytest.mark.parametrize('band', [(0.1, 0.1), (-0.1, 0.0, 0.0), (float('nan'), 0.0, 0.0),
                                   (float('inf'), 0.0, 0.0), 0.1, 'abc'])
 def test_integral_deadband_validation(band):
