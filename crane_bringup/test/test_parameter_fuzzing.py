@@ -20,6 +20,7 @@ the test lists its parameters (rcl_interfaces ListParameters), describes them
 """
 
 import random
+import time
 import zlib
 
 from crane_bringup.fuzzing import (invalid_parameter_values, lab_entries, LAB_NODES,
@@ -67,27 +68,43 @@ class ParameterSession:
         graph.spin_until(lambda: self.client.services_are_ready(), 20.0,
                          'parameter services of %s' % fqn)
 
-    def _call(self, future, what):
-        return self.graph.spin_until_future(future, 10.0, '%s on %s' % (what, self.fqn))
+    def _call(self, call, what, timeout=10.0):
+        """Send ``call()``'s request; re-send an unanswered one every 2 s until ``timeout``.
+
+        The server can drop a reply whose writer has not matched our reply reader yet
+        ("failed to send response (timeout)", seen in CI on a loaded host); these
+        requests are idempotent (RosTestGraph._parameter_call does the same).
+        """
+        deadline = time.monotonic() + timeout
+        while True:
+            attempt = min(2.0, max(0.1, deadline - time.monotonic()))
+            try:
+                return self.graph.spin_until_future(call(), attempt,
+                                                    '%s on %s' % (what, self.fqn))
+            except AssertionError:
+                if time.monotonic() >= deadline:
+                    raise
 
     def names(self):
         """Return every parameter name (ListParameters, recursive)."""
-        return sorted(self._call(self.client.list_parameters(), 'list_parameters').result.names)
+        return sorted(self._call(self.client.list_parameters, 'list_parameters').result.names)
 
     def describe(self, names):
         """Return {name: ParameterDescriptor}."""
-        response = self._call(self.client.describe_parameters(names), 'describe_parameters')
+        response = self._call(lambda: self.client.describe_parameters(names),
+                              'describe_parameters')
         return dict(zip(names, response.descriptors))
 
     def get(self, names):
         """Return {name: python value}."""
-        response = self._call(self.client.get_parameters(names), 'get_parameters')
+        response = self._call(lambda: self.client.get_parameters(names), 'get_parameters')
         return {n: parameter_value_to_python(v) for n, v in zip(names, response.values)}
 
     def set(self, name, value):
         """Set one parameter; return its SetParametersResult."""
-        response = self._call(self.client.set_parameters([Parameter(name, value=value)]),
-                              'set_parameters')
+        response = self._call(
+            lambda: self.client.set_parameters([Parameter(name, value=value)]),
+            'set_parameters')
         return response.results[0]
 
 
