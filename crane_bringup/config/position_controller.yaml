@@ -9,6 +9,7 @@
     crane_parameters: ""           # crane-parameter YAML overriding the preset [path]; "" = the preset (DESIGN.md); read-only
     control_period: 0.01           # nominal joint_states period [s]: the PLC's 10 ms cycle (Sec. 6.1); gains unstable at it are rejected
     load_mass: 0.0                 # load mass the controller assumes [kg]; thesis runs 16 kg (Table 3.1), lab tests 6 kg (Sec. 6.2.2)
+    load_follows_slack_wire: true  # assume no load while io/winch reports slack_wire (load on the ground) [bool]; back to load_mass when taut or io/winch stale; design choice (crane_control README)
     reference_feedforward: true    # use x_d', x_d'' in alpha1 [bool]: ERRATA 16 (lab on, thesis off)
     gains:
       p1: [0.1, 0.01, 0.001]       # diagonal of P1 [-]: Table 6.3
@@ -21,7 +22,7 @@
     gain_transition: 0.5           # new gains are blended in over this time [s] (no command jump); design choice
     anti_windup: true              # conditional integration while saturated + integral current clamp [bool]: Sec. 6.2 (wind-up observed in the lab)
     integral_reset_on_crossing: false  # reset K_i xi to g when an arm crosses its reference [bool]: the Sec. 6.2 remedy, off by default
-    integral_deadband: [0.008726646259971648, 0.008726646259971648, 0.008726646259971648]  # dead zone of the integral law [rad]: 0.5 deg per joint, ~2x the estimator's standstill RMS error; stops wind-up on estimate noise while stiction holds an arm (crane_control README); design choice
+    integral_deadband: [0.0, 0.0, 0.0]  # dead zone of the integral law at a resting reference [rad]; 0 = off: 0.5 deg stopped the noise wind-up of a held arm but failed the lab_day 6 kg landing (crane_control README); design choice
     max_joint_speed: [0.13962634015954636, 0.13962634015954636, 0.13962634015954636]  # speed limit of shaped (position-only) references [rad/s]: 8 deg/s, the Fig. 4.2 ramp
     max_joint_acceleration: [0.5, 0.5, 0.5]  # acceleration limit of shaped references and stream braking [rad/s^2]; thesis silent
     limit_margin: [0.05235987755982989, 0.03490658503988659, 0.03490658503988659]  # references stay this far inside the Table 4.3 limits [rad]: stop-sensor distance (2, 1, 1 deg, crane.yaml) + 1 deg

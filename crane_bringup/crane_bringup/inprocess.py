@@ -137,11 +137,14 @@ class InProcessLab:
     :param kalman_backend: estimator Kalman implementation ('scalar' | 'filterpy').
     :param position_control: extra keyword arguments of ``PositionControlCore.from_preset``.
     :param winch_settings: overrides of the winch controller settings.
+    :param load_follows_slack_wire: the position controller assumes no load while the
+        winch feedback reports a slack wire (the node parameter of that name).
     """
 
     def __init__(self, preset='lab', load_mass_kg=None, seed=0, feedback=None, friction=None,
                  noise_scale=1.0, controller_load_mass_kg=None, control_period_s=None,
-                 kalman_backend='scalar', position_control=None, winch_settings=None):
+                 kalman_backend='scalar', position_control=None, winch_settings=None,
+                 load_follows_slack_wire=True):
         """Validate and store the settings; the cores are built per run."""
         if preset not in scenario_defs.PRESETS:
             raise ValueError('preset must be one of %s, got %r' % (scenario_defs.PRESETS, preset))
@@ -166,6 +169,7 @@ class InProcessLab:
         self.kalman_backend = kalman_backend
         self.position_control = dict(position_control or {})
         self.winch_settings = dict(winch_settings or {})
+        self.load_follows_slack_wire = bool(load_follows_slack_wire)
 
     # ------------------------------------------------------------------ build
     def _params(self):
@@ -300,6 +304,8 @@ class InProcessLab:
                 q_est[0] = joint.positions_rad[0]
                 dq_est[0] = 0.0
             # ---- position controller (joint_states -> io/actuator_currents)
+            if self.load_follows_slack_wire:      # the node's io/winch subscription
+                position.set_load_resting(fb['slack_wire'])
             state = dict(zip(channels, states))
             position.set_stop_sensors([state.get(n, False) for n in lower_stop_names],
                                       [state.get(n, False) for n in upper_stop_names])

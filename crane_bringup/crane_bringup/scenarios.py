@@ -755,16 +755,17 @@ _AFTER_FAILED_LIFT = ('lab_day: starts from where a previous move that needs a l
                       'load ended (Sec. 6.2.2: the lower actuator cannot lift a load)')
 _LOAD_OFF_ARMS_RISE = (
     'integral wind-up against stiction: before the landing the upper arm sticks 2 deg below '
-    'its reference at 7 A and the gravity estimate K_i xi has grown to 30 m/s^2 (3 g; a real '
-    '2.3 deg error, outside the 0.5 deg integral dead zone); when the load lands the axial '
-    'load drops, the arm breaks loose and overshoots 4.3 deg up (lifting the load off), the '
-    'estimate unwinds to -13 m/s^2 and drives it down again: second contact at 0.37 m/s '
-    '(in-process, 16 kg).  '
-    'Projecting the estimate onto [0, 2 g] (BacksteppingController '
+    'its reference at 6.4-6.8 A with the lower arm at 7 A, and the gravity estimate K_i xi '
+    'has grown to 27 m/s^2 (2.8 g); when the load lands the axial load drops (the law then '
+    'assumes no load, load_follows_slack_wire), the upper arm breaks loose and is 1.8 deg '
+    'above its reference 2.3 s later (lifting the load off), the estimate unwinds to '
+    '-14 m/s^2 and drives it down again: second contact at 0.37 m/s (in-process, 16 kg, '
+    'seed 0).  Projecting the estimate onto [0, 2 g] (BacksteppingController '
     'gravity_estimate_bounds_m_s2, off by default) makes that contact 0.010 m/s, but leaves '
     'the lab lower ramp 1.31 deg short (bound 1 deg): driving the self-locking actuator down '
     'needs a negative estimate, so the scalar xi is a friction compensator as much as a '
-    'gravity estimate.  Open in issue 5 (friction in the law, or a per-arm integral)')
+    'gravity estimate.  A per-joint gravity estimate (tried in-process, with a 0.5 deg '
+    'integral dead zone) did not help (0.31 m/s here, 0.15 m/s at 6 kg).  Open in issue 5')
 _HEAVE_AFTER_STALLED_LIFT = (
     "lab_day: 'move to heave' must lift the lower arm to 45 deg; with the load it stalls "
     '1.8-3.9 deg short at the 7 A current limit (Sec. 6.2.2: the lower actuator cannot lift '

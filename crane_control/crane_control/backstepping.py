@@ -51,20 +51,16 @@ Implementation choices (the thesis is silent; see README_cores.md):
 * Optional integral reset when an arm joint crosses its reference (the remedy
   proposed in Sec. 6.2): g_hat is set back to the model's g (the wind-up is
   removed, the nominal gravity compensation stays).
-* Dead zone of the integral law (``integral_deadband_rad``, the dead-zone
-  modification of robust adaptive control): a joint whose reference is at rest
-  (x_d' = x_d'' = 0) and whose |z1| is within its band adds nothing to xi'.  While
-  the reference moves the law integrates as printed (there is no stiction to wind
-  up against then, and a frozen estimate would leave the tracking error at the
-  band).  Outside the band V' is as above; inside, the dropped term is bounded by
-  the band, so the errors converge to a set of about the band's size instead of 0.
-  Why: the lab's self-locking actuators hold an arm still by stiction, while the
-  estimated angle wanders by 0.1-0.45 deg around it (sensor noise, bias estimate);
-  integrating that error wound g_hat up from g to 34 m/s^2 in the 30 s before a
-  soft landing, and when the load landed the arms broke loose upwards and lifted it
-  off again (dozens of contacts, 0.10 m/s in one run over ROS).  ``lab`` default
-  0.5 deg per joint (about 2x the estimator's standstill RMS error, half the 1 deg
-  bar of the ramp tests), ``thesis`` 0 (the appendix law).
+* Optional dead zone of the integral law (``integral_deadband_rad``, off by default
+  in both presets; the dead-zone modification of robust adaptive control): a joint
+  whose reference is at rest (x_d' = x_d'' = 0) and whose |z1| is within its band
+  adds nothing to xi'.  Outside the band V' is as above; inside, the dropped term is
+  bounded by the band, so the errors converge to a set of about the band's size.
+  It stops the wind-up on estimate noise of arms that stiction holds at their
+  reference (lab soft landing: g_hat 9.8 -> 34 m/s^2 in 30 s without it, 10.4 with
+  0.5 deg), but an arm that stiction holds just *inside* the band stays there half
+  wound, and the lab_day 6 kg landing then failed (in-process, seed 0: a second
+  contact at 0.060 m/s; 0.010 without the band), so it is not a default (README).
 * The integration of xi is forward Euler at the controller rate, the command
   uses the value at the start of the step.
 * ``lab`` default gains (``LAB_GAINS``) keep Table 6.3's P1, P2, K_i and the
@@ -107,21 +103,6 @@ TABLE_6_3_GAINS = {'p1': (0.1, 0.01, 0.001), 'p2': (0.1, 0.1, 0.1),
 # crane_control/test/test_lab_estimator_loop.py runs the lab with the estimator.
 LAB_GAINS = {'p1': (0.1, 0.01, 0.001), 'p2': (0.1, 0.1, 0.1),
              'q1': (1.0, 1.0, 0.1), 'q2': (1.0, 4.0, 10.0), 'k_i': 50.0}
-
-
-LAB_INTEGRAL_DEADBAND_RAD = (math.radians(0.5),) * 3
-"""``lab`` dead zone of the integral law per joint [rad] (module docstring): about twice
-the estimator's standstill RMS angle error (0.21 deg, lab_day filters), half the 1 deg
-bar of the lab ramp tests."""
-
-
-def default_integral_deadband(preset):
-    """Return the integral dead zone of a preset [rad]: lab 0.5 deg per joint, thesis 0."""
-    if preset == 'lab':
-        return LAB_INTEGRAL_DEADBAND_RAD
-    if preset == 'thesis':
-        return (0.0, 0.0, 0.0)
-    raise ValueError("preset must be 'lab' or 'thesis', got %r" % (preset,))
 
 
 def default_gains(preset):
@@ -457,8 +438,7 @@ class BacksteppingController:
         """Build model, actuators and controller for ``'lab'`` or ``'thesis'``.
 
         Defaults per preset: gains ``LAB_GAINS`` / Table 4.1, feed-forward on / off
-        (ERRATA 16), initial g_hat = g / 0 (ERRATA 23), integral dead zone
-        :data:`LAB_INTEGRAL_DEADBAND_RAD` / 0.  ``kwargs`` override.
+        (ERRATA 16), initial g_hat = g / 0 (ERRATA 23).  ``kwargs`` override.
         """
         from crane_description.actuators import ActuatorModel
         from crane_description.crane_model import CraneModel
@@ -471,7 +451,6 @@ class BacksteppingController:
         kwargs.setdefault('gains', default_gains(name))
         kwargs.setdefault('feedforward', name == 'lab')
         kwargs.setdefault('initial_gravity_estimate_m_s2', model.g if name == 'lab' else 0.0)
-        kwargs.setdefault('integral_deadband_rad', default_integral_deadband(name))
         return cls(model, actuators, load_mass_kg=load_mass_kg, **kwargs)
 
     # ------------------------------------------------------------ settings

@@ -176,6 +176,8 @@ class PositionControlCore:
         self._rehold = True
         self._pending_target = {}
         self._base_position = None
+        self.assumed_load_mass_kg = float(controller.load_mass_kg)
+        self.load_resting = False
 
     @staticmethod
     def _positive(name, value):
@@ -223,6 +225,29 @@ class PositionControlCore:
     def holding(self):
         """Return True while the output is zero current."""
         return bool(self.hold_reason)
+
+    def set_assumed_load_mass(self, load_mass_kg):
+        """Set the mass of the hanging load the law compensates [kg] (ValueError if bad)."""
+        self.controller.set_load_mass(load_mass_kg)      # validates
+        self.assumed_load_mass_kg = float(load_mass_kg)
+        if self.load_resting:
+            self.controller.set_load_mass(0.0)
+
+    def set_load_resting(self, resting):
+        """Say whether the load rests on the ground (slack wire); returns True on a change.
+
+        While it rests the law assumes no load (tau_L = 0, eq. 3.22: the wire no longer
+        pulls on the tip); when it hangs again, :attr:`assumed_load_mass_kg`.  The plant
+        unloads the tip in the same step (crane_sim.plant), so the command follows the
+        physics; compensating the absent load instead pushes both arms up until they
+        break loose from stiction and lift the load off again (README).
+        """
+        resting = bool(resting)
+        if resting == self.load_resting:
+            return False
+        self.load_resting = resting
+        self.controller.set_load_mass(0.0 if resting else self.assumed_load_mass_kg)
+        return True
 
     def set_estop(self, active):
         """Engage (True) or release (False) the estop; release re-holds at the next sample."""

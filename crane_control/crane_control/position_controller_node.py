@@ -15,7 +15,7 @@ from array import array
 import math
 
 from crane_control.backstepping import (BacksteppingGains, check_sampled_stability,
-                                        default_gains, default_integral_deadband)
+                                        default_gains)
 from crane_control.position_control import (DEFAULT_LIMIT_MARGIN_RAD,
                                             DEFAULT_MAX_JOINT_ACCELERATION_RAD_S2,
                                             DEFAULT_MAX_JOINT_SPEED_RAD_S, JOINT_NAMES,
@@ -27,7 +27,8 @@ from crane_description.ros_params import (command_publisher_qos, declare_paramet
 from crane_description.ros_params import check_parameter_file as _check_parameter_file
 from crane_description.ros_params import publisher_qos
 from crane_description.ros_params import check_preset as _check_preset
-from crane_msgs.msg import ActuatorCurrents, ControllerStatus, DigitalInputs, JointReference
+from crane_msgs.msg import (ActuatorCurrents, ControllerStatus, DigitalInputs, JointReference,
+                            WinchFeedback)
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
@@ -97,6 +98,9 @@ def parameter_specs(preset):
                       'step, and gains unstable when sampled at it are rejected [s]',
                       1e-4, 1.0),
         ParameterSpec('load_mass', 0.0, 'load mass the controller assumes [kg]', 0.0, 200.0),
+        ParameterSpec('load_follows_slack_wire', True, 'assume no load while io/winch reports '
+                      'slack_wire (the load rests on the ground; back to load_mass when the '
+                      'wire is taut again or io/winch is older than state_timeout) [bool]'),
         ParameterSpec('reference_feedforward', lab, 'use the reference rate and acceleration '
                       'in alpha1 (ERRATA 16: lab true, thesis false) [bool]'),
         ParameterSpec('gains.p1', list(gains['p1']), 'diagonal of P1 (eq. 4.7, Tables 4.1, '
@@ -120,9 +124,9 @@ def parameter_specs(preset):
                       'driven further into its current limit (Sec. 6.2) [bool]'),
         ParameterSpec('integral_reset_on_crossing', False, 'reset K_i xi to g when an arm '
                       'joint crosses its reference (Sec. 6.2 remedy) [bool]'),
-        ParameterSpec('integral_deadband', list(default_integral_deadband(preset)),
+        ParameterSpec('integral_deadband', [0.0, 0.0, 0.0],
                       'dead zone of the integral law: a joint at a resting reference with '
-                      '|z1| within its band adds nothing to xi (lab 0.5 deg, thesis 0), '
+                      '|z1| within its band adds nothing to xi (0 = off, the default), '
                       'base/lower/upper [rad]',
                       0.0, 0.2, length=3, check=_range_list(0.0, 0.2)),
         ParameterSpec('max_joint_speed', list(DEFAULT_MAX_JOINT_SPEED_RAD_S), 'speed limit of '
@@ -210,6 +214,8 @@ class PositionControllerNode(Node):
                                  self._on_reference, sensor_qos())
         self.create_subscription(DigitalInputs, 'io/digital', self._on_digital, sensor_qos())
         self.create_subscription(Bool, 'estop', self._on_estop, latched_qos())
+        self.create_subscription(WinchFeedback, 'io/winch', self._on_winch, sensor_qos())
+        self._last_winch_s = None
         self._watchdog = None
         self._start_watchdog()
         self.diagnostics.set_status(WARN, 'holding: %s' % self.core.hold_reason)
@@ -241,7 +247,9 @@ class PositionControllerNode(Node):
                 self.core.control_period_s = p['control_period']
                 self.core.max_step_s = max(0.1, p['control_period'])
             if 'load_mass' in changed:
-                controller.set_load_mass(p['load_mass'])
+                self.core.set_assumed_load_mass(p['load_mass'])
+            if 'load_follows_slack_wire' in changed and not p['load_follows_slack_wire']:
+                self._set_load_resting(False, 'load_follows_slack_wire off')
             if 'reference_feedforward' in changed:
                 controller.feedforward = bool(p['reference_feedforward'])
             if 'anti_windup' in changed:
@@ -419,7 +427,26 @@ class PositionControllerNode(Node):
             self._publish(self.core.hold_output(self._now_s()), None)
         self._update_status()
 
+    def _on_winch(self, msg):
+        self._last_winch_s = self._now_s()
+        if self.params['load_follows_slack_wire']:
+            self._set_load_resting(bool(msg.slack_wire), 'io/winch slack_wire %s'
+                                   % ('true' if msg.slack_wire else 'false'))
+
+    def _set_load_resting(self, resting, why):
+        if self.core.set_load_resting(resting):
+            self.diagnostics.count('load_resting_changes')
+            if resting:
+                self.get_logger().info('load rests on the ground (%s): assuming no load' % why)
+            else:
+                self.get_logger().info('load hangs (%s): assuming %.3g kg'
+                                       % (why, self.core.assumed_load_mass_kg))
+
     def _on_watchdog(self):
+        if self.core.load_resting and (
+                self._last_winch_s is None
+                or self._now_s() - self._last_winch_s > self.core.state_timeout_s):
+            self._set_load_resting(False, 'io/winch stale (> %g s)' % self.core.state_timeout_s)
         was_stale = self.core.stale
         self.core.watchdog(self._now_s())
         if self.core.stale and not was_stale:

@@ -616,8 +616,6 @@ def test_integral_deadband_validation(band):
     assert controller.integral_deadband_rad == (0.0, 0.0, 0.0)
 
 
-def test_integral_deadband_preset_defaults():
-    lab = BacksteppingController.from_preset('lab')
-    thesis = BacksteppingController.from_preset('thesis')
-    assert lab.integral_deadband_rad == pytest.approx((math.radians(0.5),) * 3)
-    assert thesis.integral_deadband_rad == (0.0, 0.0, 0.0)
+def test_integral_deadband_is_off_by_default():
+    for preset in ('lab', 'thesis'):
+        assert BacksteppingController.from_preset(preset).integral_deadband_rad == (0.0,) * 3

@@ -235,7 +235,7 @@ def test_invalid_gains_rejected_with_reason(ros_graph):
         assert any(re.search(reason, r.reason) for r in results), [r.reason for r in results]
     got = ros_graph.get_parameters(NODE, ['gains.p1', 'gains.k_i', 'gains.a1',
                                           'integral_deadband'])
-    assert got['integral_deadband'] == pytest.approx([0.5 * DEG] * 3)
+    assert got['integral_deadband'] == pytest.approx([0.0] * 3)
     assert got['gains.p1'] == pytest.approx([0.1, 0.01, 0.001])
     assert got['gains.k_i'] == 50.0 and got['gains.a1'] == pytest.approx([0.0, 0.0, 0.0])
 
@@ -267,10 +267,11 @@ def test_gain_change_takes_effect_without_jump(ros_graph):
 def test_integral_dead_zone_is_a_live_parameter(ros_graph):
     """Set at run time, the dead zone takes effect on the next sample.
 
-    A 0.3 deg error inside the lab's 0.5 deg band: the integral (K_i 50) stands still;
-    with the band set to 0 it integrates and the lower current drifts.
+    A 0.3 deg error inside a 0.5 deg band: the integral (K_i 50) stands still; with the
+    band set to 0 (the default) it integrates and the lower current drifts.
     """
-    est = start(ros_graph, state_timeout=5.0, gain_transition=0.0)
+    est = start(ros_graph, state_timeout=5.0, gain_transition=0.0,
+                integral_deadband=[0.5 * DEG] * 3)
     est.send()
     ref = ros_graph.publisher(JointReference, 'position_controller/reference', command_qos())
     ros_graph.wait_for_subscribers(ref)
@@ -285,6 +286,37 @@ def test_integral_dead_zone_is_a_live_parameter(ros_graph):
     assert all(r.successful for r in results)
     plain = [est.send()[0].current[1] for _ in range(20)]
     assert abs(plain[-1] - plain[1]) > 1e-4
+
+
+def test_load_is_dropped_while_io_winch_reports_a_slack_wire(ros_graph):
+    """slack_wire on io/winch: the law assumes no load; taut again or stale: load_mass."""
+    from crane_msgs.msg import WinchFeedback
+    est = start(ros_graph, load_mass=16.0, state_timeout=0.5, gain_transition=0.0, resume_ramp=0.0,
+                **{'gains.k_i': 0.0})
+    winch = ros_graph.publisher(WinchFeedback, 'io/winch', sensor_qos())
+    ros_graph.wait_for_subscribers(winch)
+    hanging = est.send()[0].current[1]
+
+    def publish(slack):
+        msg = WinchFeedback(slack_wire=slack)
+        msg.header.stamp = est.stamp()
+        winch.publish(msg)
+        ros_graph.spin_for(0.05)
+
+    publish(True)
+    resting = est.send()[0].current[1]
+    # no tip load: the lower actuator carries only the arms (16 kg at the tip: ~1 A more)
+    assert resting < hanging - 0.5
+    publish(False)
+    assert est.send()[0].current[1] == pytest.approx(hanging, abs=1e-6)
+    publish(True)
+    assert est.send()[0].current[1] == pytest.approx(resting, abs=1e-6)
+    ros_graph.spin_for(1.0)                 # io/winch silent for > state_timeout
+    assert est.send()[0].current[1] == pytest.approx(hanging, abs=1e-6)
+    results = ros_graph.set_parameters(NODE, {'load_follows_slack_wire': False})
+    assert all(r.successful for r in results)
+    publish(True)
+    assert est.send()[0].current[1] == pytest.approx(hanging, abs=1e-6)
 
 
 def test_stop_sensor_keeps_reference_from_moving_further(ros_graph):

@@ -14,7 +14,6 @@
       a1: [0.0, 0.0, 0.0]          # A1 from the Lyapunov equation [1/s]
       a2: [0.0, 0.0, 0.0]          # A2 from the Lyapunov equation [1/s]
       k_i: 400.0                   # integral gain K_i [(m/s^2) per unit xi]: Table 4.1
-    integral_deadband: [0.0, 0.0, 0.0]  # no dead zone [rad]: the appendix law integrates every error
 
 # winch_controller (crane_winch): the appendix soft landing (ERRATA D decision table).
 /**/winch_controller:
