@@ -216,6 +216,7 @@ class PositionControllerNode(Node):
         self.create_subscription(Bool, 'estop', self._on_estop, latched_qos())
         self.create_subscription(WinchFeedback, 'io/winch', self._on_winch, sensor_qos())
         self._last_winch_s = None
+        self._last_winch_stamp_s = None
         self._watchdog = None
         self._start_watchdog()
         self.diagnostics.set_status(WARN, 'holding: %s' % self.core.hold_reason)
@@ -428,6 +429,19 @@ class PositionControllerNode(Node):
         self._update_status()
 
     def _on_winch(self, msg):
+        values = (msg.wire_on_reel, msg.wire_speed, msg.motor_current, msg.motor_voltage,
+                  msg.wire_tension)
+        stamp_s = stamp_to_seconds(msg.header.stamp)
+        if not all(math.isfinite(v) for v in values):
+            # a corrupt sample: its slack flag is not trusted either (stale -> load_mass)
+            self.diagnostics.reject('io/winch', 'non-finite value(s) %s' % (values,))
+            return
+        if self._last_winch_stamp_s is not None and 0.0 < stamp_s <= self._last_winch_stamp_s:
+            self.diagnostics.reject('io/winch', 'stamp %.9f s not after the previous %.9f s'
+                                    % (stamp_s, self._last_winch_stamp_s))
+            return
+        if stamp_s > 0.0:
+            self._last_winch_stamp_s = stamp_s
         self._last_winch_s = self._now_s()
         if self.params['load_follows_slack_wire']:
             self._set_load_resting(bool(msg.slack_wire), 'io/winch slack_wire %s'
@@ -437,10 +451,12 @@ class PositionControllerNode(Node):
         if self.core.set_load_resting(resting):
             self.diagnostics.count('load_resting_changes')
             if resting:
-                self.get_logger().info('load rests on the ground (%s): assuming no load' % why)
+                self.get_logger().info('load rests on the ground (%s): assuming no load' % why,
+                                       throttle_duration_sec=1.0)
             else:
                 self.get_logger().info('load hangs (%s): assuming %.3g kg'
-                                       % (why, self.core.assumed_load_mass_kg))
+                                       % (why, self.core.assumed_load_mass_kg),
+                                       throttle_duration_sec=1.0)
 
     def _on_watchdog(self):
         if self.core.load_resting and (

@@ -297,12 +297,14 @@ def test_load_is_dropped_while_io_winch_reports_a_slack_wire(ros_graph):
     ros_graph.wait_for_subscribers(winch)
     hanging = est.send()[0].current[1]
 
-    def publish(slack):
-        msg = WinchFeedback(slack_wire=slack)
+    def publish(slack, tension=0.0):
+        msg = WinchFeedback(slack_wire=slack, wire_tension=tension)
         msg.header.stamp = est.stamp()
         winch.publish(msg)
         ros_graph.spin_for(0.05)
 
+    publish(True, tension=float('nan'))     # corrupt: rejected, its flag not trusted
+    assert est.send()[0].current[1] == pytest.approx(hanging, abs=1e-6)
     publish(True)
     resting = est.send()[0].current[1]
     # no tip load: the lower actuator carries only the arms (16 kg at the tip: ~1 A more)

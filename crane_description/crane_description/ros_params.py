@@ -265,36 +265,65 @@ class NodeProfiler:
         self._profile = None
 
 
+class StopRequest:
+    """Ctrl-C / SIGTERM set :attr:`requested`; spin loops check it between callbacks.
+
+    The signal neither raises KeyboardInterrupt nor shuts rclpy down inside a running
+    callback: a KeyboardInterrupt raised in a callback of the PyPI build's
+    EventsExecutor hits that executor's broken error path ("RuntimeError: Unable to
+    convert call argument '0' to Python object", rclpy #1641 / #1718) and a shutdown
+    from the handler makes the callback's next publish fail ("publisher's context is
+    invalid"); both exited nodes with code 1 on a normal stop (`crane up`, CI).
+    """
+
+    def __init__(self):
+        """Install the SIGINT and SIGTERM handlers."""
+        import signal
+        self.requested = False
+        signal.signal(signal.SIGINT, self._on_signal)
+        signal.signal(signal.SIGTERM, self._on_signal)
+
+    def _on_signal(self, *_):
+        self.requested = True
+
+
+def init_rclpy(args=None):
+    """``rclpy.init`` without rclpy's signal handlers; return a :class:`StopRequest`."""
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    return StopRequest()
+
+
 def run_node(node_factory, args=None):
     """Create the node and spin it until Ctrl-C / SIGTERM; shut down cleanly.
 
     Default: rclpy's ``EventsExecutor`` in a ``spin_once(timeout)`` loop (3-5x less CPU
     per callback than ``SingleThreadedExecutor``, measured in bench/; its ``spin()``
     without a timeout hangs and ignores signals in the PyPI build, ROS_ON_PYPI.md).
-    ``CRANE_EXECUTOR=single`` selects ``rclpy.spin`` with the SingleThreadedExecutor.
+    ``CRANE_EXECUTOR=single`` selects the SingleThreadedExecutor.  A stop signal ends
+    the loop between callbacks (:class:`StopRequest`).
     """
     import os
-    import signal
 
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
-    rclpy.init(args=args)
-    # SIGTERM (process-group stop) ends the spin like Ctrl-C.
-    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    stop = init_rclpy(args)
     node = None
     profiler = NodeProfiler()
     try:
         node = node_factory()
         profiler.start()
         if os.environ.get(EXECUTOR_ENV, 'events') == 'single':
-            rclpy.spin(node)
+            from rclpy.executors import SingleThreadedExecutor
+            executor = SingleThreadedExecutor()
         else:
             from rclpy.experimental import EventsExecutor
             executor = EventsExecutor()
-            executor.add_node(node)
-            while rclpy.ok():
-                executor.spin_once(timeout_sec=0.1)
+        executor.add_node(node)
+        while rclpy.ok() and not stop.requested:
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

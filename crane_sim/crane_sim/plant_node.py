@@ -30,15 +30,14 @@ Units: SI, radians; see README.md for topics and parameters.
 from array import array
 import math
 import os
-import signal
 import time
 
 from builtin_interfaces.msg import Time as TimeMsg
 
 from crane_description.ros_diagnostics import NodeDiagnostics, OK, WARN
-from crane_description.ros_params import (command_qos, declare_parameters, latched_qos,
-                                          NodeProfiler, ParameterSpec, publisher_qos,
-                                          sensor_qos)
+from crane_description.ros_params import (command_qos, declare_parameters, init_rclpy,
+                                          latched_qos, NodeProfiler, ParameterSpec,
+                                          publisher_qos, sensor_qos)
 from crane_description.ros_params import check_parameter_file as _check_parameter_file
 from crane_description.ros_params import check_preset as _check_preset
 from crane_msgs.msg import ActuatorCurrents, AdcFrame, DigitalInputs, WinchCommand, WinchFeedback
@@ -597,8 +596,7 @@ def make_executor():
 
 def main(args=None):
     """Run the plant node: a single-threaded spin_once loop (lockstep or real time)."""
-    rclpy.init(args=args)
-    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    stop = init_rclpy(args)          # Ctrl-C / SIGTERM end the loop between callbacks
     node = None
     profiler = NodeProfiler()
     try:
@@ -607,11 +605,11 @@ def main(args=None):
         profiler.start()
         executor.add_node(node)
         if node.lockstep:
-            while rclpy.ok():
+            while rclpy.ok() and not stop.requested:
                 executor.spin_once(timeout_sec=node.lockstep_spin_timeout())
                 node.lockstep_poll()
         else:
-            while rclpy.ok():
+            while rclpy.ok() and not stop.requested:
                 executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
