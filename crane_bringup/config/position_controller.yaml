@@ -9,7 +9,8 @@
     crane_parameters: ""           # crane-parameter YAML overriding the preset [path]; "" = the preset (DESIGN.md); read-only
     control_period: 0.01           # nominal joint_states period [s]: the PLC's 10 ms cycle (Sec. 6.1); gains unstable at it are rejected
     load_mass: 0.0                 # load mass the controller assumes [kg]; thesis runs 16 kg (Table 3.1), lab tests 6 kg (Sec. 6.2.2)
-    load_follows_slack_wire: true  # assume no load while io/winch reports slack_wire (load on the ground) [bool]; back to load_mass when taut or io/winch stale; design choice (crane_control README)
+    load_follows_slack_wire: true  # assume no load while io/winch reports slack_wire (load on the ground) [bool]; back to load_mass when taut for 0.5 s or io/winch stale; design choice (crane_control README)
+    load_transition: 1.0           # the assumed load moves between 0 and load_mass over this time when the load lands / hangs again [s]; 0 = at once; design choice
     reference_feedforward: true    # use x_d', x_d'' in alpha1 [bool]: ERRATA 16 (lab on, thesis off)
     gains:
       p1: [0.1, 0.01, 0.001]       # diagonal of P1 [-]: Table 6.3

@@ -305,7 +305,7 @@ class InProcessLab:
                 dq_est[0] = 0.0
             # ---- position controller (joint_states -> io/actuator_currents)
             if self.load_follows_slack_wire:      # the node's io/winch subscription
-                position.set_load_resting(fb['slack_wire'])
+                position.set_load_resting(fb['slack_wire'], t)
             state = dict(zip(channels, states))
             position.set_stop_sensors([state.get(n, False) for n in lower_stop_names],
                                       [state.get(n, False) for n in upper_stop_names])

@@ -105,24 +105,20 @@ def test_lab_soft_landing_touches_down_softly(lab_runs):
 
 
 @pytest.mark.parametrize('seed', [0, 2])
-def test_lab_soft_landing_arms_rise_less_when_the_load_rests(seed):
-    """After the touchdown the controller assumes no load (io/winch slack_wire).
+def test_lab_soft_landing_law_drops_the_load_after_the_touchdown(seed):
+    """After the touchdown the law's load mass ramps to 0 (io/winch slack_wire).
 
     Compensating the 6 kg that no longer hangs pushes both arms up until they break
-    loose from stiction and lift the load off again; over ROS one such re-landing came
-    down at 0.10 m/s (CI).  Measured rise of the upper arm after the landing, with /
-    without load_follows_slack_wire: seed 0 0.15 / 0.71 deg (12 / 54 contacts), seed 2
-    0.35 / 1.18 deg.  The rest is the integral's wind-up on estimate noise (README).
+    loose from stiction and lift the load off again (over ROS once 0.10 m/s, CI); the
+    assumed mass follows the slack wire over load_transition (1 s, crane_control README).
     """
     scenario = scenarios.build('soft_landing', 'lab')
-    rise = {}
-    for follows in (True, False):
-        log = InProcessLab('lab', seed=seed, load_follows_slack_wire=follows).run(scenario)
-        arms = log.q_true[log.t >= log.touchdowns[0][0], 1:]
-        rise[follows] = np.max(np.abs(arms - arms[0]))
-        assert max(speed for _, speed in log.touchdowns) < 0.02
-    assert rise[True] < 0.5 * DEG
-    assert rise[True] < 0.5 * rise[False]
+    log = InProcessLab('lab', seed=seed).run(scenario)
+    assert max(speed for _, speed in log.touchdowns) < 0.02
+    assert log.landed[-1]
+    after = log.t >= log.touchdowns[0][0]
+    # a step of the assumed mass: 1.8 A from one period to the next (seed 0); ramped: 0.47
+    assert np.max(np.abs(np.diff(log.currents[after, 1:], axis=0))) < 1.0
 
 
 def test_filters_compare_raw_and_filtered(lab_runs):

@@ -47,6 +47,14 @@ NUM_JOINTS = 3
 
 HOLD_NO_DATA = 'no joint_states yet'
 HOLD_ESTOP = 'estop'
+
+#: A taut wire must stay taut this long before the law assumes the load hangs again [s]
+#: (:meth:`PositionControlCore.set_load_resting`; our choice: 50 control periods).
+LOAD_HANG_CONFIRM_S = 0.5
+
+#: The law's load mass moves between 0 and the assumed mass over this time [s] when the
+#: load lands or hangs again (our choice).
+LOAD_TRANSITION_S = 1.0
 HOLD_STALE = 'joint_states stale'
 
 #: Default reference margin from each joint limit [rad]: the stop-sensor distance of
@@ -178,6 +186,9 @@ class PositionControlCore:
         self._base_position = None
         self.assumed_load_mass_kg = float(controller.load_mass_kg)
         self.load_resting = False
+        self.load_hang_confirm_s = LOAD_HANG_CONFIRM_S
+        self.load_transition_s = LOAD_TRANSITION_S
+        self._taut_since_s = None
 
     @staticmethod
     def _positive(name, value):
@@ -233,7 +244,7 @@ class PositionControlCore:
         if self.load_resting:
             self.controller.set_load_mass(0.0)
 
-    def set_load_resting(self, resting):
+    def set_load_resting(self, resting, t_s=None):
         """Say whether the load rests on the ground (slack wire); returns True on a change.
 
         While it rests the law assumes no load (tau_L = 0, eq. 3.22: the wire no longer
@@ -241,13 +252,48 @@ class PositionControlCore:
         unloads the tip in the same step (crane_sim.plant), so the command follows the
         physics; compensating the absent load instead pushes both arms up until they
         break loose from stiction and lift the load off again (README).
+
+        A slack wire is taken at once; a taut one only after it has stayed taut for
+        :attr:`load_hang_confirm_s` (time ``t_s`` [s]; None = at once): at the touchdown
+        the flag flickers for a few periods (the load settles, the wire pays out), and
+        switching the load model back and forth with it stepped the currents by 1-2 A
+        and gave a second contact at 0.04 m/s over ROS.
         """
         resting = bool(resting)
+        if resting:
+            self._taut_since_s = None
+        elif self.load_resting and t_s is not None and self.load_hang_confirm_s > 0.0:
+            if self._taut_since_s is None or t_s < self._taut_since_s:
+                self._taut_since_s = float(t_s)
+            if t_s - self._taut_since_s < self.load_hang_confirm_s:
+                return False
         if resting == self.load_resting:
             return False
         self.load_resting = resting
-        self.controller.set_load_mass(0.0 if resting else self.assumed_load_mass_kg)
+        self._taut_since_s = None
+        if self.load_transition_s <= 0.0:
+            self.controller.set_load_mass(0.0 if resting else self.assumed_load_mass_kg)
         return True
+
+    def _advance_load_mass(self, dt):
+        """Move the law's load mass towards its target by at most assumed / transition * dt.
+
+        The tension does not vanish in one period at a touchdown either (the wire pays
+        out, the load settles); a step of the assumed mass stepped the currents by 1.7 A
+        while the tip was still moving, and over ROS the arm dropped the load, which was
+        hanging again for a moment, at 0.04 m/s.
+        """
+        target = 0.0 if self.load_resting else self.assumed_load_mass_kg
+        mass = self.controller.load_mass_kg
+        if mass == target:
+            return
+        if self.load_transition_s <= 0.0 or self.assumed_load_mass_kg <= 0.0:
+            mass = target
+        else:
+            step = self.assumed_load_mass_kg * dt / self.load_transition_s
+            mass = target if abs(target - mass) <= step else mass + math.copysign(
+                step, target - mass)
+        self.controller.set_load_mass(mass)
 
     def set_estop(self, active):
         """Engage (True) or release (False) the estop; release re-holds at the next sample."""
@@ -450,6 +496,7 @@ class PositionControlCore:
         if not present[0]:
             # Unmeasured base: no error, no current.
             q[0] = ref.position[0]
+        self._advance_load_mass(dt)
         res = self.controller.step(dt, q, dq, ref)
         currents = list(res.currents_a)
         forces = list(res.forces)

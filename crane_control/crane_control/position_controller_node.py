@@ -19,6 +19,7 @@ from crane_control.backstepping import (BacksteppingGains, check_sampled_stabili
 from crane_control.position_control import (DEFAULT_LIMIT_MARGIN_RAD,
                                             DEFAULT_MAX_JOINT_ACCELERATION_RAD_S2,
                                             DEFAULT_MAX_JOINT_SPEED_RAD_S, JOINT_NAMES,
+                                            LOAD_TRANSITION_S,
                                             parse_joint_state, PositionControlCore)
 from crane_description.parameters import load_parameters
 from crane_description.ros_diagnostics import NodeDiagnostics, OK, WARN
@@ -100,7 +101,11 @@ def parameter_specs(preset):
         ParameterSpec('load_mass', 0.0, 'load mass the controller assumes [kg]', 0.0, 200.0),
         ParameterSpec('load_follows_slack_wire', True, 'assume no load while io/winch reports '
                       'slack_wire (the load rests on the ground; back to load_mass when the '
-                      'wire is taut again or io/winch is older than state_timeout) [bool]'),
+                      'wire has been taut for 0.5 s or io/winch is older than state_timeout) '
+                      '[bool]'),
+        ParameterSpec('load_transition', LOAD_TRANSITION_S, 'the assumed load moves between '
+                      '0 and load_mass over this time when the load lands or hangs again '
+                      '(0 = at once) [s]', 0.0, 10.0),
         ParameterSpec('reference_feedforward', lab, 'use the reference rate and acceleration '
                       'in alpha1 (ERRATA 16: lab true, thesis false) [bool]'),
         ParameterSpec('gains.p1', list(gains['p1']), 'diagonal of P1 (eq. 4.7, Tables 4.1, '
@@ -193,6 +198,7 @@ class PositionControllerNode(Node):
             integral_reset_on_crossing=p['integral_reset_on_crossing'],
             integral_deadband_rad=p['integral_deadband'],
             gain_transition_s=p['gain_transition'])
+        self.core.load_transition_s = float(p['load_transition'])
         self.controller = self.core.controller
         self._sample_since_tick = False
         self._last_answer_stamp = None
@@ -249,8 +255,10 @@ class PositionControllerNode(Node):
                 self.core.max_step_s = max(0.1, p['control_period'])
             if 'load_mass' in changed:
                 self.core.set_assumed_load_mass(p['load_mass'])
+            if 'load_transition' in changed:
+                self.core.load_transition_s = float(p['load_transition'])
             if 'load_follows_slack_wire' in changed and not p['load_follows_slack_wire']:
-                self._set_load_resting(False, 'load_follows_slack_wire off')
+                self._set_load_resting(False, 'load_follows_slack_wire off', confirm=False)
             if 'reference_feedforward' in changed:
                 controller.feedforward = bool(p['reference_feedforward'])
             if 'anti_windup' in changed:
@@ -447,8 +455,8 @@ class PositionControllerNode(Node):
             self._set_load_resting(bool(msg.slack_wire), 'io/winch slack_wire %s'
                                    % ('true' if msg.slack_wire else 'false'))
 
-    def _set_load_resting(self, resting, why):
-        if self.core.set_load_resting(resting):
+    def _set_load_resting(self, resting, why, confirm=True):
+        if self.core.set_load_resting(resting, self._now_s() if confirm else None):
             self.diagnostics.count('load_resting_changes')
             if resting:
                 self.get_logger().info('load rests on the ground (%s): assuming no load' % why,
@@ -462,7 +470,8 @@ class PositionControllerNode(Node):
         if self.core.load_resting and (
                 self._last_winch_s is None
                 or self._now_s() - self._last_winch_s > self.core.state_timeout_s):
-            self._set_load_resting(False, 'io/winch stale (> %g s)' % self.core.state_timeout_s)
+            self._set_load_resting(False, 'io/winch stale (> %g s)' % self.core.state_timeout_s,
+                                   confirm=False)
         was_stale = self.core.stale
         self.core.watchdog(self._now_s())
         if self.core.stale and not was_stale:

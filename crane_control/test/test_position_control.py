@@ -169,3 +169,30 @@ def test_target_sent_while_holding_survives_the_rehold():
     for k in range(200):
         out = core.update(0.6 + 0.01 * k, q, (0.0,) * 3)
     assert out.reference.position[1] < math.radians(44.0), 'the target must be followed'
+
+
+def test_load_resting_ramps_the_mass_and_confirms_a_taut_wire():
+    """Slack wire: the law's load ramps to 0 over load_transition_s; taut: after 0.5 s."""
+    core = PositionControlCore.from_preset('lab', load_mass_kg=6.0)
+    q, dq = [0.0, math.radians(45.0), math.radians(-45.0)], [0.0, 0.0, 0.0]
+    t = 0.0
+    core.update(t, q, dq, (True, True, True))
+    assert core.controller.load_mass_kg == 6.0
+    assert core.set_load_resting(True, t)
+    masses = []
+    for _ in range(120):
+        t += 0.01
+        core.update(t, q, dq, (True, True, True))
+        masses.append(core.controller.load_mass_kg)
+    assert masses[0] == pytest.approx(6.0 - 6.0 * 0.01 / core.load_transition_s)
+    assert masses[49] == pytest.approx(3.0, abs=1e-9)          # half-way after 0.5 s
+    assert masses[-1] == 0.0 and np.all(np.diff(masses) <= 0.0)
+    # a taut wire for less than load_hang_confirm_s changes nothing
+    assert not core.set_load_resting(False, t)
+    assert not core.set_load_resting(False, t + 0.4)
+    assert core.set_load_resting(True, t + 0.45) is False      # still resting
+    assert not core.set_load_resting(False, t + 0.5)           # the taut time restarts
+    assert core.set_load_resting(False, t + 1.01)
+    assert not core.load_resting
+    core.set_assumed_load_mass(8.0)                            # parameter: at once
+    assert core.controller.load_mass_kg == 8.0

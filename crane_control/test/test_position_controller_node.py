@@ -289,9 +289,10 @@ def test_integral_dead_zone_is_a_live_parameter(ros_graph):
 
 
 def test_load_is_dropped_while_io_winch_reports_a_slack_wire(ros_graph):
-    """slack_wire on io/winch: the law assumes no load; taut again or stale: load_mass."""
+    """slack_wire on io/winch: the law assumes no load; taut for 0.5 s or stale: load_mass."""
     from crane_msgs.msg import WinchFeedback
     est = start(ros_graph, load_mass=16.0, state_timeout=0.5, gain_transition=0.0, resume_ramp=0.0,
+                load_transition=0.0,
                 **{'gains.k_i': 0.0})
     winch = ros_graph.publisher(WinchFeedback, 'io/winch', sensor_qos())
     ros_graph.wait_for_subscribers(winch)
@@ -309,7 +310,10 @@ def test_load_is_dropped_while_io_winch_reports_a_slack_wire(ros_graph):
     resting = est.send()[0].current[1]
     # no tip load: the lower actuator carries only the arms (16 kg at the tip: ~1 A more)
     assert resting < hanging - 0.5
-    publish(False)
+    publish(False)                          # taut: confirmed only after 0.5 s
+    assert est.send()[0].current[1] == pytest.approx(resting, abs=1e-6)
+    for _ in range(14):
+        publish(False)
     assert est.send()[0].current[1] == pytest.approx(hanging, abs=1e-6)
     publish(True)
     assert est.send()[0].current[1] == pytest.approx(resting, abs=1e-6)
