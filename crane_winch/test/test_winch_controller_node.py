@@ -34,6 +34,11 @@ class FakePlant:
         self.process = graph.start('crane_winch', 'winch_controller', parameters=parameters)
         graph.wait_for_node(NODE)
         graph.wait_for_subscribers(self.pub)
+        # and the other direction: the node's command writer must have matched our reader,
+        # or the answer to the first sample is lost (seen once in CI on a loaded host)
+        graph.spin_until(lambda: self.commands.subscription.get_publisher_count() > 0,
+                         20.0, 'the io/winch_command publisher')
+        graph.spin_for(0.2)
         self.k = 0
 
     def sample(self, wire_on_reel=90.0, wire_speed=0.0, current=0.0, slack=False,
