@@ -47,6 +47,7 @@ NUM_JOINTS = 3
 
 HOLD_NO_DATA = 'no joint_states yet'
 HOLD_ESTOP = 'estop'
+HOLD_STALE = 'joint_states stale'
 
 #: A taut wire must stay taut this long before the law assumes the load hangs again [s]
 #: (:meth:`PositionControlCore.set_load_resting`; our choice: 50 control periods).
@@ -55,7 +56,6 @@ LOAD_HANG_CONFIRM_S = 0.5
 #: The law's load mass moves between 0 and the assumed mass over this time [s] when the
 #: load lands or hangs again (our choice).
 LOAD_TRANSITION_S = 1.0
-HOLD_STALE = 'joint_states stale'
 
 #: Default reference margin from each joint limit [rad]: the stop-sensor distance of
 #: crane.yaml (end_stops.sensor_distance_deg = 2, 1, 1 deg) plus 1 deg, so a shaped
@@ -271,9 +271,7 @@ class PositionControlCore:
             return False
         self.load_resting = resting
         self._taut_since_s = None
-        if self.load_transition_s <= 0.0:
-            self.controller.set_load_mass(0.0 if resting else self.assumed_load_mass_kg)
-        return True
+        return True                     # the law's mass follows in _advance_load_mass
 
     def _advance_load_mass(self, dt):
         """Move the law's load mass towards its target by at most assumed / transition * dt.

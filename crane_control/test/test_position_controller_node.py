@@ -240,17 +240,21 @@ def test_invalid_gains_rejected_with_reason(ros_graph):
     assert got['gains.k_i'] == 50.0 and got['gains.a1'] == pytest.approx([0.0, 0.0, 0.0])
 
 
-def test_gain_change_takes_effect_without_jump(ros_graph):
-    est = start(ros_graph, state_timeout=5.0, **{'gains.k_i': 0.0, 'gain_transition': 0.2})
+def hold_lower_arm_above(graph, est, offset_rad):
+    """After one sample, stream a resting reference ``offset_rad`` above the lower arm."""
     est.send()
-    ref = ros_graph.publisher(JointReference, 'position_controller/reference', command_qos())
-    ros_graph.wait_for_subscribers(ref)
-    # constant stream 1 deg above the lower arm: a constant error
-    msg = JointReference(name=ARMS, position=[Q0[0] + 1.0 * DEG, Q0[1]], velocity=[0.0, 0.0],
+    ref = graph.publisher(JointReference, 'position_controller/reference', command_qos())
+    graph.wait_for_subscribers(ref)
+    msg = JointReference(name=ARMS, position=[Q0[0] + offset_rad, Q0[1]], velocity=[0.0, 0.0],
                          acceleration=[0.0, 0.0])
     msg.header.stamp = est.stamp()
     ref.publish(msg)
-    ros_graph.spin_for(0.2)
+    graph.spin_for(0.2)
+
+
+def test_gain_change_takes_effect_without_jump(ros_graph):
+    est = start(ros_graph, state_timeout=5.0, **{'gains.k_i': 0.0, 'gain_transition': 0.2})
+    hold_lower_arm_above(ros_graph, est, 1.0 * DEG)     # a constant error
     currents = [est.send()[0].current[1] for _ in range(5)]
     assert currents[-1] == pytest.approx(currents[0], abs=1e-9)  # K_i = 0: nothing drifts
     results = ros_graph.set_parameters(NODE, {'gains.q1': [1.0, 2.0, 0.2]})
@@ -272,14 +276,7 @@ def test_integral_dead_zone_is_a_live_parameter(ros_graph):
     """
     est = start(ros_graph, state_timeout=5.0, gain_transition=0.0,
                 integral_deadband=[0.5 * DEG] * 3)
-    est.send()
-    ref = ros_graph.publisher(JointReference, 'position_controller/reference', command_qos())
-    ros_graph.wait_for_subscribers(ref)
-    msg = JointReference(name=ARMS, position=[Q0[0] + 0.3 * DEG, Q0[1]], velocity=[0.0, 0.0],
-                         acceleration=[0.0, 0.0])
-    msg.header.stamp = est.stamp()
-    ref.publish(msg)
-    ros_graph.spin_for(0.2)
+    hold_lower_arm_above(ros_graph, est, 0.3 * DEG)
     inside = [est.send()[0].current[1] for _ in range(20)]
     assert inside[-1] == pytest.approx(inside[1], abs=1e-12)
     results = ros_graph.set_parameters(NODE, {'integral_deadband': [0.0, 0.0, 0.0]})

@@ -287,6 +287,22 @@ class StopRequest:
         self.requested = True
 
 
+def make_executor():
+    """Return a node's executor: rclpy's EventsExecutor, or SingleThreadedExecutor.
+
+    The EventsExecutor costs 3-5x less CPU per callback (bench/); its ``spin()``
+    without a timeout hangs in the PyPI build (ROS_ON_PYPI.md), so the nodes always run
+    ``spin_once(timeout)`` loops.  ``CRANE_EXECUTOR=single`` selects the
+    SingleThreadedExecutor (for comparisons).
+    """
+    import os
+    if os.environ.get(EXECUTOR_ENV, 'events') == 'single':
+        from rclpy.executors import SingleThreadedExecutor
+        return SingleThreadedExecutor()
+    from rclpy.experimental import EventsExecutor
+    return EventsExecutor()
+
+
 def init_rclpy(args=None):
     """``rclpy.init`` without rclpy's signal handlers; return a :class:`StopRequest`."""
     import rclpy
@@ -298,14 +314,9 @@ def init_rclpy(args=None):
 def run_node(node_factory, args=None):
     """Create the node and spin it until Ctrl-C / SIGTERM; shut down cleanly.
 
-    Default: rclpy's ``EventsExecutor`` in a ``spin_once(timeout)`` loop (3-5x less CPU
-    per callback than ``SingleThreadedExecutor``, measured in bench/; its ``spin()``
-    without a timeout hangs and ignores signals in the PyPI build, ROS_ON_PYPI.md).
-    ``CRANE_EXECUTOR=single`` selects the SingleThreadedExecutor.  A stop signal ends
-    the loop between callbacks (:class:`StopRequest`).
+    The executor is :func:`make_executor`'s, spun in a ``spin_once(timeout)`` loop; a
+    stop signal ends the loop between callbacks (:class:`StopRequest`).
     """
-    import os
-
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
@@ -315,12 +326,7 @@ def run_node(node_factory, args=None):
     try:
         node = node_factory()
         profiler.start()
-        if os.environ.get(EXECUTOR_ENV, 'events') == 'single':
-            from rclpy.executors import SingleThreadedExecutor
-            executor = SingleThreadedExecutor()
-        else:
-            from rclpy.experimental import EventsExecutor
-            executor = EventsExecutor()
+        executor = make_executor()
         executor.add_node(node)
         while rclpy.ok() and not stop.requested:
             executor.spin_once(timeout_sec=0.1)

@@ -74,6 +74,14 @@ DEFAULT_NOMINAL_DT_S = 0.01
 """Step assumed for the very first sample [s] (PLC cycle ~10 ms, §6.1)."""
 
 
+def _positive_or_inf(name, value, inf_means):
+    """Return ``float(value)`` if > 0 (inf allowed: ``inf_means``), else ValueError."""
+    value = float(value)
+    if not value > 0.0:
+        raise ValueError('%s must be > 0 (inf = %s), got %r' % (name, inf_means, value))
+    return value
+
+
 def _check_positive(name, value):
     value = float(value)
     if not (math.isfinite(value) and value > 0.0):
@@ -211,10 +219,7 @@ class ArmEstimator:
 
     @tilt_gate_rate_rad_s.setter
     def tilt_gate_rate_rad_s(self, value):
-        value = float(value)
-        if not value > 0.0:
-            raise ValueError('tilt_gate_rate_rad_s must be > 0 (inf = off), got %r' % value)
-        self._tilt_gate = value
+        self._tilt_gate = _positive_or_inf('tilt_gate_rate_rad_s', value, 'off')
 
     @property
     def max_bias_rad_s(self):
@@ -223,10 +228,7 @@ class ArmEstimator:
 
     @max_bias_rad_s.setter
     def max_bias_rad_s(self, value):
-        value = float(value)
-        if not value > 0.0:
-            raise ValueError('max_bias_rad_s must be > 0 (inf = no bound), got %r' % value)
-        self._max_bias = value
+        self._max_bias = _positive_or_inf('max_bias_rad_s', value, 'no bound')
 
     @property
     def missing_rate_std_rad_s(self):

@@ -29,21 +29,20 @@ Units: SI, radians; see README.md for topics and parameters.
 
 from array import array
 import math
-import os
 import time
 
 from builtin_interfaces.msg import Time as TimeMsg
 
 from crane_description.ros_diagnostics import NodeDiagnostics, OK, WARN
 from crane_description.ros_params import (command_qos, declare_parameters, init_rclpy,
-                                          latched_qos, NodeProfiler, ParameterSpec,
-                                          publisher_qos, sensor_qos)
+                                          latched_qos, make_executor, NodeProfiler,
+                                          ParameterSpec, publisher_qos, sensor_qos)
 from crane_description.ros_params import check_parameter_file as _check_parameter_file
 from crane_description.ros_params import check_preset as _check_preset
 from crane_msgs.msg import ActuatorCurrents, AdcFrame, DigitalInputs, WinchCommand, WinchFeedback
 from geometry_msgs.msg import PointStamped, Vector3Stamped
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -574,24 +573,6 @@ class PlantNode(Node):
             self.pub_touchdown.publish(Float64(data=float(plant.touchdown_speed)))
             self.get_logger().info('load touched down at %.3f m/s (t = %.3f s)' % (
                 plant.touchdown_speed, plant.touchdown_time))
-
-
-EXECUTOR_ENV = 'CRANE_EXECUTOR'
-"""Environment variable choosing the executor: ``events`` (default) or ``single``."""
-
-
-def make_executor():
-    """Return the node's executor: rclpy's EventsExecutor, or SingleThreadedExecutor.
-
-    The EventsExecutor costs 3-5x less CPU per callback; its ``spin()`` without a
-    timeout hangs in this build (../shared/ROS_ON_PYPI.md), so :func:`main` always runs
-    ``spin_once(timeout)`` loops.  ``CRANE_EXECUTOR=single`` selects the
-    SingleThreadedExecutor (for comparisons).
-    """
-    if os.environ.get(EXECUTOR_ENV, 'events') == 'single':
-        return SingleThreadedExecutor()
-    from rclpy.experimental import EventsExecutor
-    return EventsExecutor()
 
 
 def main(args=None):
