@@ -22,6 +22,9 @@ import time
 
 from crane_bringup.testing import DomainLease, executable_path, ros_environment
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from benchlib import add_json_argument, figure  # noqa: E402
+
 
 def cpu_seconds(pid):
     """Return utime + stime of process ``pid`` [s] from /proc/<pid>/stat."""
@@ -90,10 +93,15 @@ def main(argv=None):
     parser.add_argument('--duration', type=float, default=10.0, help='node run [s wall]')
     parser.add_argument('--sim-seconds', type=float, default=5.0,
                         help='in-process run [s sim]')
+    add_json_argument(parser)
     args = parser.parse_args(argv)
     share = node_cpu_share(args.duration)
     print('plant node, real time 100 Hz, physics 1 ms, idle crane: CPU %.1f %% of one core '
           '(over %.0f s)' % (100.0 * share, args.duration))
+    figure('plant_cpu_percent', 'plant node CPU at 100 Hz real time (idle crane)',
+           100.0 * share, '% core', detail='over %.0f s of wall time; no target of its own '
+           '(the lab-wide CPU target is bench_latency_cpu)' % args.duration,
+           json_path=args.json)
     for preset in ('lab', 'thesis'):
         for moving in (False, True):
             rtf = in_process_rtf(preset, moving, args.sim_seconds)

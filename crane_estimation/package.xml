@@ -17,12 +17,19 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
-  <!-- filterpy (Kalman backend) and matplotlib (plot_filters) are pip-installed
-       (requirements.txt); no rosdep keys. -->
+  <!-- plot_filters runs the in-process plant -->
+  <exec_depend>crane_sim</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <!-- filterpy (Kalman backend) is pip-installed (requirements.txt); no rosdep key. -->
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-yaml</test_depend>
+  <!-- Not declared, on purpose: the multi-node tests use the workspace's shared harness
+       crane_bringup.testing (and some cross-check with a neighbour package's code), but
+       crane_bringup depends on this package, and a test_depend back would be a cycle that
+       colcon refuses.  The tests run in the whole workspace (scripts/test). -->
 
   <export>
     <build_type>ament_python</build_type>

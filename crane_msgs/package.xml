@@ -12,6 +12,8 @@
 
   <depend>std_msgs</depend>
   <depend>builtin_interfaces</depend>
+  <!-- SoftLand.action: the generated action types use action_msgs (GoalInfo, GoalStatus) -->
+  <depend>action_msgs</depend>
 
   <exec_depend>rosidl_default_runtime</exec_depend>
 

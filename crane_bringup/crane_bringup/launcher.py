@@ -33,6 +33,31 @@ def executable_path(package, executable):
     return path
 
 
+def stop_process_group(popen, pgid, timeout=5.0):
+    """Stop the process group ``pgid`` led by ``popen``: SIGINT, SIGTERM, then SIGKILL.
+
+    Waits ``timeout`` [s] after SIGINT and 2 s after SIGTERM for the leader; a final
+    SIGKILL to the group takes children that outlived it.  Returns the exit code.
+    """
+    for signum, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 2.0),
+                         (signal.SIGKILL, 2.0)):
+        if popen.poll() is not None:
+            break
+        try:
+            os.killpg(pgid, signum)
+        except ProcessLookupError:
+            break
+        try:
+            popen.wait(wait)
+        except subprocess.TimeoutExpired:
+            continue
+    try:
+        os.killpg(pgid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
+    return popen.returncode
+
+
 class LabProcess:
     """One node process with a log-streaming thread."""
 
@@ -81,23 +106,7 @@ class LabProcess:
             pgid = os.getpgid(self.popen.pid)
         except ProcessLookupError:
             pgid = self.popen.pid
-        for signum, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 2.0),
-                             (signal.SIGKILL, 2.0)):
-            if self.popen.poll() is not None:
-                break
-            try:
-                os.killpg(pgid, signum)
-            except ProcessLookupError:
-                break
-            try:
-                self.popen.wait(wait)
-            except subprocess.TimeoutExpired:
-                continue
-        try:
-            os.killpg(pgid, signal.SIGKILL)
-        except (ProcessLookupError, PermissionError):
-            pass
-        return self.popen.returncode
+        return stop_process_group(self.popen, pgid, timeout)
 
 
 class Lab:

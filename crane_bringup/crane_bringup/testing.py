@@ -1,7 +1,11 @@
 """Test harness for multi-node tests: node processes, an isolated ROS domain, waits.
 
 Every multi-node test of the workspace uses this module (the root ``conftest.py``
-loads it as a pytest plugin, which provides the ``ros_graph`` fixture):
+loads it as a pytest plugin, which provides the ``ros_graph`` fixture).  The tests of
+the ``crane`` command itself (``crane up``, ``crane scenario``, the fault-injection lab)
+start that command, which uses the same pieces: a leased domain
+(:mod:`crane_bringup.domains`), :func:`crane_bringup.launcher.executable_path` and
+:func:`crane_bringup.launcher.stop_process_group`.
 
 * :class:`RosTestGraph` owns one ROS domain for one test.  The domain id is
   taken from a range that is locked with ``flock`` on a file in the temp
@@ -24,21 +28,12 @@ import time
 
 from crane_bringup.domains import DomainLease, ros_environment  # noqa: F401 (re-export)
 from crane_bringup.domains import use_discovery_profile
+from crane_bringup.launcher import executable_path, stop_process_group  # noqa: F401
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 import yaml
-
-
-def executable_path(package, executable):
-    """Return ``<prefix>/lib/<package>/<executable>`` as ``ros2 run`` would find it."""
-    from ament_index_python.packages import get_package_prefix
-    path = os.path.join(get_package_prefix(package), 'lib', package, executable)
-    if not os.access(path, os.X_OK):
-        raise FileNotFoundError('executable %s of package %s not found at %s (rebuild with '
-                                'scripts/setup?)' % (executable, package, path))
-    return path
 
 
 class NodeProcess:
@@ -73,18 +68,9 @@ class NodeProcess:
 
     def stop(self, timeout=5.0):
         """Stop the process group: SIGINT, then SIGTERM, then SIGKILL; return the exit code."""
-        for signum, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 2.0),
-                             (signal.SIGKILL, 2.0)):
-            if self.alive():
-                self.signal(signum)
-                try:
-                    self.popen.wait(wait)
-                except subprocess.TimeoutExpired:
-                    continue
-        # Children that outlived the leader are still in the group.
-        self.signal(signal.SIGKILL)
+        code = stop_process_group(self.popen, self.pgid, timeout)
         self._log.close()
-        return self.popen.returncode
+        return code
 
     def kill(self):
         """Kill the process group at once (fault injection)."""

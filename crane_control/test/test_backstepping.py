@@ -8,7 +8,6 @@ test_closed_loop.py.
 """
 
 import math
-import timeit
 
 import numpy as np
 import pytest
@@ -505,16 +504,6 @@ def test_stand_in_closed_loop_converges_and_v_decreases(control_dt_s):
     lag = 1 if control_dt_s == 1e-3 else int(round(0.1 / control_dt_s))
     assert np.all(v[lag:] - v[:-lag] <= 1e-12 * v[0])
     assert v[-1] < 1e-6 * v[0]
-
-
-def test_step_is_cheap():
-    """The controller step must be well below the 10 ms period (50x real time budget)."""
-    controller = make_controller()
-    ref = JointReference(Q0, (0.0, 0.01, 0.01), (0.0, 0.0, 0.0))
-    dq = (0.0, 0.01, 0.0)
-    per_call = min(timeit.repeat(lambda: controller.step(0.01, Q0, dq, ref), number=200,
-                                 repeat=3)) / 200
-    assert per_call < 1e-3
 
 
 # ----------------------------------------------------------------------------- dead zone

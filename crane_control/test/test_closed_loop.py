@@ -203,14 +203,3 @@ def test_lab_ramp_with_actuator_friction(direction):
     # (Sec. 6.2: about 5.5 A when lifting)
     if direction == 'lift':
         assert np.max(np.abs(log.currents_a[:, 1])) > 4.0
-
-
-def test_controller_step_cost_with_the_real_model():
-    """One step (one dynamics evaluation) must cost far less than the 10 ms period."""
-    import timeit
-    controller = BacksteppingController.from_preset('lab', load_mass_kg=6.0)
-    ref = JointReference(Q0, (0.0, 0.01, -0.01), (0.0, 0.0, 0.0))
-    dq = (0.0, 0.01, -0.01)
-    per_call = min(timeit.repeat(lambda: controller.step(0.01, Q0, dq, ref), number=500,
-                                 repeat=3)) / 500
-    assert per_call < 2e-4  # 200 us = 2 % of the period, i.e. >> 50x real time

@@ -47,6 +47,23 @@ def _finite_vector(name, value, size):
     return array
 
 
+def _floats3(name, value):
+    """Return ``value`` (3 numbers) as a list of 3 floats (finiteness not checked).
+
+    The hot-path twin of :func:`_finite_vector` (``forward_dynamics`` is called
+    ~4000 times per simulated second): ``tolist`` or unpacking cost ~0.2 us where
+    ``np.asarray`` + ``np.isfinite`` cost ~3 us per vector.  The caller checks
+    finiteness (one ``isfinite`` on the sum; :func:`_finite_vector` names the bad one).
+    """
+    if type(value) is np.ndarray and value.shape == (3,):
+        return value.tolist()
+    try:
+        a, b, c = value
+        return [float(a), float(b), float(c)]
+    except (TypeError, ValueError):
+        return _finite_vector(name, value, 3).tolist()      # raises with the reason
+
+
 def _load_mass(value):
     mass = float(value)
     if not math.isfinite(mass) or mass < 0.0:
@@ -223,12 +240,15 @@ class CraneModel:
 
     def forward_dynamics(self, q, dq, u, load_mass_kg):
         """Return q'' (3,) [rad/s^2] from eq. 3.19 for inputs u and a tip load [kg]."""
-        q = self._q(q)
-        dq = self._dq(dq)
-        u = _finite_vector('u', u, 3)
+        q1, q2, q3 = _floats3('q', q)
+        dq1, dq2, dq3 = _floats3('dq', dq)
+        u1, u2, u3 = _floats3('u', u)
+        if not math.isfinite(q1 + q2 + q3 + dq1 + dq2 + dq3 + u1 + u2 + u3):
+            for name, value in (('q', q), ('dq', dq), ('u', u)):
+                _finite_vector(name, value, 3)                 # raises for a NaN / Inf
         mass = _load_mass(load_mass_kg)
-        return np.array(self.forward_dynamics_scalar(q[0], q[1], q[2], dq[0], dq[1], dq[2],
-                                                     u[0], u[1], u[2], mass))
+        return np.array(self.forward_dynamics_scalar(q1, q2, q3, dq1, dq2, dq3,
+                                                     u1, u2, u3, mass))
 
     def actuator_axial_loads(self, q, dq, load_mass_kg):
         """Return the external loads along the actuator axes (3,) [N m, N, N].

@@ -1,8 +1,11 @@
 # Status of the position controller (thesis §4.1), on position_controller/status.
 # Arrays are per joint in the order of `joints`.
 
+# Stamp of the joint_states sample this cycle answered (the command on
+# io/actuator_currents carries the same stamp); frame_id is unused.
 std_msgs/Header header
 
+# Joint names ("base_joint", "lower_arm_joint", "upper_arm_joint").
 string[] joints
 
 # Joint reference actually used (after shaping and limit clamping) [rad], [rad/s].

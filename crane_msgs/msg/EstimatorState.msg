@@ -1,6 +1,8 @@
 # Internal state of the estimator (thesis §5.2.3-5.2.4), on estimator/state.
 # One entry per estimated arm in every array, in the order of `joints`.
 
+# Stamp of the imu sample this state was computed from (joint_states carries the
+# same stamp); frame_id is unused.
 std_msgs/Header header
 
 # Joint names of the estimated arms, e.g. ["lower_arm_joint", "upper_arm_joint"].

@@ -3,6 +3,9 @@
 # speed/acceleration parameters) or position + velocity + acceleration samples of a
 # stream, followed as given. Joints not named keep their current reference.
 
+# Control instant this sample is for: the controller applies it at the first
+# joint_states sample stamped at or after it (a stamp more than 0.2 s ahead of the
+# last sample, e.g. from another clock, is applied at once); frame_id is unused.
 std_msgs/Header header
 
 # Joint names ("base_joint", "lower_arm_joint", "upper_arm_joint").

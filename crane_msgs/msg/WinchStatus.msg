@@ -4,6 +4,8 @@ uint8 MODE_BRAKE = 0          # brake engaged, motor off
 uint8 MODE_MANUAL = 1         # following winch/speed_reference
 uint8 MODE_SOFT_LANDING = 2   # executing a winch/soft_land goal
 
+# Stamp of the io/winch sample this status answers (io/winch_command carries the
+# same stamp); frame_id is unused.
 std_msgs/Header header
 
 # One of the MODE_* constants, and its name ("brake", "manual", "soft_landing").

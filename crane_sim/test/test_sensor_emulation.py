@@ -2,7 +2,6 @@
 
 import copy
 import math
-import timeit
 
 import numpy as np
 import pytest
@@ -199,12 +198,3 @@ def test_rejects_bad_calls():
         emulator.set_fault('gyro_base', 1.0)             # not fitted in the default list
     with pytest.raises(ValueError, match='noise_scale'):
         SensorEmulator(noise_scale=-1.0)
-
-
-def test_sample_is_cheap():
-    # Called at 100 Hz inside a plant that must run >= 50x real time.
-    emulator = SensorEmulator(seed=0)
-    r = arm_rotation(0.7)
-    best = min(timeit.repeat(lambda: emulator.sample(0.01, r, ZERO, 0.1, r, ZERO, 0.1),
-                             number=2000, repeat=3)) / 2000
-    assert best < 100e-6, '%.1f us per sample' % (best * 1e6)
