@@ -6,11 +6,24 @@ rest, then both joints ramp at 8 deg/s (lower up, upper folding) for 3 s.  Print
 seed the standstill RMS angle error (5-10 s), the gyro bias error at 30 s and the max
 angle error during the ramp, against the acceptance bounds 0.5 deg, 0.05 deg/s, 2 deg.
 
-Usage: ``source env.sh && python bench/estimator_accuracy.py [--seeds 0 1 2 ...]``.
+``--ros``: the same protocol over ROS, as ``crane_estimation/test/test_estimation_over_ros.py``
+runs it (its :func:`run_lab` and :func:`figures` are used): plant (lab preset, default
+noise, seeded, lockstep with ``/clock``), sensor_driver and estimator (``kalman_backend``
+= ``--backend``) as processes from install/, in a leased private ROS domain; the probe
+node answers every ``estimator/state`` with the currents of that stamp (zero at rest, a
+velocity PI on ``sim/joint_states`` in the ramp); windows relative to the start of the
+lockstep phase t0.  Prints the same table and then each figure with its bound and
+pass/miss.  Default seed over ROS: the test's (11).
+
+Usage: ``source env.sh && python bench/estimator_accuracy.py [--seeds 0 1 2 ...]
+[--backend filterpy|scalar] [--ros]``.
 """
 
 import argparse
+import importlib.util
 import math
+import os
+import tempfile
 import time
 
 import numpy as np
@@ -19,6 +32,26 @@ from crane_estimation.plot_filters import simulate
 
 DEG = math.pi / 180.0
 BOUNDS = {'rms': 0.5, 'bias': 0.05, 'ramp': 2.0}
+OVER_ROS_TEST = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                             'crane_estimation', 'test', 'test_estimation_over_ros.py')
+
+
+def over_ros_module():
+    """Import the over-ROS accuracy test module (its protocol: run_lab, figures, SEED)."""
+    spec = importlib.util.spec_from_file_location('estimation_over_ros', OVER_ROS_TEST)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def evaluate_over_ros(module, seed, backend):
+    """Return the accuracy figures of one seeded run over ROS, and the run's details."""
+    with tempfile.TemporaryDirectory(prefix='estimator_accuracy_ros_') as log_dir:
+        run = module.run_lab(log_dir, backend=backend, seed=seed, print_logs=False)
+    if run['backend'] != backend:
+        raise RuntimeError('the estimator runs kalman_backend %r, not %r'
+                           % (run['backend'], backend))
+    return module.figures(run), run
 
 
 def evaluate(seed, backend='filterpy'):
@@ -41,17 +74,30 @@ def evaluate(seed, backend='filterpy'):
 def main(argv=None):
     """Print the table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--seeds', type=int, nargs='+', default=list(range(5)))
+    parser.add_argument('--seeds', type=int, nargs='+', default=None,
+                        help='seeds (default: 0-4 in-process, the test seed 11 with --ros)')
     parser.add_argument('--backend', default='filterpy', choices=('filterpy', 'scalar'))
+    parser.add_argument('--ros', action='store_true',
+                        help='over ROS: plant, sensor_driver, estimator as processes')
     args = parser.parse_args(argv)
+    module = over_ros_module() if args.ros else None
+    seeds = args.seeds if args.seeds is not None else (
+        [module.SEED] if args.ros else list(range(5)))
     header = ('seed', 'RMS q2 [deg]', 'RMS q3 [deg]', 'bias err lower [deg/s]',
               'bias err upper [deg/s]', 'ramp max q2 [deg]', 'ramp max q3 [deg]')
     print('| ' + ' | '.join(header) + ' |')
     print('|' + '---|' * len(header))
     worst = {'rms': 0.0, 'bias': 0.0, 'ramp': 0.0}
+    details = []
     start = time.perf_counter()
-    for seed in args.seeds:
-        r = evaluate(seed, args.backend)
+    for seed in seeds:
+        if args.ros:
+            r, run = evaluate_over_ros(module, seed, args.backend)
+            details.append('seed %d: ROS_DOMAIN_ID %d, lockstep from t0 = %.2f s of plant '
+                           'time, %.1f s wall' % (
+                               seed, run['domain_id'], run['t0'], run['wall_s']))
+        else:
+            r = evaluate(seed, args.backend)
         print('| %d | %.3f | %.3f | %+.4f | %+.4f | %.3f | %.3f |' % (
             seed, r['q2_rms'], r['q3_rms'], r['b2_err'], r['b3_err'], r['q2_ramp'],
             r['q3_ramp']))
@@ -61,8 +107,25 @@ def main(argv=None):
     print('| worst | %.3f (<= %.1f) | | %.4f (<= %.2f) | | %.3f (<= %.1f) | |' % (
         worst['rms'], BOUNDS['rms'], worst['bias'], BOUNDS['bias'], worst['ramp'],
         BOUNDS['ramp']))
-    print('%d runs of 33.5 s simulated in %.1f s wall (%s backend)' % (
-        len(args.seeds), time.perf_counter() - start, args.backend))
+    if args.ros:
+        print('%d runs of %.1f s simulated over ROS (plant lockstep + sensor_driver + '
+              'estimator processes) in %.1f s wall (%s backend)' % (
+                  len(seeds), module.END_S, time.perf_counter() - start, args.backend))
+        for line in details:
+            print('  ' + line)
+        print()
+        print('| figure | value | bound | mark |')
+        print('|---|---|---|---|')
+        for key, label, unit in (
+                ('rms', 'standstill RMS angle error 5-10 s, worst joint', 'deg'),
+                ('bias', 'gyro bias error at 30 s, worst arm', 'deg/s'),
+                ('ramp', 'max angle error during the 8 deg/s ramp, worst joint', 'deg')):
+            print('| %s | %.4f %s | <= %g | %s |' % (
+                label, worst[key], unit, BOUNDS[key],
+                'pass' if worst[key] <= BOUNDS[key] else 'MISS'))
+    else:
+        print('%d runs of 33.5 s simulated in %.1f s wall (%s backend)' % (
+            len(seeds), time.perf_counter() - start, args.backend))
     return 0 if all(worst[k] <= BOUNDS[k] for k in BOUNDS) else 1
 
 

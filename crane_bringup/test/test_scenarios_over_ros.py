@@ -37,16 +37,20 @@ def test_in_process_and_ros_runs_agree(tmp_path):
 
 
 @pytest.mark.parametrize('preset, name', [
-    ('thesis', 'lift'), ('lab', 'filters'), ('lab', 'soft_landing'),
-    ('lab', 'lower'), ('lab', 'lift'), ('lab', 'sine'), ('lab', 'heave')])
+    ('thesis', 'lift'), ('lab', 'lower'), ('lab', 'lab_day')])
 def test_scenarios_complete_over_ros_with_their_metrics(tmp_path, preset, name):
     """Each scenario over ROS: its metrics as documented (pass, or the known misses).
 
-    Every scenario name runs over ROS once, in the lab preset (estimator in the loop)
-    where it has one, plus the thesis lift.  The other thesis runs are elsewhere: the
-    sine in crane_control/test/test_control_over_ros.py, the soft landing (with its
-    metrics) in the winch-action test below; all of them run in-process in
-    test_inprocess.py, and ROS and in-process runs agree (the tests in this file).
+    Every scenario runs over ROS in the lab preset (estimator in the loop): ``lab_day``
+    (6 kg, 151 s simulated) runs filters, soft_landing, sine, heave, lower and lift one
+    after another with each part's metrics (its soft landing is the lab landing that once
+    failed in CI, one contact at 0.10 m/s), and lower (the friction-on ramp that passes
+    with a load) runs on its own too; plus the thesis lift.  The other thesis runs are
+    elsewhere: the sine in crane_control/test/test_control_over_ros.py, the soft
+    landing (with its metrics) in the winch-action test below; every scenario runs on
+    its own in-process in test_inprocess.py, and ROS and in-process runs agree (the
+    tests in this file).
+    The lab_day run with 16 kg runs over ROS in the README run command (scripts/run).
 
     ``filters`` runs in the lab preset: there the estimator closes the loop, so the lockstep
     plant waits for it; with the thesis preset's true-state feedback nothing waits for the

@@ -15,12 +15,18 @@ time out (``lockstep_timeout``) on a loaded machine, so the controller starts it
 the start of the first 1 s run of consecutive 10 ms stamps.  All windows are relative to
 ``t0``.
 
-The plant does not publish its gyro biases; the truth is reproduced in-process from
-the same seed: the bias random walk of :class:`crane_sim.sensor_emulation.SensorEmulator`
-depends only on the seed and the sample times, not on the motion.
+The true gyro biases are reproduced in-process from the same seed (the bias random walk
+of :class:`crane_sim.sensor_emulation.SensorEmulator` depends only on the seed and the
+sample times, not on the motion), so the run needs no ``sim/gyro_bias`` subscription.
+
+The run uses the estimator's ``filterpy`` Kalman backend (``kalman_backend``; the node
+default ``scalar`` runs the same equations and is checked over ROS by the scenario
+tests, crane_bringup/test/test_scenarios_over_ros.py).  ``bench/estimator_accuracy.py
+--ros`` prints the same figures as a table (:func:`run_lab`, :func:`figures`).
 """
 
 import math
+import time
 
 from crane_msgs.msg import ActuatorCurrents, EstimatorState
 import numpy as np
@@ -130,18 +136,26 @@ class LabController:
         self.pub.publish(command)
 
 
-@pytest.fixture(scope='module')
-def lab_run(tmp_path_factory):
-    """Run the chain for END_S simulated seconds; return the matched records."""
-    graph = RosTestGraph(log_dir=str(tmp_path_factory.mktemp('lab_run')))
+def run_lab(log_dir, backend='scalar', seed=SEED, print_logs=True):
+    """Run the chain for END_S simulated seconds; return the matched records.
+
+    Also used by ``bench/estimator_accuracy.py --ros`` (the same protocol as a table).
+
+    :param backend: the estimator's ``kalman_backend`` parameter.
+    :param print_logs: print the node logs at the end (on failure they are in the error).
+    """
+    graph = RosTestGraph(log_dir=log_dir)
+    start = time.monotonic()
     try:
         controller = LabController(graph)
         # the chain first, so that no sample is lost while it starts; the plant then
         # waits for the test node's command of every sample (lockstep)
         graph.start('crane_estimation', 'sensor_driver', parameters={'use_sim_time': True})
-        graph.start('crane_estimation', 'estimator', parameters={'use_sim_time': True})
+        graph.start('crane_estimation', 'estimator', parameters={
+            'use_sim_time': True, 'kalman_backend': backend})
         graph.wait_for_node('sensor_driver', 30.0)
         graph.wait_for_node('estimator', 30.0)
+        node_backend = graph.get_parameters('estimator', ['kalman_backend'])['kalman_backend']
         graph.spin_until(lambda: graph.node.count_subscribers('io/adc') >= 1
                          and graph.node.count_subscribers('imu/upper_arm') >= 1
                          and graph.node.count_publishers('estimator/state') >= 1, 30.0,
@@ -149,16 +163,17 @@ def lab_run(tmp_path_factory):
         # lockstep_required_commands: sample 0 goes out only once the plant has matched
         # the test node's command publisher (no free run while discovery is slow)
         graph.start('crane_sim', 'plant', parameters={
-            'preset': 'lab', 'seed': SEED, 'lockstep': True, 'lockstep_timeout': 0.5,
+            'preset': 'lab', 'seed': seed, 'lockstep': True, 'lockstep_timeout': 0.5,
             'lockstep_required_commands': ['io/actuator_currents']})
         graph.spin_until(lambda: controller.t0 is not None
                          and controller.last_ns * 1e-9 - controller.t0 >= END_S, 240.0,
                          'the lab run to reach %.1f s of simulated time' % END_S)
     finally:
-        print(graph.logs())
+        if print_logs:
+            print(graph.logs())
         graph.close()
+    wall_s = time.monotonic() - start
     t0 = controller.t0
-    print('samples whose sim/joint_states came after estimator/state: %d' % controller.truth_late)
     stamps = sorted(s for s in set(controller.truth) & set(controller.estimate)
                     if s * 1e-9 >= t0 - 1e-6)
     rows = []
@@ -172,7 +187,64 @@ def lab_run(tmp_path_factory):
     data = np.array(rows)
     return {'t': data[:, 0], 'q2': data[:, 1], 'q3': data[:, 2], 'q2_est': data[:, 3],
             'q3_est': data[:, 4], 'w2': data[:, 5], 'w3': data[:, 6],
-            'states': controller.states, 't0': t0}
+            'states': controller.states, 't0': t0, 'seed': seed, 'backend': node_backend,
+            'truth_late': controller.truth_late, 'wall_s': wall_s,
+            'domain_id': graph.domain_id}
+
+
+def standstill_window(run):
+    """Return the mask of the standstill window (5-10 s after t0)."""
+    return (run['t'] >= 5.0) & (run['t'] < 10.0)
+
+
+def ramp_window(run):
+    """Return the mask of the ramp (REST_S to REST_S + RAMP_S after t0)."""
+    return (run['t'] >= REST_S) & (run['t'] < REST_S + RAMP_S)
+
+
+def bias_sample(run):
+    """Return (t [s], (lower, upper) estimate, truth, sensor_ok) nearest t0 + REST_S [rad/s]."""
+    states = run['states']
+    target_ns = int(round((run['t0'] + REST_S) * 1e9))
+    stamp_ns = min(states, key=lambda s: abs(s - target_ns))
+    assert abs(stamp_ns - target_ns) < 11_000_000, 'no estimator/state near t0 + %g s' % REST_S
+    t = stamp_ns * 1e-9
+    estimate, ok = states[stamp_ns]
+    return t, estimate, true_biases([t], run['seed'])[t], ok
+
+
+def figures(run):
+    """Return the acceptance figures of one run, the keys of bench/estimator_accuracy.py.
+
+    ``q2_rms``/``q3_rms``: standstill RMS angle error [deg]; ``b2_err``/``b3_err``: gyro
+    bias error at t0 + REST_S [deg/s]; ``q2_ramp``/``q3_ramp``: max angle error in the
+    ramp [deg].
+    """
+    out = {}
+    rest, ramp = standstill_window(run), ramp_window(run)
+    for joint in ('q2', 'q3'):
+        error_deg = (run[joint + '_est'] - run[joint]) / DEG
+        out[joint + '_rms'] = math.sqrt(float(np.mean(error_deg[rest] ** 2)))
+        out[joint + '_ramp'] = float(np.max(np.abs(error_deg[ramp])))
+    _, estimate, truth, _ = bias_sample(run)
+    for key, b_est, b_true in zip(('b2_err', 'b3_err'), estimate, truth):
+        out[key] = (b_est - b_true) / DEG
+    return out
+
+
+@pytest.fixture(scope='module', params=['filterpy'])
+def lab_run(request, tmp_path_factory):
+    """Run the lab with the filterpy Kalman backend.
+
+    The node default ``scalar`` is the same equations (equal to 1e-10 in-process,
+    test_pipeline); it runs over ROS in every scenario test, and lab_day's filters part
+    checks these accuracies with it.
+    """
+    run = run_lab(str(tmp_path_factory.mktemp('lab_run_' + request.param)),
+                  backend=request.param)
+    assert run['backend'] == request.param
+    print('samples whose sim/joint_states came after estimator/state: %d' % run['truth_late'])
+    return run
 
 
 def test_no_sample_lost_and_joint_states_complete(lab_run):
@@ -188,36 +260,32 @@ def test_no_sample_lost_and_joint_states_complete(lab_run):
 
 def test_standstill_rms_angle_error(lab_run):
     r = lab_run
-    window = (r['t'] >= 5.0) & (r['t'] < 10.0)
+    window = standstill_window(r)
     assert window.sum() >= 490
     # the arms really stand still (self-locking actuators, zero current)
     assert np.ptp(r['q2'][window]) < 1e-3 and np.ptp(r['q3'][window]) < 1e-3
+    got = figures(r)
     for joint in ('q2', 'q3'):
-        error_deg = (r[joint + '_est'][window] - r[joint][window]) / DEG
-        rms = math.sqrt(float(np.mean(error_deg ** 2)))
-        print('standstill %s RMS error %.3f deg' % (joint, rms))
+        rms = got[joint + '_rms']
+        print('%s backend: standstill %s RMS error %.3f deg' % (r['backend'], joint, rms))
         assert rms <= 0.5, '%s RMS error %.3f deg' % (joint, rms)
 
 
 def test_gyro_bias_estimates_after_30_s(lab_run):
-    states = lab_run['states']
-    target_ns = int(round((lab_run['t0'] + REST_S) * 1e9))
-    stamp_ns = min(states, key=lambda s: abs(s - target_ns))
-    t = stamp_ns * 1e-9
-    assert abs(stamp_ns - target_ns) < 11_000_000
-    truth = true_biases([t])[t]
-    estimate, ok = states[stamp_ns]
+    t, estimate, truth, ok = bias_sample(lab_run)
     assert ok == [True, True]
-    for arm, b_est, b_true in zip(('lower', 'upper'), estimate, truth):
-        error = (b_est - b_true) / DEG
-        print('%s gyro bias at %.2f s: estimate %.4f, true %.4f deg/s (error %.4f)' % (
-            arm, t, b_est / DEG, b_true / DEG, error))
+    got = figures(lab_run)
+    for arm, key, b_est, b_true in zip(('lower', 'upper'), ('b2_err', 'b3_err'), estimate,
+                                       truth):
+        error = got[key]
+        print('%s backend: %s gyro bias at %.2f s: estimate %.4f, true %.4f deg/s (error '
+              '%.4f)' % (lab_run['backend'], arm, t, b_est / DEG, b_true / DEG, error))
         assert abs(error) <= 0.05, '%s bias error %.4f deg/s' % (arm, error)
 
 
 def test_ramp_8_deg_s_angle_error(lab_run):
     r = lab_run
-    ramp = (r['t'] >= REST_S) & (r['t'] < REST_S + RAMP_S)
+    ramp = ramp_window(r)
     assert ramp.sum() >= 290
     # the test controller really ramps both joints at 8 deg/s
     steady = (r['t'] >= REST_S + 1.0) & (r['t'] < REST_S + RAMP_S)
@@ -226,7 +294,8 @@ def test_ramp_8_deg_s_angle_error(lab_run):
         print('ramp %s: true rate deviates from %.1f deg/s by median %.3f, max %.3f deg/s' % (
             joint, rate / DEG, np.median(deviation), deviation.max()))
         assert np.median(deviation) < 0.5
+    got = figures(r)
     for joint in ('q2', 'q3'):
-        error_deg = np.abs(r[joint + '_est'][ramp] - r[joint][ramp]) / DEG
-        print('ramp %s max error %.3f deg' % (joint, error_deg.max()))
-        assert error_deg.max() <= 2.0, '%s max error %.3f deg' % (joint, error_deg.max())
+        error = got[joint + '_ramp']
+        print('%s backend: ramp %s max error %.3f deg' % (r['backend'], joint, error))
+        assert error <= 2.0, '%s max error %.3f deg' % (joint, error)

@@ -65,7 +65,8 @@ def test_set_gains_runtime():
 
 
 @pytest.mark.parametrize('settings, match', [
-    (dict(u_max=0.0), 'u_max'), (dict(f=1.0), 'f must'), (dict(end_speed=0.5), 'end_speed'),
+    (dict(u_max=0.0), 'u_max'), (dict(f=1.0), 'f must'), (dict(f=0.0), 'f must'),
+    (dict(f=-0.1), 'f must'), (dict(end_speed=0.5), 'end_speed'),
     (dict(distance_m=-1.0), 'distance_m'), (dict(bogus=1), 'unknown')])
 def test_set_profile_validation(settings, match):
     ctl = lab_controller()
@@ -198,15 +199,29 @@ def test_thesis_reproduction_end_errata_44(thesis_run):
 
 
 # ----------------------------------------------------------------- lab landings
+# the lab acceptance grid: surfaces 12 m and 1 m below the start, loads 0, 6 and 16 kg, and
+# the controller's model nominal or off by +-20 % in load mass or in reel inertia (a mass
+# error means nothing for the empty hook: no such case for 0 kg)
+MODEL_ERRORS = [
+    # (controller mass factor, controller reel-inertia factor)
+    (1.0, 1.0), (0.8, 1.0), (1.2, 1.0), (1.0, 0.8), (1.0, 1.2)]
 LANDING_CASES = [
     # (true load kg, distance m, controller mass factor, controller reel-inertia factor)
-    (0.0, 12.0, 1.0, 1.0), (6.0, 12.0, 1.0, 1.0), (16.0, 12.0, 1.0, 1.0),
-    (0.0, 1.0, 1.0, 1.0), (6.0, 1.0, 1.0, 1.0), (16.0, 1.0, 1.0, 1.0),
-    (16.0, 12.0, 1.2, 1.0), (16.0, 12.0, 0.8, 1.0),
-    (16.0, 1.0, 1.2, 1.0), (16.0, 1.0, 0.8, 1.0),
-    (16.0, 1.0, 1.0, 1.2), (16.0, 1.0, 1.0, 0.8),
+    (mass, distance, mass_factor, inertia_factor)
+    for distance in (12.0, 1.0) for mass in (0.0, 6.0, 16.0)
+    for mass_factor, inertia_factor in MODEL_ERRORS
+    if mass > 0.0 or mass_factor == 1.0
+] + [
+    # beyond the grid: both errors at once
     (6.0, 1.0, 1.2, 0.8), (6.0, 1.0, 0.8, 1.2),
 ]
+
+
+def test_landing_cases_cover_the_acceptance_grid():
+    grid = {(m, d, mf, jf) for d in (12.0, 1.0) for m in (0.0, 6.0, 16.0)
+            for mf, jf in MODEL_ERRORS if m > 0.0 or mf == 1.0}
+    assert len(grid) == 26 and grid <= set(LANDING_CASES)
+    assert len(set(LANDING_CASES)) == len(LANDING_CASES)
 
 
 @pytest.mark.parametrize('mass, distance, mass_factor, inertia_factor', LANDING_CASES)
@@ -221,7 +236,7 @@ def test_lab_soft_landing(mass, distance, mass_factor, inertia_factor):
     assert 0.0 < res.touchdown_speed_m_s <= 0.02
     before = res.t <= res.touchdown_time_s
     assert np.max(np.abs(res.z1[before])) <= 5e-3
-    assert np.max(np.abs(res.V)) < 24.0                    # never even saturates (peak ~14.6 V)
+    assert np.max(np.abs(res.V)) < 24.0                    # never even saturates (peak ~14.9 V)
     assert ctl.phase == 'landed' and ctl.brake_requested
     assert abs(res.Ldot[-1]) < 2e-3
     contact = 100.0 - distance

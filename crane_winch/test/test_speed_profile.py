@@ -92,6 +92,8 @@ def test_path_eq_4_21():
     (dict(u_max=0.0, s_end=3.0, ends='thesis'), 'u_max'),
     (dict(u_max=0.1, s_end=0.0, ends='thesis'), 's_end'),
     (dict(u_max=0.1, s_end=3.0, f=1.0, ends='thesis'), 'f must'),
+    (dict(u_max=0.1, s_end=3.0, f=0.0, ends='thesis'), 'f must'),
+    (dict(u_max=0.1, s_end=3.0, f=-0.5, ends='thesis'), 'f must'),
     (dict(u_max=0.1, s_end=3.0, shape_a2=0.0, ends='thesis'), 'shape_a2'),
     (dict(u_max=0.1, s_end=3.0, ends='nope'), 'ends'),
     (dict(u_max=0.1, s_end=3.0), 'start_speed'),

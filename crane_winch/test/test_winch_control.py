@@ -120,7 +120,11 @@ def test_defaults_are_valid(preset):
 @pytest.mark.parametrize('changes, match', [
     ({'gains.p1': 0.0}, r'gains.p1 must be in'),
     ({'gains.a2': 5.0}, r'gains.a2 must be in'),
-    ({'profile.f': 1.0}, r'profile.f must be in'),
+    ({'profile.f': 1.0}, r'profile.f must be in'),         # 0 < f < 1 (eq. 4.22)
+    ({'profile.f': 1.5}, r'profile.f must be in'),
+    ({'profile.f': 0.0}, r'profile.f must be in'),
+    ({'profile.f': -0.2}, r'profile.f must be in'),
+    ({'profile.f': float('nan')}, r'profile.f must be finite'),
     ({'profile.max_speed': 0.0}, r'profile.max_speed must be in'),
     ({'voltage_limit': 30.0}, r'voltage_limit must be in'),
     ({'gains.a3': float('nan')}, r'gains.a3 must be finite'),
@@ -290,6 +294,16 @@ def test_lab_soft_landing_from_the_brake(mass, distance, mass_factor):
     assert np.max(np.abs(log[:, 1])) <= 24.0
     assert result.state == 'succeeded' and result.success
     assert result.max_path_error <= 5e-3
+    # the result's maxima: over the lowering, from the landing's first sample to touchdown
+    # (log rows are stamped at the end of their sample, t = stamp + period)
+    lowering = log[:, 0] < log[0, 0] + result.duration - 1e-9
+    assert result.max_path_error == pytest.approx(np.max(np.abs(log[lowering, 2])), rel=1e-12)
+    assert result.max_speed_error == pytest.approx(np.max(np.abs(log[lowering, 3])), rel=1e-12)
+    # from the brake the profile starts at the 0.01 m/s touchdown speed: the first sample's
+    # speed error is that (README), and the speed error stays <= 0.02 m/s
+    assert math.isfinite(result.max_speed_error)
+    assert abs(log[0, 3]) == pytest.approx(0.01, abs=1e-9)
+    assert 0.01 - 1e-9 <= result.max_speed_error <= 0.02
     assert core.mode == MODE_BRAKE and sim.braked
     if mass > 0.0:
         assert result.landed and 'slack wire' in result.message

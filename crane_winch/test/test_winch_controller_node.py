@@ -129,17 +129,19 @@ def test_bad_feedback_rejected_and_stale_feedback_brakes(ros_graph):
 
 def test_invalid_parameters_rejected_with_reasons(ros_graph):
     FakePlant(ros_graph)
-    cases = {'gains.p1': -1.0, 'gains.a3': 10.0, 'profile.f': 1.5,
-             'soft_landing_law': 'magic', 'touchdown.fraction': 0.9,
-             'voltage_limit': 48.0, 'profile.max_speed': float('nan'),
-             'manual.command_mode': 'torque'}
-    for name, value in cases.items():
+    cases = [('gains.p1', -1.0), ('gains.a3', 10.0),
+             ('profile.f', 1.5), ('profile.f', 1.0), ('profile.f', 0.0), ('profile.f', -0.5),
+             ('soft_landing_law', 'magic'), ('touchdown.fraction', 0.9),
+             ('voltage_limit', 48.0), ('profile.max_speed', float('nan')),
+             ('manual.command_mode', 'torque')]
+    for name, value in cases:
         result, = ros_graph.set_parameters(NODE, {name: value})
-        assert not result.successful, name
+        assert not result.successful, (name, value)
         assert name.split('.')[-1] in result.reason or 'touchdown' in result.reason, \
             result.reason
-    current = ros_graph.get_parameters(NODE, list(cases))
+    current = ros_graph.get_parameters(NODE, sorted({name for name, _ in cases}))
     assert current['gains.p1'] == 0.01 and current['soft_landing_law'] == 'derived'
+    assert current['profile.f'] == 0.8                           # 0 < f < 1, old value kept
     result, = ros_graph.set_parameters(NODE, {'gains.a1': -20.0})
     assert result.successful
     assert ros_graph.get_parameters(NODE, ['gains.a1'])['gains.a1'] == -20.0

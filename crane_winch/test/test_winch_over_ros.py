@@ -13,6 +13,7 @@ from crane_winch.winch_control import default_settings
 import numpy as np
 import pytest
 from rclpy.action import ActionClient
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Bool, Float64
 
 from crane_sim.plant import Plant
@@ -48,6 +49,56 @@ def sim_time(feedback):
     return seconds(feedback.last.header.stamp)
 
 
+def every_sample_qos():
+    """Reliable and deep: the test probe, slower than the lockstep loop, keeps every sample."""
+    return QoSProfile(depth=100000, history=HistoryPolicy.KEEP_LAST,
+                      reliability=ReliabilityPolicy.RELIABLE)
+
+
+def feedback_sample_stamps(progress, samples):
+    """Stamps [s] of the io/winch samples the action feedback messages were sent on.
+
+    A feedback message repeats the wire on reel and wire speed of its sample, which
+    identify the sample while the wire moves.  A value seen on several samples (the
+    braked wire before the landing) gets the latest of them, the landing's first sample.
+    None for a feedback whose sample the probe did not receive.
+    """
+    stamp_of = {}
+    for m in samples:
+        stamp_of[(m.wire_on_reel, m.wire_speed)] = seconds(m.header.stamp)
+    return [stamp_of.get((p.wire_on_reel, p.wire_speed)) for p in progress]
+
+
+def check_action_feedback(progress, samples, result, wire_on_reel, ground_distance):
+    """Check the SoftLand feedback: >= 10 Hz of sample (sim) time, fields match the result."""
+    fields = ('wire_on_reel', 'wire_speed', 'path_parameter', 'path_reference',
+              'speed_reference', 'path_error', 'speed_error', 'voltage')
+    assert all(np.isfinite(getattr(p, k)) for p in progress for k in fields)
+    assert max(abs(p.voltage) for p in progress) <= 24.0
+    # the rate, counted over the result's duration (the node's time base: the io/winch
+    # stamps, here sim time; from the first sample of the landing to touchdown): the
+    # messages sent while the load still hangs above the ground
+    hanging = [p for p in progress if p.wire_on_reel > wire_on_reel - ground_distance]
+    assert len(hanging) >= 10.0 * result.duration
+    # ... and at every message: no gap between two consecutive ones above 0.1 s
+    stamps = feedback_sample_stamps(progress, samples)
+    assert stamps[0] is not None and stamps[-1] is not None
+    assert (len(progress) - 1) / (stamps[-1] - stamps[0]) >= 10.0
+    matched = [(k, t) for k, t in enumerate(stamps) if t is not None]
+    assert len(matched) >= 0.9 * len(progress)        # the probe misses almost no sample
+    for (k0, t0), (k1, t1) in zip(matched, matched[1:]):    # k1 - k0 > 1: a sample missed
+        assert 0.0 < t1 - t0 <= 0.1 * (k1 - k0) + 1e-6, (k0, t0, k1, t1)
+    # the result's maxima are taken over the lowering before touchdown: the feedback
+    # sent then (a subset of its samples) stays within them
+    assert max(abs(p.path_error) for p in hanging) <= result.max_path_error + 1e-12
+    assert max(abs(p.speed_error) for p in hanging) <= result.max_speed_error + 1e-12
+    # max_speed_error: finite, <= 0.02 m/s (the bound of the speed error, as of the
+    # touchdown speed); from rest the profile starts at the 0.01 m/s touchdown speed, so
+    # the first sample's speed error, and the result, are at least that (README)
+    assert np.isfinite(result.max_speed_error) and np.isfinite(result.max_path_error)
+    assert 0.01 - 1e-6 <= result.max_speed_error <= 0.02
+
+
 @pytest.mark.parametrize('mode, load_mass, reference', [
     ('voltage', 6.0, 0.08), ('voltage', 16.0, -0.05), ('speed', 6.0, 0.08)])
 def test_manual_mode_follows_reference_and_brakes(ros_graph, mode, load_mass, reference):
@@ -80,9 +131,15 @@ def test_soft_landing_1m_lab_touchdown_against_ground_truth(ros_graph):
     touchdown = ros_graph.collect(Float64, 'sim/touchdown', latched_qos())
     load = ros_graph.collect(PointStamped, 'sim/load', sensor_qos())
     status = ros_graph.collect(WinchStatus, 'winch/status', sensor_qos())
+    samples = ros_graph.collect(WinchFeedback, 'io/winch', every_sample_qos())
     feedback = start_lab(ros_graph, 16.0, wire_on_reel, ground_height=start_z - 1.0)
-    client = ActionClient(ros_graph.node, SoftLand, 'winch/soft_land')
+    client = ActionClient(ros_graph.node, SoftLand, 'winch/soft_land',
+                          feedback_sub_qos_profile=every_sample_qos())
     ros_graph.spin_until(client.server_is_ready, 10.0, 'the winch/soft_land server')
+    # and its feedback publisher, or the first feedback messages can be lost
+    ros_graph.spin_until(
+        lambda: ros_graph.node.count_publishers('winch/soft_land/_action/feedback') > 0,
+        10.0, 'the winch/soft_land feedback publisher')
     progress = []
     handle = ros_graph.spin_until_future(
         client.send_goal_async(SoftLand.Goal(distance=1.0),
@@ -106,11 +163,14 @@ def test_soft_landing_1m_lab_touchdown_against_ground_truth(ros_graph):
     assert result.distance_lowered == pytest.approx(1.0 + slack, abs=0.01)
     assert 20.0 < result.duration < 30.0                         # 1 m at <= 0.1 m/s
     assert load.last.point.z == pytest.approx(start_z - 1.0, abs=1e-6)   # still on the ground
-    # limits over the landing: |V| <= 24 V, feedback at >= 10 Hz (sim time), brake at the end
+    # limits over the landing: |V| <= 24 V, brake at the end
     during = [m for m in feedback.messages if seconds(m.header.stamp) >= start]
     assert max(abs(m.motor_voltage) for m in during) <= 24.0
-    times = [p.wire_on_reel for p in progress]
-    assert len(times) >= 10.0 * result.duration * 0.9
+    last = (progress[-1].wire_on_reel, progress[-1].wire_speed)
+    ros_graph.spin_until(lambda: any((m.wire_on_reel, m.wire_speed) == last
+                                     for m in reversed(samples.messages)),
+                         5.0, 'the io/winch sample of the last feedback')
+    check_action_feedback(progress, samples.messages, result, wire_on_reel, 1.0)
     ros_graph.spin_until(lambda: feedback.last.brake_engaged, 5.0, 'the brake after touchdown')
     assert status.last.mode_name == 'brake' and 'touchdown' in status.last.message
 
