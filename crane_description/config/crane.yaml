@@ -48,8 +48,8 @@ common:
     joint_lower_limits_deg: [-180.0, 30.2, -90.5]
     joint_upper_limits_deg: [180.0, 86.0, -24.4]
     end_stops:                            # hard stops at the joint limits (thesis Sec. 3.1.9 suggests "a stiff spring and a strong damper"); values are our choice
-      stiffness_n_m_per_rad: [2.0e5, 6.0e5, 1.0e5]   # one-sided joint-space spring [N m/rad]: ~0.1 deg deflection at the largest static torque
-      damping_n_m_s_per_rad: [3.2e3, 6.6e3, 7.1e2]   # one-sided damper [N m s/rad]: damping ratio ~0.7 with D11, D22, D33 at q0
+      stiffness_n_m_per_rad: [2.0e+5, 6.0e+5, 1.0e+5]   # one-sided joint-space spring [N m/rad]: ~0.1 deg deflection under the crane's own static torque; an actuator pressing into the stop adds to it (0.2 deg at -3.5 A on the lower, ~0.4 deg at 7 A on the upper arm; crane_sim tests)
+      damping_n_m_s_per_rad: [3.2e+3, 6.6e+3, 7.1e+2]   # one-sided damper [N m s/rad]: damping ratio ~0.7 with D11, D22, D33 at q0
       sensor_distance_deg: [2.0, 1.0, 1.0]           # stop sensors switch this far before each stop [deg] (io/digital); thesis silent
 
   # ---- actuators: linear actuators and base drive (Table 4.2, App. A.2, §6.2)
@@ -86,7 +86,7 @@ common:
       # stick_damping drives the residual speed to zero. Keep stick_damping * dt / m_eff < 1 for a fixed step dt
       # (m_eff = D22/Q22^2 ~ 430 kg lower, D33/Q33^2 ~ 57 kg upper at q0; dt = 1 ms).
       stick_speed: [1.0e-3, 1.0e-3, 1.0e-3]       # [rad/s | m/s]; our choice (~4 % of the 28 mm/s ramp speed)
-      stick_damping: [5.0e3, 2.0e5, 2.0e4]        # [N m s/rad | N s/m]; our choice (decay time ~2-3 ms)
+      stick_damping: [5.0e+3, 2.0e+5, 2.0e+4]        # [N m s/rad | N s/m]; our choice (decay time ~2-3 ms)
 
   # ---- winch: reel, wire, motor, transmission (Tables 3.3-3.6, App. A.3/A.4, ERRATA C)
   winch:

@@ -55,8 +55,8 @@ def load_parameters(preset='lab', overrides=None):
 
     :param preset: ``'lab'`` (physically consistent, the default), ``'thesis'``
         (reproduces the appendix code), or the path of a YAML file with the same
-        layout as ``crane.yaml``; such a file may also hold only a ``preset:``
-        key naming the base preset plus overriding sections.
+        layout as ``crane.yaml``; such a file may also hold only a ``base_preset:``
+        key naming the base preset (default ``lab``) plus overriding sections.
     :param overrides: optional dict deep-merged on top of the result.
     :returns: nested dict of SI values, with ``'preset'`` naming the preset.
     :raises ValueError: unknown preset name.

@@ -376,3 +376,40 @@ def test_bad_parameters_rejected(override, match):
 def test_bad_arguments_rejected(call, match):
     with pytest.raises(ValueError, match=match):
         call(CraneModel(load_parameters('lab')))
+
+
+# ----------------------------------------------------------------------------- parameters
+def _strings_that_look_like_numbers(value, path=''):
+    if isinstance(value, dict):
+        return [p for k, v in value.items()
+                for p in _strings_that_look_like_numbers(v, '%s/%s' % (path, k))]
+    if isinstance(value, list):
+        return [p for i, v in enumerate(value)
+                for p in _strings_that_look_like_numbers(v, '%s[%d]' % (path, i))]
+    if isinstance(value, str):
+        try:
+            float(value)
+        except ValueError:
+            return []
+        return [path]
+    return []
+
+
+@pytest.mark.parametrize('preset', ['lab', 'thesis'])
+def test_no_parameter_is_a_number_read_as_a_string(preset):
+    """YAML 1.1 reads ``2.0e5`` (no exponent sign) as a string; crane.yaml writes ``2.0e+5``."""
+    assert _strings_that_look_like_numbers(load_parameters(preset)) == []
+    assert _strings_that_look_like_numbers({'a': [1.0, '2.0e5']}) == ['/a[1]']
+
+
+def test_parameter_file_with_a_base_preset_and_overrides(tmp_path):
+    path = tmp_path / 'my_crane.yaml'
+    path.write_text('base_preset: thesis\nwinch:\n  reel_mass_kg: 1.5\n')
+    params = load_parameters(str(path))
+    thesis = load_parameters('thesis')
+    assert params['preset'] == 'thesis' and params['source_file'] == str(path)
+    assert params['winch']['reel_mass_kg'] == 1.5 != thesis['winch']['reel_mass_kg']
+    assert params['crane'] == thesis['crane']
+    assert params['winch']['wire_length_m'] == thesis['winch']['wire_length_m']
+    with pytest.raises(ValueError, match='existing YAML file'):
+        load_parameters(str(tmp_path / 'missing.yaml'))

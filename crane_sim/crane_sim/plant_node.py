@@ -116,6 +116,13 @@ COMMAND_TOPICS = ('io/actuator_currents', 'io/winch_command')
 SAMPLE_TOPICS = ('io/adc', 'io/digital', 'io/winch', 'sim/joint_states', '/clock')
 
 
+#: Sample 0 goes out once every expected reader has been matched by the plant's writer
+#: for this long [s wall].  The writer's match can come before the reader has matched the
+#: writer in turn, and a reader that has not yet discards the sample: a test reader lost
+#: sample 0 in about 1 of 10 runs without it (its first io/adc came 1 s later).
+READER_MATCH_SETTLE_S = 0.1
+
+
 def parse_expected_readers(value):
     """Return ``{topic: count}`` of a lockstep_expected_readers value (ValueError if bad)."""
     out = {}
@@ -229,6 +236,7 @@ class PlantNode(Node):
         self._touchdowns_published = self.plant.touchdown_count
         self._sim_ns = 0
         self._published_ns = None
+        self._readers_matched_since = None   # monotonic time all sample readers matched
         self._ahead_ns = 0          # real time: stepped this far past the last sample [ns]
         self._init_messages()
         if self.lockstep:
@@ -482,7 +490,13 @@ class PlantNode(Node):
                 self._wait_deadline = time.monotonic() + self.params['lockstep_timeout']
                 return False
             short = self._unmatched_readers()
-            if not short or time.monotonic() >= self._wait_deadline:
+            now = time.monotonic()
+            if short:
+                self._readers_matched_since = None
+            elif self._readers_matched_since is None:
+                self._readers_matched_since = now
+            settled = not short and now - self._readers_matched_since >= READER_MATCH_SETTLE_S
+            if settled or (short and now >= self._wait_deadline):
                 if short:
                     self.get_logger().warn(
                         'lockstep: sample 0 published after lockstep_timeout %.3g s with '

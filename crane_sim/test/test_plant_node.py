@@ -3,9 +3,11 @@
 import math
 import time
 
+from crane_description.parameters import load_parameters
 from crane_description.ros_params import command_qos, latched_qos, sensor_qos
+from crane_estimation.sensors import SensorDecoder, tilt_angle_rad
 from crane_msgs.msg import ActuatorCurrents, AdcFrame, DigitalInputs, WinchCommand, WinchFeedback
-from geometry_msgs.msg import PointStamped
+from geometry_msgs.msg import PointStamped, Vector3Stamped
 import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -16,6 +18,7 @@ pytestmark = pytest.mark.ros
 
 PERIOD_NS = 10000000            # 1 / 100 Hz
 JOINTS = ['base_joint', 'lower_arm_joint', 'upper_arm_joint']
+DEG = math.pi / 180.0
 
 
 def ns(stamp):
@@ -305,3 +308,249 @@ def test_sample_zero_waits_for_the_expected_readers(ros_graph):
     assert ns(first.messages[0].header.stamp) == 0
     assert not ros_graph.set_parameters(
         '/plant', {'lockstep_expected_readers': ['io/nothing:1']})[0].successful
+
+
+# ---------------------------------------------------------------- plant behaviour over ROS
+# The in-process versions of these checks are in test_plant.py; here the plant runs as its
+# own process and everything goes through the io/* and sim/* topics.  The plant runs in
+# lockstep and this test node is its controller: 'lockstep_required_commands' makes every
+# sample wait for our answer, and the plant starts paused until our readers and our
+# publisher have matched (both ends), so that we get every sample from sample 0 on.  The
+# runs are deterministic (fixed commands per sample, seeded noise) and as fast as the
+# round trip (~2 ms a sample).
+
+class LockstepRun:
+    """A lockstep plant whose every sample this test node answers with actuator currents."""
+
+    def __init__(self, graph, frequency=100.0, **parameters):
+        self.graph = graph
+        self.period_ns = int(round(1e9 / frequency))
+        self.adc = graph.collect(AdcFrame, 'io/adc', sensor_qos())
+        self.digital = graph.collect(DigitalInputs, 'io/digital', sensor_qos())
+        self.joints = graph.collect(JointState, 'sim/joint_states', sensor_qos())
+        self.bias = graph.collect(Vector3Stamped, 'sim/gyro_bias', sensor_qos())
+        self.pub = graph.publisher(ActuatorCurrents, 'io/actuator_currents', command_qos())
+        values = {'lockstep': True, 'paused': True, 'frequency': frequency,
+                  'lockstep_timeout': 10.0,
+                  'lockstep_required_commands': ['io/actuator_currents'],
+                  'lockstep_expected_readers': ['io/adc:1', 'io/digital:1',
+                                                'sim/joint_states:1']}
+        values.update(parameters)
+        self.plant = graph.start('crane_sim', 'plant', parameters=values)
+        self.answered = 0
+        # un-pause once both ends of every stream have matched: a writer can count a
+        # reader that has not yet matched it, and that reader loses the first samples
+        readers = (self.adc, self.digital, self.joints, self.bias)
+        graph.wait_for_node('/plant')
+        graph.wait_for_subscribers(self.pub)
+        graph.spin_until(lambda: all(c.subscription.get_publisher_count() > 0
+                                     for c in readers), 10.0, 'the plant publishers')
+        assert graph.set_parameters('/plant', {'paused': False})[0].successful
+
+    def drive(self, currents, samples=None, until=None, timeout=30.0):
+        """Answer the next ``samples`` samples (or until ``until()``) with ``currents`` [A]."""
+        end = None if samples is None else self.answered + samples
+
+        def answer():
+            while len(self.adc) > self.answered and (end is None or self.answered < end):
+                stamp = self.adc.messages[self.answered].header.stamp
+                assert ns(stamp) == self.answered * self.period_ns, 'lost a lockstep sample'
+                self.pub.publish(currents_msg(currents, stamp=stamp))
+                self.answered += 1
+                if until is not None and until():
+                    return True
+            return end is not None and self.answered >= end
+
+        self.graph.spin_until(answer, timeout, 'lockstep samples up to %s' % end)
+
+    def samples(self, first, last, bias=False):
+        """Return [(adc, digital, joint state, gyro bias)] of the samples first..last-1."""
+        streams = (self.digital, self.joints) + ((self.bias,) if bias else ())
+        final = (last - 1) * self.period_ns
+        self.graph.spin_until(
+            lambda: all(c.last is not None and ns(c.last.header.stamp) >= final
+                        for c in streams), 10.0, 'the sim/* and io/* of sample %d' % (last - 1))
+        by_stamp = [{ns(m.header.stamp): m for m in c.messages}
+                    for c in (self.digital, self.joints, self.bias)]
+        out = []
+        for k in range(first, last):
+            adc = self.adc.messages[k]
+            stamp = ns(adc.header.stamp)
+            row = (adc,) + tuple(table.get(stamp) for table in by_stamp)
+            assert None not in row[:3 if not bias else 4], 'sample %d incomplete' % k
+            out.append(row)
+        return out
+
+
+def test_constant_currents_move_the_arms_the_expected_way(ros_graph):
+    """Positive current lifts, negative lowers, each arm alone (lab preset, friction on).
+
+    Sign convention (README "Sign conventions", crane.yaml actuators): a positive current
+    on io/actuator_currents extends the actuator, which lifts its arm, i.e. theta2 > 0
+    raises the lower arm and theta3 (relative) grows when the upper arm lifts.  The lab
+    preset's lead screws are self-locking with breakaway at about +5.5 A / -3 A (lower)
+    and +1 A / -0.4 A (upper) at q0, so the drive currents +6.5 / -4 A and +1.5 / -1 A
+    are beyond breakaway, and zero current holds the arms still between the phases.
+    """
+    run = LockstepRun(ros_graph)
+    phases = [(1, 6.5, +1), (1, -4.0, -1), (2, 1.5, +1), (2, -1.0, -1)]
+    drive_samples, hold_samples = 8, 20     # 80 ms drive, 200 ms to come to rest
+    starts = []
+    for joint, current, _ in phases:
+        starts.append(run.answered)
+        currents = [0.0, 0.0, 0.0]
+        currents[joint] = current
+        run.drive(currents, drive_samples)
+        run.drive([0.0, 0.0, 0.0], hold_samples)
+    for (joint, current, direction), start in zip(phases, starts):
+        samples = run.samples(start, start + drive_samples + hold_samples)
+        before, after = samples[0][2], samples[drive_samples][2]
+        what = 'joint %s at %+.1f A' % (JOINTS[joint], current)
+        # at rest when the phase starts: the previous zero current held both arms
+        assert max(abs(v) for v in before.velocity) < 1e-3, what
+        moved = after.position[joint] - before.position[joint]
+        assert direction * moved > 1.0 * DEG, (what, moved / DEG)
+        assert direction * after.velocity[joint] > 5.0 * DEG, what
+        assert direction * after.effort[joint] > 0.0, what    # Q u has the sign of i
+        other = 3 - joint
+        assert abs(after.position[other] - before.position[other]) < 0.2 * DEG, what
+        assert after.effort[other] == 0.0, what
+    assert run.plant.alive()
+
+
+def test_end_stops_hold_and_stop_sensors_switch_over_ros(ros_graph):
+    """Drive the lower arm into its lower stop, then the upper arm into its upper stop.
+
+    Lab preset, -3.5 A lower / +1.5 A upper (beyond breakaway, see the test above), from
+    q0 = [0, 34, -29] deg.  Sampled at 1 kHz (one physics step per sample) so that the
+    arm moves < 0.1 deg per sample where its stop sensor switches, 1 deg (crane.yaml
+    end_stops.sensor_distance_deg) before the stop.  The stop is the one-sided spring of
+    CraneModel: the joint may press into it by its deflection (~0.2 deg static here), far
+    less than the 0.05 rad (2.9 deg) the inelastic backstop would allow.
+    """
+    crane = load_parameters('lab')['crane']
+    lower_limit = crane['joint_lower_limits_deg'][1] * DEG
+    upper_limit = crane['joint_upper_limits_deg'][2] * DEG
+    distance = [d * DEG for d in crane['end_stops']['sensor_distance_deg']]
+    run = LockstepRun(ros_graph, frequency=1000.0,
+                      initial_positions=[0.0, 34.0 * DEG, -29.0 * DEG])
+    phase = 200                                        # samples = 0.2 s each
+    run.drive([0.0, -3.5, 0.0], phase)
+    run.drive([0.0, -3.5, 1.5], phase)
+    samples = run.samples(0, 2 * phase)
+    channels = list(samples[0][1].channels)
+    cases = [(1, 'lower_arm_joint/lower_stop', lower_limit, -1, 0),
+             (2, 'upper_arm_joint/upper_stop', upper_limit, +1, phase)]
+    for joint, channel, limit, side, start in cases:
+        index = channels.index(channel)
+        states = [digital.state[index] for _, digital, _, _ in samples]
+        # short of the stop by: > 0 while outside the stop, < 0 pressed into it
+        gap = [side * (limit - j.position[joint]) for _, _, j, _ in samples]
+        assert not any(states[:start + 1]), channel        # off at the start of the drive
+        on = states.index(True)
+        assert all(states[on:]), channel                   # and on from there on
+        assert gap[on - 1] > distance[joint], channel      # was off while beyond its distance
+        assert distance[joint] - 0.2 * DEG < gap[on] <= distance[joint] + 1e-9, (
+            channel, gap[on] / DEG)                        # on about 1 deg before the stop
+        assert all(g > 0.0 for g in gap[:on + 1]), channel  # i.e. before the stop is reached
+        # the stop holds: never more than 0.5 deg past the limit, at rest on it at the end
+        assert min(gap) > -0.5 * DEG, (channel, min(gap) / DEG)
+        end = samples[-1][2]
+        assert abs(end.position[joint] - limit) < 0.35 * DEG, channel
+        assert abs(end.velocity[joint]) < 0.01, channel
+    # the other two sensors never switch
+    for channel in ('lower_arm_joint/upper_stop', 'upper_arm_joint/lower_stop'):
+        index = channels.index(channel)
+        assert not any(digital.state[index] for _, digital, _, _ in samples), channel
+
+
+def test_adc_counts_decode_to_the_true_rates_and_angles_over_ros(ros_graph):
+    """Decode io/adc with crane_estimation (eq. 5.1, Tables 5.1/5.2) against sim/* truth.
+
+    Lab preset, seed 0, noise_scale 1.  The upper arm's sensors read the absolute angle
+    theta2 + theta3 and rate theta2_dot + theta3_dot (ERRATA 46); the start pose
+    [0, 60, -70] deg makes that absolute angle (-10 deg) far from theta3.  First a
+    standstill (zero current holds, self-locking): tilt and gyro at rest; then both
+    arms driven up (+6.5 A, +1.5 A) for 15 samples: gyro vs the true rates (< 300 deg/s,
+    the rate at the +10 V ADC rail).
+    """
+    params = load_parameters('lab')
+    sensors, gravity = params['sensors'], params['crane']['gravity_m_s2']
+    noise = sensors['noise']
+    decoder = SensorDecoder.from_parameters(sensors)
+    # Bounds.  The gyro reads rate + bias + n, n white with std sigma_g (noise
+    # gyro_noise_std_deg_s); sim/gyro_bias gives the true bias of each sample.  The mean
+    # of N residuals (decoded - rate - bias) has std sigma_g / sqrt(N); the ADC rounding
+    # adds at most half a count, 20 V / 65535 / 25 mV/(deg/s) / 2 = 0.006 deg/s.  Bound:
+    # 5 sigma_g / sqrt(N) + 0.5 count.  Accelerometer: f / g = sin(theta) + n, n white
+    # with std sigma_a [g], so one tilt sample has std sigma_a / cos(theta) [rad]; the
+    # mean of N: sigma_a / cos(theta) / sqrt(N) (the asin curvature bias,
+    # tan(theta) sigma_a^2 / (2 cos^2 theta) < 0.02 deg here, and the 0.0006 g count,
+    # are negligible).  Bound: 5 sigma / sqrt(N) + 0.05 deg.
+    gyro_count = (sensors['adc']['voltage_range_v'] / sensors['adc']['counts_span']
+                  / sensors['gyro']['sensitivity_v_per_deg_s'] * DEG)
+
+    def gyro_bound(channel, n):
+        return 5.0 * noise['gyro_noise_std_deg_s'][channel] * DEG / math.sqrt(n) \
+            + 0.5 * gyro_count
+
+    run = LockstepRun(ros_graph, initial_positions=[0.0, 60.0 * DEG, -70.0 * DEG])
+    # zero current until sim/gyro_bias (not a lockstep-synchronised reader) flows too
+    run.drive([0.0, 0.0, 0.0], until=lambda: run.answered >= 10 and len(run.bias) > 0)
+    still_start, still_samples, moving_samples = run.answered, 150, 15
+    run.drive([0.0, 0.0, 0.0], still_samples)
+    run.drive([0.0, 6.5, 1.5], moving_samples)
+    end = run.answered
+
+    def decode(rows):
+        out = []
+        for adc, _, joints, bias in rows:
+            values = decoder.decode(adc.channels, adc.counts)
+            assert not any(v.saturated for v in values.values())
+            q, dq = joints.position, joints.velocity
+            out.append({
+                'gyro_lower_arm': values['gyro_lower_arm'].value - dq[1] - bias.vector.x,
+                'gyro_upper_arm': values['gyro_upper_arm'].value - dq[1] - dq[2]
+                - bias.vector.y,
+                'accel_lower_arm': tilt_angle_rad(values['accel_lower_arm'].value,
+                                                  gravity) - q[1],
+                'accel_upper_arm': tilt_angle_rad(values['accel_upper_arm'].value,
+                                                  gravity) - q[1] - q[2],
+                'rate_lower': dq[1], 'rate_upper': dq[1] + dq[2],
+                'angle_lower': q[1], 'angle_upper': q[1] + q[2]})
+        return out
+
+    def mean(rows, key):
+        return sum(r[key] for r in rows) / len(rows)
+
+    still = decode(run.samples(still_start, still_start + still_samples, bias=True))
+    moving = decode(run.samples(still_start + still_samples, end, bias=True))
+    n = len(still)
+    assert max(abs(r['rate_lower']) + abs(r['rate_upper']) for r in still) < 1e-6
+    for channel in ('gyro_lower_arm', 'gyro_upper_arm'):
+        # at rest the gyro reads its bias: mean residual within the bound, and the
+        # residual's spread is the configured white noise (rel. std of a std: 1/sqrt(2N))
+        average = mean(still, channel)
+        assert abs(average) < gyro_bound(channel, n), (channel, average / DEG)
+        spread = math.sqrt(sum((r[channel] - average) ** 2 for r in still) / (n - 1))
+        assert spread == pytest.approx(noise['gyro_noise_std_deg_s'][channel] * DEG,
+                                       rel=5.0 / math.sqrt(2 * n))
+    # the truth bias is the configured initial bias plus a short random walk (< 3 s)
+    last_bias = run.bias.last.vector
+    for value, channel in ((last_bias.x, 'gyro_lower_arm'), (last_bias.y, 'gyro_upper_arm')):
+        walk = noise['gyro_bias_random_walk_deg_s_sqrt_s'][channel] * DEG * math.sqrt(3.0)
+        assert value == pytest.approx(noise['gyro_initial_bias_deg_s'][channel] * DEG,
+                                      abs=5.0 * walk)
+    for channel, angle_key in (('accel_lower_arm', 'angle_lower'),
+                               ('accel_upper_arm', 'angle_upper')):
+        sigma = noise['accel_noise_std_g'][channel] / math.cos(mean(still, angle_key))
+        assert abs(mean(still, channel)) < 5.0 * sigma / math.sqrt(n) + 0.05 * DEG, (
+            channel, mean(still, channel) / DEG)
+    assert mean(still, 'angle_upper') == pytest.approx(-10.0 * DEG, abs=0.1 * DEG)
+    # moving: the true rates are large (so a relative upper rate, or a wrong sign, would
+    # be off by tens of deg/s) and the gyros still decode to them within the noise
+    assert mean(moving, 'rate_lower') > 10.0 * DEG
+    assert mean(moving, 'rate_upper') > 50.0 * DEG
+    for channel in ('gyro_lower_arm', 'gyro_upper_arm'):
+        assert abs(mean(moving, channel)) < gyro_bound(channel, len(moving)), (
+            channel, mean(moving, channel) / DEG)
