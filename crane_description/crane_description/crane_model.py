@@ -47,21 +47,7 @@ def _finite_vector(name, value, size):
     return array
 
 
-def _floats3(name, value):
-    """Return ``value`` (3 numbers) as a list of 3 floats (finiteness not checked).
-
-    The hot-path twin of :func:`_finite_vector` (``forward_dynamics`` is called
-    ~4000 times per simulated second): ``tolist`` or unpacking cost ~0.2 us where
-    ``np.asarray`` + ``np.isfinite`` cost ~3 us per vector.  The caller checks
-    finiteness (one ``isfinite`` on the sum; :func:`_finite_vector` names the bad one).
-    """
-    if type(value) is np.ndarray and value.shape == (3,):
-        return value.tolist()
-    try:
-        a, b, c = value
-        return [float(a), float(b), float(c)]
-    except (TypeError, ValueError):
-        return _finite_vector(name, value, 3).tolist()      # raises with the reason
+_array = np.array
 
 
 def _load_mass(value):
@@ -240,15 +226,26 @@ class CraneModel:
 
     def forward_dynamics(self, q, dq, u, load_mass_kg):
         """Return q'' (3,) [rad/s^2] from eq. 3.19 for inputs u and a tip load [kg]."""
-        q1, q2, q3 = _floats3('q', q)
-        dq1, dq2, dq3 = _floats3('dq', dq)
-        u1, u2, u3 = _floats3('u', u)
-        if not math.isfinite(q1 + q2 + q3 + dq1 + dq2 + dq3 + u1 + u2 + u3):
-            for name, value in (('q', q), ('dq', dq), ('u', u)):
-                _finite_vector(name, value, 3)                 # raises for a NaN / Inf
-        mass = _load_mass(load_mass_kg)
-        return np.array(self.forward_dynamics_scalar(q1, q2, q3, dq1, dq2, dq3,
-                                                     u1, u2, u3, mass))
+        # Hot path (~4000 calls per simulated second): three arrays of 3 floats, checked
+        # by one isfinite of the sum (~0.7 us; np.asarray + np.isfinite cost ~3 us per
+        # vector).  Anything else (lists, a wrong shape: a 2-D array's rows make the sum
+        # fail) or a failed check takes the named checks of _finite_vector, which raise.
+        try:
+            q1, q2, q3 = q.tolist()
+            dq1, dq2, dq3 = dq.tolist()
+            u1, u2, u3 = u.tolist()
+            mass = float(load_mass_kg)
+            fast = (math.isfinite(q1 + q2 + q3 + dq1 + dq2 + dq3 + u1 + u2 + u3)
+                    and 0.0 <= mass < math.inf)
+        except (AttributeError, TypeError, ValueError):
+            fast = False
+        if not fast:
+            q1, q2, q3 = _finite_vector('q', q, 3).tolist()
+            dq1, dq2, dq3 = _finite_vector('dq', dq, 3).tolist()
+            u1, u2, u3 = _finite_vector('u', u, 3).tolist()
+            mass = _load_mass(load_mass_kg)
+        return _array(self.forward_dynamics_scalar(q1, q2, q3, dq1, dq2, dq3,
+                                                   u1, u2, u3, mass))
 
     def actuator_axial_loads(self, q, dq, load_mass_kg):
         """Return the external loads along the actuator axes (3,) [N m, N, N].

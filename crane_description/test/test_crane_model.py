@@ -413,3 +413,21 @@ def test_parameter_file_with_a_base_preset_and_overrides(tmp_path):
     assert params['winch']['wire_length_m'] == thesis['winch']['wire_length_m']
     with pytest.raises(ValueError, match='existing YAML file'):
         load_parameters(str(tmp_path / 'missing.yaml'))
+
+
+def test_forward_dynamics_fast_and_checked_paths_agree(model):
+    """Arrays take the hot path, lists and tuples the checked one: same numbers, same checks."""
+    q, dq, u = np.radians([10.0, 45.0, -45.0]), np.array([0.1, 0.2, -0.3]), np.array(
+        [1.0, 1700.0, 820.0])
+    fast = model.forward_dynamics(q, dq, u, 16.0)
+    np.testing.assert_array_equal(model.forward_dynamics(list(q), tuple(dq), list(u), 16), fast)
+    np.testing.assert_array_equal(fast, model.forward_dynamics_scalar(
+        *q.tolist(), *dq.tolist(), *u.tolist(), 16.0))
+    for bad, match in ((np.zeros((3, 3)), 'shape'), (np.zeros((3, 1)), 'shape'),
+                       (np.array([0.0, np.nan, 0.0]), 'finite')):
+        with pytest.raises(ValueError, match='q must .*' + match):
+            model.forward_dynamics(bad, dq, u, 16.0)
+    with pytest.raises(ValueError, match='u must be finite'):
+        model.forward_dynamics(q, dq, np.array([0.0, np.inf, 0.0]), 16.0)
+    with pytest.raises(ValueError, match='load_mass_kg'):
+        model.forward_dynamics(q, dq, u, np.nan)
