@@ -53,7 +53,8 @@ def fault_results(tmp_path_factory):
 #: once before - true joint at the hard stop, reference 2 deg away - was never explained,
 #: so it may come back: its report line names true, estimated and reference approach).
 UNRELIABLE = {
-    'plant_restart_closes_the_loop': 'intermittent (5 of 17 runs on 2026-12-14): the loop '
+    'plant_restart_closes_the_loop': 'intermittent (5 of 17 runs on 2026-12-14 until 17:00, '
+    '1 of 10 at 21:20-21:35 with every full-suite run of the evening passing): the loop '
     'closes, then opens again - "held again after resuming: 0.17-0.93 s joint_states '
     'stale", current steps 1.6-3.0 A (the drop to zero of the hold).  No sample is missing: '
     'sim/joint_states, imu/lower_arm and joint_states have no stamp gap above 10 ms after '

@@ -457,7 +457,10 @@ class PositionControlCore:
                              % (t, self.last_sample_s))
         now_s = t if now_s is None else float(now_s)
         previous_t = self.last_sample_s
-        was_holding = self.holding
+        # holding now (stale data), or the last output was a hold (an estop released
+        # since: set_estop(False) cleared the reason before this sample)
+        was_holding = self.holding or (self.last_output is not None
+                                       and self.last_output.holding)
         self.last_sample_s = t
         self.last_valid_now_s = now_s
         self.stale = False

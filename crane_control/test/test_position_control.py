@@ -125,7 +125,8 @@ def test_sample_time_must_increase():
         core.update(1.0, Q0, (0.0,) * 3)
 
 
-def test_currents_fade_in_after_a_stale_hold():
+@pytest.mark.parametrize('hold', ['stale', 'estop'])
+def test_currents_fade_in_after_a_hold(hold):
     """Recovery without a jump: after a hold the currents ramp over resume_ramp_s."""
     # lab: the gravity estimate starts at g, so holding needs current at once
     core = PositionControlCore.from_preset('lab', load_mass_kg=16.0, resume_ramp_s=0.5)
@@ -133,7 +134,13 @@ def test_currents_fade_in_after_a_stale_hold():
     for k in range(50):
         steady = core.update(0.01 * k, q, (0.0,) * 3)
     assert not steady.holding and abs(steady.currents_a[1]) > 1.0
-    assert core.watchdog(0.49 + 0.2) == 'joint_states stale'
+    if hold == 'stale':
+        assert core.watchdog(0.49 + 0.2) == 'joint_states stale'
+    else:
+        core.set_estop(True)
+        held = [core.update(0.5 + 0.01 * k, q, (0.0,) * 3) for k in range(20)]
+        assert all(out.holding and out.currents_a == (0.0,) * 3 for out in held)
+        core.set_estop(False)
     resumed = [core.update(0.7 + 0.01 * k, q, (0.0,) * 3) for k in range(60)]
     lower = [out.currents_a[1] for out in resumed]
     steps = [abs(b - a) for a, b in zip([0.0] + lower, lower)]

@@ -10,6 +10,7 @@ import os
 import re
 import time
 
+from crane_control.backstepping import BacksteppingGains, default_gains
 from crane_control.position_controller_node import parameter_specs
 from crane_description.ros_params import command_qos, latched_qos, sensor_qos
 from crane_msgs.msg import ActuatorCurrents, ControllerStatus, DigitalInputs, JointReference
@@ -111,6 +112,7 @@ def test_currents_stamped_bounded_and_base_zero(ros_graph):
     # initial reference = hold the first measured position (no jump at start)
     assert list(status.reference)[1:] == pytest.approx(list(Q0), abs=1e-12)
     assert list(status.z1) == pytest.approx([0.0, 0.0, 0.0], abs=1e-12)
+    assert list(status.z2) == pytest.approx([0.0, 0.0, 0.0], abs=1e-12)   # at rest
     assert first.current[0] == 0.0  # the base state is not estimated
     # lab preset: g_hat(0) = g, so the first command already holds the arms (> 0 A lifts)
     assert first.current[1] > 0.5 and first.current[2] > 0.1
@@ -120,6 +122,10 @@ def test_currents_stamped_bounded_and_base_zero(ros_graph):
         assert_valid_currents(msg)
     assert status.saturated[1] and abs(msg.current[1]) == pytest.approx(7.0)
     assert len(status.z1) == 3 and len(status.force) == 3 and math.isfinite(status.xi)
+    # z1 = x1 - x1d, z2 = x2 - alpha1 with alpha1 = A1 z1 at a resting reference (eq. 4.5)
+    assert status.z1[1] == pytest.approx(-20 * DEG, rel=1e-9)
+    a1 = BacksteppingGains.from_values(**default_gains('lab')).a1   # from P1, Q1 (lab)
+    assert status.z2[1] == pytest.approx(-1.0 - a1[1] * status.z1[1], rel=1e-9)
 
 
 def test_bad_joint_states_are_rejected_and_node_survives(ros_graph):
@@ -206,10 +212,21 @@ def test_estop_gives_zero_current_and_release_recovers(ros_graph):
         assert list(msg.current) == [0.0, 0.0, 0.0]
         assert status.holding and status.hold_reason == 'estop'
     estop.publish(Bool(data=False))
-    ros_graph.spin_until(lambda: est.send()[1].holding is False, 5.0, 'the estop release')
-    msg, status = est.send()
-    assert msg.current[1] == pytest.approx(before.current[1], rel=0.05)
+    released = []
+
+    def control_resumed():
+        msg, status = est.send()
+        if not status.holding:
+            released.append((msg, status))
+        return bool(released)
+    ros_graph.spin_until(control_resumed, 5.0, 'the estop release')
+    msg, status = released[0]
     assert list(status.z1)[1:] == pytest.approx([0.0, 0.0], abs=1e-9)
+    # the currents fade in from zero over resume_ramp (0.5 s), as after stale data
+    ramp = [msg.current[1]] + [est.send()[0].current[1] for _ in range(55)]
+    steps = [abs(b - a) for a, b in zip([0.0] + ramp, ramp)]
+    assert max(steps) <= 0.05 * abs(before.current[1])
+    assert ramp[-1] == pytest.approx(before.current[1], rel=0.05)
 
 
 def test_invalid_gains_rejected_with_reason(ros_graph):
