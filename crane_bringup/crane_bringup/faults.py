@@ -54,6 +54,8 @@ ADC_RAIL = 32767
 TRANSPORT_MARGIN_S = 0.05
 #: Largest step of a current setpoint between two control periods on resuming [A].
 RESUME_JUMP_LIMIT_A = 1.0
+#: Fast DDS builtin transports of the fault lab's node processes (see FaultLab).
+FAULT_LAB_TRANSPORT = ('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
 #: A restarted node must be up and the loop closed again within this time [s].
 RESTART_DEADLINE_S = 15.0
 #: Reader depth of the recorders (the lab's publishers keep 50 samples) [messages].
@@ -193,6 +195,14 @@ class FaultLab:
         self._lease = DomainLease()
         self.domain_id = self._lease.domain_id
         env = ros_environment(self.domain_id)
+        # UDPv4 only: a node killed with SIGKILL leaves Fast DDS's shared-memory transport
+        # in a state in which a participant started after it can hang or lose data
+        # (eProsima/Fast-DDS #1144, #2003, #5469).  Seen here: the restarted estimator
+        # never published (and never answered a parameter request) in one clean-clone
+        # CI run, after a day of runs that had SIGKILLed estimators and plants; the
+        # plant restart's intermittent "samples came late, in a burst" may be the same.
+        # The kill is the fault under test, the transport's reaction to it is not.
+        env[FAULT_LAB_TRANSPORT[0]] = FAULT_LAB_TRANSPORT[1]
         extra = {'plant': {'load_mass': load_mass_kg},
                  'position_controller': {'load_mass': load_mass_kg},
                  'winch_controller': {'load_mass': load_mass_kg}}
