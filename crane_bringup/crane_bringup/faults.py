@@ -918,7 +918,9 @@ Setup: the `crane up` graph (crane_bringup/config/nodes.yaml, preset `lab`, real
 6 kg load) in a private ROS domain; the plant's `io/adc` and `io/digital` pass through
 the man-in-the-middle node `fault_relay` (crane_bringup/crane_bringup/fault_relay.py, a
 process of its own), which corrupts frames while a fault is set through its parameters
-`stuck_adc` / `stuck_digital` (SetParameters from the test process).
+`stuck_adc` / `stuck_digital` (SetParameters from the test process).  The node processes
+use Fast DDS's UDPv4 transport only (`FASTDDS_BUILTIN_TRANSPORTS=UDPv4`): after a SIGKILL
+the shared-memory transport can hang a participant started later (FaultLab docstring).
 
 What is measured: the time from the injection (kill signal, estop publish, the
 SetParameters request to the relay or the plant) to the DDS reception, in the test
