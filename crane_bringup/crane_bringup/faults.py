@@ -54,8 +54,8 @@ ADC_RAIL = 32767
 TRANSPORT_MARGIN_S = 0.05
 #: Largest step of a current setpoint between two control periods on resuming [A].
 RESUME_JUMP_LIMIT_A = 1.0
-#: Fast DDS builtin transports of the fault lab's node processes (see FaultLab).
-FAULT_LAB_TRANSPORT = ('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
+#: Environment of the fault lab's node processes on top of ros_environment (see FaultLab).
+FAULT_LAB_ENVIRONMENT = {'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'}
 #: A restarted node must be up and the loop closed again within this time [s].
 RESTART_DEADLINE_S = 15.0
 #: Reader depth of the recorders (the lab's publishers keep 50 samples) [messages].
@@ -199,10 +199,10 @@ class FaultLab:
         # in a state in which a participant started after it can hang or lose data
         # (eProsima/Fast-DDS #1144, #2003, #5469).  Seen here: the restarted estimator
         # never published (and never answered a parameter request) in one clean-clone
-        # CI run, after a day of runs that had SIGKILLed estimators and plants; the
-        # plant restart's intermittent "samples came late, in a burst" may be the same.
+        # CI run, after a day of runs that had SIGKILLed estimators and plants.  The
+        # plant restart's intermittent late imu samples are not this: they stay on UDP.
         # The kill is the fault under test, the transport's reaction to it is not.
-        env[FAULT_LAB_TRANSPORT[0]] = FAULT_LAB_TRANSPORT[1]
+        env.update(FAULT_LAB_ENVIRONMENT)
         extra = {'plant': {'load_mass': load_mass_kg},
                  'position_controller': {'load_mass': load_mass_kg},
                  'winch_controller': {'load_mass': load_mass_kg}}

@@ -54,14 +54,14 @@ def fault_results(tmp_path_factory):
 #: so it may come back: its report line names true, estimated and reference approach).
 UNRELIABLE = {
     'plant_restart_closes_the_loop': 'intermittent (5 of 17 runs on 2026-12-14 until 17:00, '
-    '1 of 10 at 21:20-21:35 with every full-suite run of the evening passing): the loop '
-    'closes, then opens again - "held again after resuming: 0.17-0.93 s joint_states '
-    'stale", current steps 1.6-3.0 A (the drop to zero of the hold).  No sample is missing: '
-    'sim/joint_states, imu/lower_arm and joint_states have no stamp gap above 10 ms after '
-    'the restart (report line), but the estimator logged "no imu samples for 0.10-0.12 s" - '
-    'the samples came late, in a burst: a process of the chain stalled longer than the '
-    '0.1 s timeouts while the restarted plant process started up on the 2-core host.  The '
-    'hold is the designed reaction to data that old; not fixed'
+    '4 of 18 isolated runs 21:20-22:20, every full-suite run of the evening passing): the '
+    'loop closes, then opens again - "held again after resuming: 0.17-0.93 s joint_states '
+    'stale", current steps 1.6-3.0 A (the drop to zero of the hold).  sim/joint_states and '
+    'imu/lower_arm have no stamp gap above 10 ms after the restart (report line), yet the '
+    'estimator logged "no imu samples for 0.10-0.12 s" 1.2 and 1.7 s after the new plant '
+    'was up and left a 0.28 s gap in joint_states: the imu samples reached it late, in a '
+    'burst.  Not the shared-memory transport (the fault lab runs on UDPv4).  The hold is '
+    'the designed reaction to data that old; the stall is not found'
 }
 
 

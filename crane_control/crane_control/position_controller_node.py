@@ -19,7 +19,7 @@ from crane_control.backstepping import (BacksteppingGains, check_sampled_stabili
 from crane_control.position_control import (DEFAULT_LIMIT_MARGIN_RAD,
                                             DEFAULT_MAX_JOINT_ACCELERATION_RAD_S2,
                                             DEFAULT_MAX_JOINT_SPEED_RAD_S, JOINT_NAMES,
-                                            LOAD_TRANSITION_S,
+                                            LOAD_HANG_CONFIRM_S, LOAD_TRANSITION_S,
                                             parse_joint_state, PositionControlCore)
 from crane_description.parameters import load_parameters
 from crane_description.ros_diagnostics import NodeDiagnostics, OK, WARN
@@ -101,8 +101,8 @@ def parameter_specs(preset):
         ParameterSpec('load_mass', 0.0, 'load mass the controller assumes [kg]', 0.0, 200.0),
         ParameterSpec('load_follows_slack_wire', True, 'assume no load while io/winch reports '
                       'slack_wire (the load rests on the ground; back to load_mass when the '
-                      'wire has been taut for 0.5 s or io/winch is older than state_timeout) '
-                      '[bool]'),
+                      'wire has been taut for %g s or io/winch is older than state_timeout) '
+                      '[bool]' % LOAD_HANG_CONFIRM_S),
         ParameterSpec('load_transition', LOAD_TRANSITION_S, 'the assumed load moves between '
                       '0 and load_mass over this time when the load lands or hangs again '
                       '(0 = at once) [s]', 0.0, 10.0),

@@ -232,17 +232,20 @@ def figures(run):
     return out
 
 
-@pytest.fixture(scope='module', params=['filterpy'])
-def lab_run(request, tmp_path_factory):
+#: Kalman backend of the estimator in these runs (the issue's filterpy).
+BACKEND = 'filterpy'
+
+
+@pytest.fixture(scope='module')
+def lab_run(tmp_path_factory):
     """Run the lab with the filterpy Kalman backend.
 
     The node default ``scalar`` is the same equations (equal to 1e-10 in-process,
     test_pipeline); it runs over ROS in every scenario test, and lab_day's filters part
     checks these accuracies with it.
     """
-    run = run_lab(str(tmp_path_factory.mktemp('lab_run_' + request.param)),
-                  backend=request.param)
-    assert run['backend'] == request.param
+    run = run_lab(str(tmp_path_factory.mktemp('lab_run')), backend=BACKEND)
+    assert run['backend'] == BACKEND
     print('samples whose sim/joint_states came after estimator/state: %d' % run['truth_late'])
     return run
 
