@@ -199,7 +199,9 @@ def test_landing_second_goal_rejected_and_estop_aborts_within_one_period(ros_gra
     response = ros_graph.spin_until_future(result_future, 5.0, 'the result')
     assert response.status == STATUS_ABORTED
     assert not response.result.success and 'estop' in response.result.message
-    assert plant.status.last.estop
+    # winch/status is another topic: its estop sample may arrive after the result
+    # (a clean-clone CI run had the previous status, the goal rejection, as last)
+    ros_graph.spin_until(lambda: plant.status.last.estop, 2.0, 'estop on winch/status')
     # while the estop holds, goals and references are refused
     assert not send_goal(ros_graph, client, distance=0.5).accepted
     plant.publish_reference(0.05)
