@@ -56,7 +56,13 @@ def test_real_time_samples_share_stamps_and_period(ros_graph):
     ros_graph.wait_for_messages(adc, 30, timeout=20.0)
     ros_graph.spin_for(0.1)
     stamps = [ns(m.header.stamp) for m in adc.messages]
-    assert all(b - a == PERIOD_NS for a, b in zip(stamps, stamps[1:]))
+    # on the 10 ms grid of the node clock: one period apart, except where a tick came
+    # more than a period late on the busy host - the plant then simulates the missed
+    # periods without publishing them (plant_node._on_timer), a gap of whole periods
+    # (seen once in a clean-clone CI run during the start-up)
+    steps = [b - a for a, b in zip(stamps, stamps[1:])]
+    assert all(step > 0 and step % PERIOD_NS == 0 for step in steps), steps
+    assert sorted(steps)[len(steps) // 2] == PERIOD_NS, steps
     common = set(stamps) & {ns(m.header.stamp) for m in digital.messages} \
         & {ns(m.header.stamp) for m in winch.messages} \
         & {ns(m.header.stamp) for m in joints.messages}
