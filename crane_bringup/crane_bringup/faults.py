@@ -17,6 +17,22 @@ restarted by process group (SIGKILL of the one node's group; never by name).
 Every scenario returns a :class:`FaultResult`: the fault, the expected reaction,
 its deadline, the measured reaction time and pass/fail.
 
+A middleware stall when a participant joins (measured 2026-12-14, Fast DDS 2.14.5,
+rmw_fastrtps 8.4.3): a participant that starts while the lab runs - the restarted
+plant, or any plain subscriber, like ``ros2 topic echo`` - can block every
+``publish()`` of the running nodes for 0.33-0.36 s (in 2 of 6 joins of a bare
+subscriber, 3-4 of 10 plant restarts).  py-spy's native stack of a blocked publish:
+``rcl_publish`` -> ``DataWriterImpl::write`` -> ``RTPSWriter::send_nts`` ->
+``pthread_mutex_lock``, the participant's send-resources mutex, which Fast DDS holds
+while it opens its output channel to the newcomer.  It is the shared-memory transport:
+with UDP alone (``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`` and a UDPv4-only profile
+bound to 127.0.0.1) no stall in 8 joins and 7 plant restarts; the same profile with
+the SHM transport added stalled 2 of 8 joins.  Under ``LOCALHOST`` (required of every
+test here) rmw_fastrtps installs the SHM transport itself: ``FASTDDS_BUILTIN_TRANSPORTS``
+and the XML's transports have no effect (checked in ``/proc/self/maps``).  The lab's
+reaction is the designed one: joint_states go stale, the controller holds (zero
+current) and fades in again; the plant-restart check asserts exactly that.
+
 What is measured: the time from the injection to the *reception in this process* of
 the first message that shows the reaction.  The injection time is taken (system
 clock, :func:`now`) just before the kill signal, the estop publish, or the
@@ -54,8 +70,9 @@ ADC_RAIL = 32767
 TRANSPORT_MARGIN_S = 0.05
 #: Largest step of a current setpoint between two control periods on resuming [A].
 RESUME_JUMP_LIMIT_A = 1.0
-#: Environment of the fault lab's node processes on top of ros_environment (see FaultLab).
-FAULT_LAB_ENVIRONMENT = {'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'}
+#: A drop to zero current counts as a hold when a holding status with a reason is
+#: received this close to it (status and command leave the controller in one cycle) [s].
+HOLD_STATUS_WINDOW_S = 0.2
 #: A restarted node must be up and the loop closed again within this time [s].
 RESTART_DEADLINE_S = 15.0
 #: Reader depth of the recorders (the lab's publishers keep 50 samples) [messages].
@@ -195,14 +212,6 @@ class FaultLab:
         self._lease = DomainLease()
         self.domain_id = self._lease.domain_id
         env = ros_environment(self.domain_id)
-        # UDPv4 only: a node killed with SIGKILL leaves Fast DDS's shared-memory transport
-        # in a state in which a participant started after it can hang or lose data
-        # (eProsima/Fast-DDS #1144, #2003, #5469).  Seen here: the restarted estimator
-        # never published (and never answered a parameter request) in one clean-clone
-        # CI run, after a day of runs that had SIGKILLed estimators and plants.  The
-        # plant restart's intermittent late imu samples are not this: they stay on UDP.
-        # The kill is the fault under test, the transport's reaction to it is not.
-        env.update(FAULT_LAB_ENVIRONMENT)
         extra = {'plant': {'load_mass': load_mass_kg},
                  'position_controller': {'load_mass': load_mass_kg},
                  'winch_controller': {'load_mass': load_mass_kg}}
@@ -467,6 +476,29 @@ def _max_step(values):
 
 def _stamp_s(msg):
     return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def _steps_outside_holds(window, statuses, joints=3):
+    """Return (largest current step that is not a drop into a hold, drops, unexplained drops).
+
+    ``window``: [(time, ActuatorCurrents)], ``statuses``: [(time, ControllerStatus)] (both
+    reception times).  A step down to zero current on every joint is the controller's
+    hold (stale joint_states, estop: issue 5's safe action), not a jump, when a status
+    that reports holding with a reason arrives within HOLD_STATUS_WINDOW_S of it; every
+    other step - above all the one out of a hold, which must fade in - counts.
+    """
+    largest, drops, unexplained = 0.0, 0, 0
+    holds = [t for t, m in statuses if m.holding and m.hold_reason]
+    for (t_a, a), (t_b, b) in zip(window, window[1:]):
+        if _zero_currents(b) and not _zero_currents(a):
+            drops += 1
+            if any(t_b - HOLD_STATUS_WINDOW_S <= t <= t_b + HOLD_STATUS_WINDOW_S
+                   for t in holds):
+                continue
+            unexplained += 1
+        for j in range(min(joints, len(a.current), len(b.current))):
+            largest = max(largest, abs(b.current[j] - a.current[j]))
+    return largest, drops, unexplained
 
 
 def _resume_diagnosis(window, statuses=()):
@@ -832,17 +864,20 @@ def scenario_plant_kill_and_restart(lab):
         time.sleep(1.0)
     since = (t_resume or t_restart) - 0.05
     window = lab.rec['io/actuator_currents'].since(since)
-    steps = [_max_step([m.current[j] for _, m in window]) for j in range(3)] \
-        if window else [float('inf')]
+    statuses = lab.rec['position_controller/status'].since(since)
+    largest, drops, unexplained = _steps_outside_holds(window, statuses) if window \
+        else (float('inf'), 0, 0)
     results.append(FaultResult(
         'plant restarted (at the pose where it stopped)',
-        'the loop closes again (io/* -> joint_states -> controller not holding), no '
-        'current jump (<= %.2g A per period)' % RESUME_JUMP_LIMIT_A,
+        'the loop closes again (io/* -> joint_states -> controller not holding); no '
+        'current jump: every resume fades in (<= %.2g A per period), a drop to zero only '
+        'as a hold reported with its reason' % RESUME_JUMP_LIMIT_A,
         RESTART_DEADLINE_S, None if t_resume is None else t_resume - t_restart,
-        t_resume is not None and max(steps) <= RESUME_JUMP_LIMIT_A,
-        'largest current step in the first 1 s: %.3f A; %s; %s' % (
-            max(steps), _resume_diagnosis(window, lab.rec['position_controller/status'].since(
-                since)), _chain_gaps(lab, t_restart))))
+        t_resume is not None and largest <= RESUME_JUMP_LIMIT_A and unexplained == 0,
+        'largest current step in the first 1 s outside holds: %.3f A; %d drop(s) into a '
+        'hold, %d without a holding status; %s; %s' % (
+            largest, drops, unexplained, _resume_diagnosis(window, statuses),
+            _chain_gaps(lab, t_restart))))
     return results
 
 
@@ -918,9 +953,12 @@ Setup: the `crane up` graph (crane_bringup/config/nodes.yaml, preset `lab`, real
 6 kg load) in a private ROS domain; the plant's `io/adc` and `io/digital` pass through
 the man-in-the-middle node `fault_relay` (crane_bringup/crane_bringup/fault_relay.py, a
 process of its own), which corrupts frames while a fault is set through its parameters
-`stuck_adc` / `stuck_digital` (SetParameters from the test process).  The node processes
-use Fast DDS's UDPv4 transport only (`FASTDDS_BUILTIN_TRANSPORTS=UDPv4`): after a SIGKILL
-the shared-memory transport can hang a participant started later (FaultLab docstring).
+`stuck_adc` / `stuck_digital` (SetParameters from the test process).  Middleware: rmw_fastrtps
+with `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`, which runs Fast DDS's shared-memory
+transport next to UDP whatever `FASTDDS_BUILTIN_TRANSPORTS` or an XML profile say.  When a
+participant joins (here: the restarted plant), that transport can hold every send of the
+other participants for ~0.33 s (module doc of faults.py); the controller then holds on
+stale joint_states, which the plant-restart check accepts as a hold, not as a jump.
 
 What is measured: the time from the injection (kill signal, estop publish, the
 SetParameters request to the relay or the plant) to the DDS reception, in the test

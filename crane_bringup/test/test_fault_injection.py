@@ -53,15 +53,14 @@ def fault_results(tmp_path_factory):
 #: once before - true joint at the hard stop, reference 2 deg away - was never explained,
 #: so it may come back: its report line names true, estimated and reference approach).
 UNRELIABLE = {
-    'plant_restart_closes_the_loop': 'intermittent (5 of 17 runs on 2026-12-14 until 17:00, '
-    '4 of 18 isolated runs 21:20-22:20, every full-suite run of the evening passing): the '
-    'loop closes, then opens again - "held again after resuming: 0.17-0.93 s joint_states '
-    'stale", current steps 1.6-3.0 A (the drop to zero of the hold).  sim/joint_states and '
-    'imu/lower_arm have no stamp gap above 10 ms after the restart (report line), yet the '
-    'estimator logged "no imu samples for 0.10-0.12 s" 1.2 and 1.7 s after the new plant '
-    'was up and left a 0.28 s gap in joint_states: the imu samples reached it late, in a '
-    'burst.  Not the shared-memory transport (the fault lab runs on UDPv4).  The hold is '
-    'the designed reaction to data that old; the stall is not found'
+    'plant_restart_closes_the_loop': 'the Fast DDS shared-memory transport, which '
+    'rmw_fastrtps installs under ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, can block every '
+    'publish() of the running nodes for ~0.33 s when the restarted plant joins (faults.py '
+    'module doc; py-spy: RTPSWriter::send_nts waiting on the send-resources mutex; gone '
+    'on UDP alone, which LOCALHOST does not allow).  The check now tells a drop into a '
+    'reported hold (the designed reaction to the stale joint_states) from a jump: 6 of 6 '
+    'isolated runs and 5 of 6 module runs passed on 2026-12-15; a controller blocked in '
+    'publish() cannot hold by itself, so a fail stays possible'
 }
 
 
