@@ -59,8 +59,8 @@ UNRELIABLE = {
     'module doc; py-spy: RTPSWriter::send_nts waiting on the send-resources mutex; gone '
     'on UDP alone, which LOCALHOST does not allow).  The check now tells a drop into a '
     'reported hold (the designed reaction to the stale joint_states) from a jump: 6 of 6 '
-    'isolated runs and 5 of 6 module runs passed on 2026-12-14 (23:00-23:20); a controller blocked in '
-    'publish() cannot hold by itself, so a fail stays possible'
+    'isolated runs and 5 of 6 module runs passed on 2026-12-14 (23:00-23:20); a '
+    'controller blocked in publish() cannot hold by itself, so a fail stays possible'
 }
 
 
