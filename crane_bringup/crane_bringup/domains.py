@@ -51,17 +51,21 @@ class DomainLease:
 PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
 
 
-def discovery_profile_path():
-    """Return the lab's Fast DDS discovery profile (config/fastdds_discovery.xml) or None."""
+def discovery_profile_path(name='fastdds_discovery.xml'):
+    """Return the path of the lab's Fast DDS profile ``config/<name>``, or None.
+
+    ``fastdds_discovery.xml`` (the default: discovery timing) or
+    ``fastdds_udp_loopback.xml`` (the same on UDP alone, :func:`udp_loopback_environment`).
+    """
     candidates = []
     try:
         from ament_index_python.packages import get_package_share_directory
         candidates.append(os.path.join(get_package_share_directory('crane_bringup'),
-                                       'config', 'fastdds_discovery.xml'))
+                                       'config', name))
     except Exception:  # noqa: BLE001 - not installed: the source tree's copy
         pass
     candidates.append(os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(
-        __file__))), 'config', 'fastdds_discovery.xml'))
+        __file__))), 'config', name))
     for path in candidates:
         if os.path.isfile(path):
             return path
@@ -100,4 +104,22 @@ def ros_environment(domain_id, base=None):
     env.pop('ROS_STATIC_PEERS', None)
     env['PYTHONUNBUFFERED'] = '1'
     env['RCUTILS_COLORIZED_OUTPUT'] = '0'
+    return env
+
+
+def udp_loopback_environment(domain_id, base=None):
+    """Return :func:`ros_environment` on UDP alone, kept on this host by the profile.
+
+    ``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`` with config/fastdds_udp_loopback.xml (UDPv4
+    bound to 127.0.0.1, initial peer 127.0.0.1): no shared-memory transport, which
+    LOCALHOST forces on (see that file).  For benchmarks and the real lab; the tests run
+    on LOCALHOST.
+    """
+    env = ros_environment(domain_id, base)
+    path = discovery_profile_path('fastdds_udp_loopback.xml')
+    if path is None:
+        raise RuntimeError('config/fastdds_udp_loopback.xml not found')
+    for name in PROFILE_VARIABLES:
+        env[name] = path
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SUBNET'
     return env
