@@ -9,16 +9,16 @@ the largest gap between two received commands in the following 3 s is taken.  At
 100 Hz the gap is 10 ms; above the position controller's ``state_timeout`` (0.1 s) the
 loop has opened (the controller held on stale joint_states).
 
-``--transport default`` is the environment of every test here
-(``crane_bringup.domains.ros_environment``: ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``,
-under which rmw_fastrtps runs Fast DDS's shared-memory transport next to UDP);
-``--transport udp-loopback`` is ``udp_loopback_environment`` (SUBNET with
-config/fastdds_udp_loopback.xml: UDP alone, bound to 127.0.0.1).  Without
-``--transport`` both run, each in a child process of its own (a process's Fast DDS
-reads its profile once).  Measured 2026-12-14: default 2 of 6 joins stalled the
-publishers 0.34-0.36 s, udp-loopback 0 of 8 (crane_bringup README).
+``--transport lab`` is the environment of the lab and of every test
+(``crane_bringup.domains.ros_environment``: ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and
+config/fastdds_discovery.xml, whose default unicast locator keeps user data on UDP
+127.0.0.1); ``--transport shared-memory`` is the same with that locator taken out of the
+profile, i.e. Fast DDS's own data path, which under LOCALHOST includes the shared-memory
+transport.  Without ``--transport`` both run, each in a child process of its own (a
+process's Fast DDS reads its profile once).  Measured 2026-12-14 23:40-23:56 UTC:
+shared-memory 2 of 6 joins stalled the publishers 0.30-0.34 s, lab 1 of 24 (180 ms).
 
-Usage: python bench/bench_join_stall.py [--joins 8] [--transport default|udp-loopback]
+Usage: python bench/bench_join_stall.py [--joins 8] [--transport lab|shared-memory]
 [--json PATH] (after ``source env.sh``).
 """
 
@@ -32,7 +32,7 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from benchlib import add_json_argument, figure, load_average  # noqa: E402
 
-TRANSPORTS = ('default', 'udp-loopback')
+TRANSPORTS = ('shared-memory', 'lab')
 #: The position controller's state_timeout default [ms]: a longer gap opens the loop.
 STALL_MS = 100.0
 
@@ -51,12 +51,29 @@ rclpy.shutdown()
 '''
 
 
+def _profile_without_default_locator(source, path):
+    """Write the lab profile ``source`` without its defaultUnicastLocatorList to ``path``."""
+    import xml.etree.ElementTree as ElementTree
+    ns = 'http://www.eprosima.com/XMLSchemas/fastRTPS_Profile'
+    ElementTree.register_namespace('', ns)
+    tree = ElementTree.parse(source)
+    for rtps in tree.getroot().iter('{%s}rtps' % ns):
+        for element in rtps.findall('{%s}defaultUnicastLocatorList' % ns):
+            rtps.remove(element)
+    tree.write(path, xml_declaration=True, encoding='UTF-8')
+
+
 def measure(transport, joins, load_kg=6.0, log_dir=None):
     """Run the lab, let a subscriber join ``joins`` times; return the gaps after each [ms]."""
-    from crane_bringup.domains import DomainLease, ros_environment, udp_loopback_environment
+    from crane_bringup.domains import DomainLease, PROFILE_VARIABLES, ros_environment
     lease = DomainLease()
-    env = (udp_loopback_environment if transport == 'udp-loopback' else ros_environment)(
-        lease.domain_id)
+    env = ros_environment(lease.domain_id)
+    log_dir = log_dir or tempfile.mkdtemp(prefix='bench_join_')
+    if transport == 'shared-memory':
+        path = os.path.join(log_dir, 'fastdds_without_udp_locator.xml')
+        _profile_without_default_locator(env[PROFILE_VARIABLES[0]], path)
+        for name in PROFILE_VARIABLES:
+            env[name] = path
     # this process's participant (the probe) uses the same transports
     for name in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'FASTRTPS_DEFAULT_PROFILES_FILE',
                  'FASTDDS_DEFAULT_PROFILES_FILE', 'ROS_DOMAIN_ID'):
@@ -71,7 +88,6 @@ def measure(transport, joins, load_kg=6.0, log_dir=None):
     from crane_msgs.msg import ActuatorCurrents
 
     graph = load_graph()
-    log_dir = log_dir or tempfile.mkdtemp(prefix='bench_join_')
     lab = Lab(graph, preset='lab', lockstep=False, env=env, output=None,
               log_path=os.path.join(log_dir, 'nodes.log'), skip=('teleop',),
               extra_parameters={'plant': {'load_mass': load_kg},

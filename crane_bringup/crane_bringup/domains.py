@@ -54,8 +54,8 @@ PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES
 def discovery_profile_path(name='fastdds_discovery.xml'):
     """Return the path of the lab's Fast DDS profile ``config/<name>``, or None.
 
-    ``fastdds_discovery.xml`` (the default: discovery timing) or
-    ``fastdds_udp_loopback.xml`` (the same on UDP alone, :func:`udp_loopback_environment`).
+    config/fastdds_discovery.xml: discovery timing, user data on UDP 127.0.0.1 (its
+    comment says why).
     """
     candidates = []
     try:
@@ -76,8 +76,10 @@ def with_discovery_profile(env):
     """Add the lab's discovery profile to ``env`` unless it names a profile file already.
 
     Fast DDS's default discovery timing let two lab nodes started a second apart find each
-    other only ~3 s later (see config/fastdds_discovery.xml); the profile makes it tens of
-    milliseconds.  A user's own profile file wins.  Returns ``env``.
+    other only ~3 s later; the profile makes it tens of milliseconds, and keeps user data
+    off the shared-memory transport, whose channel set-up stalled the lab's publishers
+    for ~0.33 s when a participant joined (config/fastdds_discovery.xml).  A user's own
+    profile file wins.  Returns ``env``.
     """
     if any(env.get(name) for name in PROFILE_VARIABLES):
         return env
@@ -104,22 +106,4 @@ def ros_environment(domain_id, base=None):
     env.pop('ROS_STATIC_PEERS', None)
     env['PYTHONUNBUFFERED'] = '1'
     env['RCUTILS_COLORIZED_OUTPUT'] = '0'
-    return env
-
-
-def udp_loopback_environment(domain_id, base=None):
-    """Return :func:`ros_environment` on UDP alone, kept on this host by the profile.
-
-    ``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`` with config/fastdds_udp_loopback.xml (UDPv4
-    bound to 127.0.0.1, initial peer 127.0.0.1): no shared-memory transport, which
-    LOCALHOST forces on (see that file).  For benchmarks and the real lab; the tests run
-    on LOCALHOST.
-    """
-    env = ros_environment(domain_id, base)
-    path = discovery_profile_path('fastdds_udp_loopback.xml')
-    if path is None:
-        raise RuntimeError('config/fastdds_udp_loopback.xml not found')
-    for name in PROFILE_VARIABLES:
-        env[name] = path
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SUBNET'
     return env

@@ -17,36 +17,22 @@ restarted by process group (SIGKILL of the one node's group; never by name).
 Every scenario returns a :class:`FaultResult`: the fault, the expected reaction,
 its deadline, the measured reaction time and pass/fail.
 
-A middleware stall when a participant joins (measured 2026-12-14, Fast DDS 2.14.5,
-rmw_fastrtps 8.4.3): a participant that starts while the lab runs - the restarted
-plant, or any plain subscriber, like ``ros2 topic echo`` - can block every
-``publish()`` of the running nodes for 0.33-0.36 s (in 2 of 6 joins of a bare
-subscriber, 3-4 of 10 plant restarts).  py-spy's native stack of a blocked publish:
-``rcl_publish`` -> ``DataWriterImpl::write`` -> ``RTPSWriter::send_nts`` ->
-``pthread_mutex_lock``, the participant's send-resources mutex, which Fast DDS holds
-while it opens its output channel to the newcomer.  It is the shared-memory transport:
-with UDP alone (``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`` and a UDPv4-only profile
-bound to 127.0.0.1) no stall in 8 joins and 7 plant restarts; the same profile with
-the SHM transport added stalled 2 of 8 joins.  Under ``LOCALHOST`` (required of every
-test here) rmw_fastrtps installs the SHM transport itself: ``FASTDDS_BUILTIN_TRANSPORTS``
-and the XML's transports have no effect (checked in ``/proc/self/maps``).  The lab's
-reaction is the designed one: joint_states go stale, the controller holds (zero
-current) and fades in again; the plant-restart check asserts exactly that.
-
-What is measured: the time from the injection to the *reception in this process* of
-the first message that shows the reaction.  The injection time is taken (system
-clock, :func:`now`) just before the kill signal, the estop publish, or the
-SetParameters request (so the service round trip counts).  The reception time is
-the middleware's reception timestamp of that message in this process (rmw
-``received_timestamp``, the same system clock; :class:`Recorder`), i.e. the time DDS
-delivered it here: it includes the node's own reaction, its publish and one DDS hop
-(two on the ADC / digital paths, through the relay), but not the queueing of this
-busy Python process' executor (until issue 9 the arrival time in the callback was
-used, which added 50-100 ms of test-process scheduling on the loaded 2-core host).
-
-Script mode (writes the report from a real run)::
-
-    python -m crane_bringup.faults --report docs/RELIABILITY.md
+A middleware stall when a participant joins (measured 2026-12-14/15, Fast DDS 2.14.5,
+rmw_fastrtps 8.4.3).  Under ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` rmw_fastrtps runs
+Fast DDS's shared-memory transport next to UDP (``FASTDDS_BUILTIN_TRANSPORTS`` and a
+profile's transports have no effect there; an earlier version of this module set the
+former believing it did).  With user data on shared memory, a participant that starts
+while the lab runs - the restarted plant, or any plain subscriber, like ``ros2 topic
+echo`` - blocked every ``publish()`` of the running nodes for 0.30-0.36 s in 2-3 of 6
+joins and in 3-5 of 17 plant restarts, and the controller then held on stale
+joint_states.  py-spy's native stack of a blocked publish: ``rcl_publish`` ->
+``DataWriterImpl::write`` -> ``RTPSWriter::send_nts`` -> ``pthread_mutex_lock``, the
+participant's send-resources mutex, held while the shared-memory channel to the newcomer
+is opened.  The lab's profile (config/fastdds_discovery.xml) now gives every endpoint one
+UDPv4 locator on 127.0.0.1, so user data never takes that path: 1 of 24 joins above
+100 ms (180 ms) and 14 of 14 plant restarts without a hold (``bench/bench_join_stall.py``
+measures both data paths).  The plant-restart check still tells a drop into a reported
+hold (the designed reaction to stale data) from a jump.
 """
 
 import argparse
@@ -953,12 +939,11 @@ Setup: the `crane up` graph (crane_bringup/config/nodes.yaml, preset `lab`, real
 6 kg load) in a private ROS domain; the plant's `io/adc` and `io/digital` pass through
 the man-in-the-middle node `fault_relay` (crane_bringup/crane_bringup/fault_relay.py, a
 process of its own), which corrupts frames while a fault is set through its parameters
-`stuck_adc` / `stuck_digital` (SetParameters from the test process).  Middleware: rmw_fastrtps
-with `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`, which runs Fast DDS's shared-memory
-transport next to UDP whatever `FASTDDS_BUILTIN_TRANSPORTS` or an XML profile say.  When a
-participant joins (here: the restarted plant), that transport can hold every send of the
-other participants for ~0.33 s (module doc of faults.py); the controller then holds on
-stale joint_states, which the plant-restart check accepts as a hold, not as a jump.
+`stuck_adc` / `stuck_digital` (SetParameters from the test process).  Middleware:
+rmw_fastrtps with `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST` and the lab's Fast DDS profile
+(crane_bringup/config/fastdds_discovery.xml), which keeps user data on UDP 127.0.0.1: on
+the shared-memory path a joining participant (the restarted plant) stalled every
+publisher for ~0.33 s (module doc of faults.py).
 
 What is measured: the time from the injection (kill signal, estop publish, the
 SetParameters request to the relay or the plant) to the DDS reception, in the test

@@ -2,8 +2,8 @@
 
 import xml.etree.ElementTree as ElementTree
 
-from crane_bringup.domains import (discovery_profile_path, PROFILE_VARIABLES, ros_environment,
-                                   udp_loopback_environment, with_discovery_profile)
+from crane_bringup.domains import (discovery_profile_path, DomainLease, PROFILE_VARIABLES,
+                                   ros_environment, with_discovery_profile)
 
 NS = '{http://www.eprosima.com/XMLSchemas/fastRTPS_Profile}'
 
@@ -40,64 +40,57 @@ def _discovery_timing(path):
     return ElementTree.tostring(config)
 
 
-def test_the_udp_loopback_profile_is_udp_alone_on_127_0_0_1_with_the_same_discovery():
-    path = discovery_profile_path('fastdds_udp_loopback.xml')
-    assert path is not None and path.endswith('config/fastdds_udp_loopback.xml')
-    root = ElementTree.parse(path).getroot()
-    descriptors = root.findall('%stransport_descriptors/%stransport_descriptor' % (NS, NS))
-    assert [d.find(NS + 'type').text for d in descriptors] == ['UDPv4']
-    assert [a.text for a in descriptors[0].iter(NS + 'address')] == ['127.0.0.1']
+def test_the_profile_keeps_user_data_on_udp_127_0_0_1():
+    """Every endpoint announces one UDPv4 locator on 127.0.0.1 (no shared-memory path)."""
+    root = ElementTree.parse(discovery_profile_path()).getroot()
     rtps = root.find('%sparticipant/%srtps' % (NS, NS))
-    assert rtps.find(NS + 'useBuiltinTransports').text == 'false'
-    assert [t.text for t in rtps.iter(NS + 'transport_id')] == [
-        descriptors[0].find(NS + 'transport_id').text]
-    peers = [a.text for a in rtps.find(NS + 'builtin').find(
-        NS + 'initialPeersList').iter(NS + 'address')]
-    assert peers == ['127.0.0.1']
-    assert _discovery_timing(path) == _discovery_timing(discovery_profile_path())
+    locators = rtps.find(NS + 'defaultUnicastLocatorList').findall(NS + 'locator')
+    assert len(locators) == 1
+    assert [child.tag for child in locators[0]] == [NS + 'udpv4']
+    assert locators[0].find('%sudpv4/%saddress' % (NS, NS)).text == '127.0.0.1'
 
 
-def test_udp_loopback_environment_is_subnet_with_that_profile():
-    env = udp_loopback_environment(151, base={'PATH': '/usr/bin'})
-    path = discovery_profile_path('fastdds_udp_loopback.xml')
-    assert all(env[name] == path for name in PROFILE_VARIABLES)
-    assert env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'SUBNET'
-    assert env['ROS_DOMAIN_ID'] == '151'
-
-
-PROBE = '''
-import rclpy, sys
+PROBE = """
+import rclpy
 rclpy.init()
 node = rclpy.create_node('shm_probe')
+node.create_publisher(__import__('std_msgs.msg').msg.Bool, 'shm_probe', 10)
 ports = sorted(set(line.split()[-1] for line in open('/proc/self/maps')
                    if '/dev/shm/fastrtps_port' in line))
 print(len(ports))
 node.destroy_node()
 rclpy.shutdown()
-'''
+"""
 
 
-def test_localhost_runs_the_shared_memory_transport_whatever_the_profile_says():
-    """The README's claim: under LOCALHOST the SHM transport is on, a profile cannot stop it.
-
-    A participant started with the UDP-only profile but LOCALHOST discovery still maps
-    Fast DDS shared-memory ports (rmw_fastrtps installs the transport).  If an rmw update
-    changes this, the crane_bringup README's section on the join stall needs revisiting.
-    """
+def _shared_memory_ports(env):
     import subprocess
     import sys
+    out = subprocess.run([sys.executable, '-c', PROBE], env=env, capture_output=True,
+                         text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    return int(out.stdout.split()[-1])
 
-    from crane_bringup.domains import DomainLease
+
+def test_with_the_profile_no_shared_memory_port_is_opened(tmp_path):
+    """LOCALHOST: the profile keeps Fast DDS off shared-memory ports; without it, not.
+
+    The second half is the reason for the first (config/fastdds_discovery.xml): under
+    LOCALHOST rmw_fastrtps runs the shared-memory transport, and a participant with Fast
+    DDS's default locators opens shared-memory ports (if an rmw update changes that, the
+    profile's comment and the crane_bringup README need revisiting).
+    """
     lease = DomainLease()
     try:
         env = ros_environment(lease.domain_id)
-        path = discovery_profile_path('fastdds_udp_loopback.xml')
+        assert _shared_memory_ports(env) == 0
+        plain = tmp_path / 'discovery_timing_only.xml'
+        text = open(discovery_profile_path()).read()
+        start = text.index('<defaultUnicastLocatorList>')
+        end = text.index('</defaultUnicastLocatorList>') + len('</defaultUnicastLocatorList>')
+        plain.write_text(text[:start] + text[end:])
         for name in PROFILE_VARIABLES:
-            env[name] = path
-        env['FASTDDS_BUILTIN_TRANSPORTS'] = 'UDPv4'
-        out = subprocess.run([sys.executable, '-c', PROBE], env=env, capture_output=True,
-                             text=True, timeout=60)
-        assert out.returncode == 0, out.stderr
-        assert int(out.stdout.split()[-1]) > 0, out.stdout
+            env[name] = str(plain)
+        assert _shared_memory_ports(env) > 0
     finally:
         lease.release()

@@ -51,17 +51,13 @@ def fault_results(tmp_path_factory):
 #: restart and the stuck stop sensor (each passed 8 of 8 runs on 2026-12-14, after the
 #: controller resume ramp moved to advancing per command; the stuck-sensor failure seen
 #: once before - true joint at the hard stop, reference 2 deg away - was never explained,
-#: so it may come back: its report line names true, estimated and reference approach).
-UNRELIABLE = {
-    'plant_restart_closes_the_loop': 'the Fast DDS shared-memory transport, which '
-    'rmw_fastrtps installs under ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, can block every '
-    'publish() of the running nodes for ~0.33 s when the restarted plant joins (faults.py '
-    'module doc; py-spy: RTPSWriter::send_nts waiting on the send-resources mutex; gone '
-    'on UDP alone, which LOCALHOST does not allow).  The check now tells a drop into a '
-    'reported hold (the designed reaction to the stale joint_states) from a jump: 6 of 6 '
-    'isolated runs and 5 of 6 module runs passed on 2026-12-14 (23:00-23:20); a '
-    'controller blocked in publish() cannot hold by itself, so a fail stays possible'
-}
+#: so it may come back: its report line names true, estimated and reference approach);
+#: the plant restart (failed 3-5 of 17 runs: Fast DDS's shared-memory transport stalled
+#: every publisher for ~0.33 s when the new plant joined, the controller held on the
+#: stale joint_states and the check counted the drop as a jump; since the lab profile
+#: keeps user data on UDP and the check tells a hold from a jump: 14 of 14 isolated
+#: restarts without a hold and 4 of 4 module runs passed on 2026-12-14 23:45-00:00, faults.py doc).
+UNRELIABLE = {}
 
 
 @pytest.mark.parametrize('case', [
