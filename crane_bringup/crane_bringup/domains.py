@@ -51,21 +51,21 @@ class DomainLease:
 PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
 
 
-def discovery_profile_path(name='fastdds_discovery.xml'):
-    """Return the path of the lab's Fast DDS profile ``config/<name>``, or None.
+def discovery_profile_path():
+    """Return the lab's Fast DDS profile (config/fastdds_discovery.xml) or None.
 
-    config/fastdds_discovery.xml: discovery timing, user data on UDP 127.0.0.1 (its
-    comment says why).
+    It sets the discovery timing and keeps user data on UDP 127.0.0.1 (its comment says
+    why).
     """
     candidates = []
     try:
         from ament_index_python.packages import get_package_share_directory
         candidates.append(os.path.join(get_package_share_directory('crane_bringup'),
-                                       'config', name))
+                                       'config', 'fastdds_discovery.xml'))
     except Exception:  # noqa: BLE001 - not installed: the source tree's copy
         pass
     candidates.append(os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(
-        __file__))), 'config', name))
+        __file__))), 'config', 'fastdds_discovery.xml'))
     for path in candidates:
         if os.path.isfile(path):
             return path

@@ -33,6 +33,21 @@ UDPv4 locator on 127.0.0.1, so user data never takes that path: 1 of 24 joins ab
 100 ms (180 ms) and 14 of 14 plant restarts without a hold (``bench/bench_join_stall.py``
 measures both data paths).  The plant-restart check still tells a drop into a reported
 hold (the designed reaction to stale data) from a jump.
+
+What is measured: the time from the injection to the *reception in this process* of
+the first message that shows the reaction.  The injection time is taken (system
+clock, :func:`now`) just before the kill signal, the estop publish, or the
+SetParameters request (so the service round trip counts).  The reception time is
+the middleware's reception timestamp of that message in this process (rmw
+``received_timestamp``, the same system clock; :class:`Recorder`), i.e. the time DDS
+delivered it here: it includes the node's own reaction, its publish and one DDS hop
+(two on the ADC / digital paths, through the relay), but not the queueing of this
+busy Python process' executor (until issue 9 the arrival time in the callback was
+used, which added 50-100 ms of test-process scheduling on the loaded 2-core host).
+
+Script mode (writes the report from a real run)::
+
+    python -m crane_bringup.faults --report docs/RELIABILITY.md
 """
 
 import argparse
@@ -475,7 +490,7 @@ def _steps_outside_holds(window, statuses, joints=3):
     """
     largest, drops, unexplained = 0.0, 0, 0
     holds = [t for t, m in statuses if m.holding and m.hold_reason]
-    for (t_a, a), (t_b, b) in zip(window, window[1:]):
+    for (_, a), (t_b, b) in zip(window, window[1:]):
         if _zero_currents(b) and not _zero_currents(a):
             drops += 1
             if any(t_b - HOLD_STATUS_WINDOW_S <= t <= t_b + HOLD_STATUS_WINDOW_S
