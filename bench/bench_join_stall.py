@@ -30,7 +30,7 @@ import tempfile
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from benchlib import add_json_argument, figure, load_average  # noqa: E402
+from benchlib import add_json_argument, figure, load_average, realtime_lab  # noqa: E402
 
 TRANSPORTS = ('shared-memory', 'lab')
 #: The position controller's state_timeout default [ms]: a longer gap opens the loop.
@@ -51,27 +51,16 @@ rclpy.shutdown()
 '''
 
 
-def _profile_without_default_locator(source, path):
-    """Write the lab profile ``source`` without its defaultUnicastLocatorList to ``path``."""
-    import xml.etree.ElementTree as ElementTree
-    ns = 'http://www.eprosima.com/XMLSchemas/fastRTPS_Profile'
-    ElementTree.register_namespace('', ns)
-    tree = ElementTree.parse(source)
-    for rtps in tree.getroot().iter('{%s}rtps' % ns):
-        for element in rtps.findall('{%s}defaultUnicastLocatorList' % ns):
-            rtps.remove(element)
-    tree.write(path, xml_declaration=True, encoding='UTF-8')
-
-
 def measure(transport, joins, load_kg=6.0, log_dir=None):
     """Run the lab, let a subscriber join ``joins`` times; return the gaps after each [ms]."""
-    from crane_bringup.domains import DomainLease, PROFILE_VARIABLES, ros_environment
+    from crane_bringup.domains import (DomainLease, PROFILE_VARIABLES, ros_environment,
+                                       write_profile_without_udp_locator)
     lease = DomainLease()
     env = ros_environment(lease.domain_id)
     log_dir = log_dir or tempfile.mkdtemp(prefix='bench_join_')
     if transport == 'shared-memory':
-        path = os.path.join(log_dir, 'fastdds_without_udp_locator.xml')
-        _profile_without_default_locator(env[PROFILE_VARIABLES[0]], path)
+        path = write_profile_without_udp_locator(
+            os.path.join(log_dir, 'fastdds_without_udp_locator.xml'), env[PROFILE_VARIABLES[0]])
         for name in PROFILE_VARIABLES:
             env[name] = path
     # this process's participant (the probe) uses the same transports
@@ -83,16 +72,11 @@ def measure(transport, joins, load_kg=6.0, log_dir=None):
     from rclpy.executors import SingleThreadedExecutor
 
     from crane_bringup.graph import load_graph
-    from crane_bringup.launcher import Lab
     from crane_description.ros_params import sensor_qos
     from crane_msgs.msg import ActuatorCurrents
 
     graph = load_graph()
-    lab = Lab(graph, preset='lab', lockstep=False, env=env, output=None,
-              log_path=os.path.join(log_dir, 'nodes.log'), skip=('teleop',),
-              extra_parameters={'plant': {'load_mass': load_kg},
-                                'position_controller': {'load_mass': load_kg},
-                                'winch_controller': {'load_mass': load_kg}})
+    lab = realtime_lab(graph, env, log_dir, load_kg)
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=lease.domain_id, args=[])
     executor = SingleThreadedExecutor(context=context)

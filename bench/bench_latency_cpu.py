@@ -40,7 +40,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from benchlib import (add_json_argument, figure, group_cpu_seconds,  # noqa: E402
-                      load_average, percentile)
+                      load_average, percentile, realtime_lab)
 
 PERIOD_NS = 10000000
 JOINTS = ['base_joint', 'lower_arm_joint', 'upper_arm_joint']
@@ -145,17 +145,12 @@ def measure(seconds, settle_s, load_kg=6.0, log_dir=None, stages=False):
 
     from crane_bringup.domains import DomainLease, ros_environment
     from crane_bringup.graph import load_graph
-    from crane_bringup.launcher import Lab
 
     graph = load_graph()
     lease = DomainLease()
     env = ros_environment(lease.domain_id)
     log_dir = log_dir or tempfile.mkdtemp(prefix='bench_latency_')
-    lab = Lab(graph, preset='lab', lockstep=False, env=env, output=None,
-              log_path=os.path.join(log_dir, 'nodes.log'), skip=('teleop',),
-              extra_parameters={'plant': {'load_mass': load_kg},
-                                'position_controller': {'load_mass': load_kg},
-                                'winch_controller': {'load_mass': load_kg}})
+    lab = realtime_lab(graph, env, log_dir, load_kg)
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=lease.domain_id, args=[])
     executor = SingleThreadedExecutor(context=context)

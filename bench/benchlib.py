@@ -144,3 +144,18 @@ def load_average():
         return '%.2f' % os.getloadavg()[0]
     except OSError:
         return '?'
+
+
+def realtime_lab(graph, env, log_dir, load_kg=6.0):
+    """Return the simulated lab as ``crane up`` runs it, for the real-time benches.
+
+    ``crane_bringup.launcher.Lab`` on ``graph`` in real time (plant at 100 Hz), with
+    ``load_kg`` on the plant and assumed by both controllers, teleop left out, node logs
+    in ``log_dir/nodes.log``.  Not started.
+    """
+    from crane_bringup.launcher import Lab
+    return Lab(graph, preset='lab', lockstep=False, env=env, output=None,
+               log_path=os.path.join(log_dir, 'nodes.log'), skip=('teleop',),
+               extra_parameters={'plant': {'load_mass': load_kg},
+                                 'position_controller': {'load_mass': load_kg},
+                                 'winch_controller': {'load_mass': load_kg}})

@@ -107,3 +107,21 @@ def ros_environment(domain_id, base=None):
     env['PYTHONUNBUFFERED'] = '1'
     env['RCUTILS_COLORIZED_OUTPUT'] = '0'
     return env
+
+
+def write_profile_without_udp_locator(path, source=None):
+    """Write the lab profile (or ``source``) without its defaultUnicastLocatorList to ``path``.
+
+    That is Fast DDS's own data path, which under LOCALHOST includes the shared-memory
+    transport: for comparisons (bench/bench_join_stall.py) and the test that shows why the
+    locator is there.  Returns ``path``.
+    """
+    import xml.etree.ElementTree as ElementTree
+    namespace = 'http://www.eprosima.com/XMLSchemas/fastRTPS_Profile'
+    ElementTree.register_namespace('', namespace)
+    tree = ElementTree.parse(source or discovery_profile_path())
+    for rtps in tree.getroot().iter('{%s}rtps' % namespace):
+        for element in rtps.findall('{%s}defaultUnicastLocatorList' % namespace):
+            rtps.remove(element)
+    tree.write(path, xml_declaration=True, encoding='UTF-8')
+    return path

@@ -3,7 +3,8 @@
 import xml.etree.ElementTree as ElementTree
 
 from crane_bringup.domains import (discovery_profile_path, DomainLease, PROFILE_VARIABLES,
-                                   ros_environment, with_discovery_profile)
+                                   ros_environment, with_discovery_profile,
+                                   write_profile_without_udp_locator)
 
 NS = '{http://www.eprosima.com/XMLSchemas/fastRTPS_Profile}'
 
@@ -84,13 +85,11 @@ def test_with_the_profile_no_shared_memory_port_is_opened(tmp_path):
     try:
         env = ros_environment(lease.domain_id)
         assert _shared_memory_ports(env) == 0
-        plain = tmp_path / 'discovery_timing_only.xml'
-        text = open(discovery_profile_path()).read()
-        start = text.index('<defaultUnicastLocatorList>')
-        end = text.index('</defaultUnicastLocatorList>') + len('</defaultUnicastLocatorList>')
-        plain.write_text(text[:start] + text[end:])
+        plain = write_profile_without_udp_locator(str(tmp_path / 'discovery_timing_only.xml'))
+        assert ElementTree.parse(plain).getroot().find(
+            '%sparticipant/%srtps/%sdefaultUnicastLocatorList' % (NS, NS, NS)) is None
         for name in PROFILE_VARIABLES:
-            env[name] = str(plain)
+            env[name] = plain
         assert _shared_memory_ports(env) > 0
     finally:
         lease.release()
