@@ -20,7 +20,10 @@ feedback k-1).  A ``speed`` winch action is re-sent every period until the next 
 action (winch/speed_reference is a stream; the core stops it after
 ``manual.reference_timeout``).  Stream references are handed over as
 ``set_stream(t_k, reference(t_k))`` before the update of period k (the node ignores
-streams before its first sample, so the first period holds the measured pose).
+streams before its first sample, so the first period holds the measured pose).  The
+controller gets the joints the estimator node would publish (``EstimatorOutput.names``):
+during the estimator's ``warmup`` after start (0.5 s) the arm joints are withheld and
+the controller holds, as over ROS (``estimator_overrides={'warmup': 0.0}`` turns it off).
 
 Deliberate differences to the node defaults (both only speed):
 
@@ -139,12 +142,14 @@ class InProcessLab:
     :param winch_settings: overrides of the winch controller settings.
     :param load_follows_slack_wire: the position controller assumes no load while the
         winch feedback reports a slack wire (the node parameter of that name).
+    :param estimator_overrides: estimator node parameters (``ESTIMATOR_DEFAULTS`` names,
+        e.g. ``{'warmup': 0.0}``) that replace the defaults.
     """
 
     def __init__(self, preset='lab', load_mass_kg=None, seed=0, feedback=None, friction=None,
                  noise_scale=1.0, controller_load_mass_kg=None, control_period_s=None,
                  kalman_backend='scalar', position_control=None, winch_settings=None,
-                 load_follows_slack_wire=True):
+                 load_follows_slack_wire=True, estimator_overrides=None):
         """Validate and store the settings; the cores are built per run."""
         if preset not in scenario_defs.PRESETS:
             raise ValueError('preset must be one of %s, got %r' % (scenario_defs.PRESETS, preset))
@@ -170,6 +175,7 @@ class InProcessLab:
         self.position_control = dict(position_control or {})
         self.winch_settings = dict(winch_settings or {})
         self.load_follows_slack_wire = bool(load_follows_slack_wire)
+        self.estimator_overrides = dict(estimator_overrides or {})
 
     # ------------------------------------------------------------------ build
     def _params(self):
@@ -197,7 +203,8 @@ class InProcessLab:
                       ground_height=scenario.ground_height, seed=self.seed,
                       noise_scale=self.noise_scale)
         driver = SensorDriverCore.from_parameters(params.get('sensors'))
-        estimator = EstimatorCore.from_parameters(params, {'kalman_backend': self.kalman_backend})
+        estimator = EstimatorCore.from_parameters(
+            params, dict({'kalman_backend': self.kalman_backend}, **self.estimator_overrides))
         position = PositionControlCore.from_preset(
             self.preset, params=params, load_mass_kg=assumed,
             control_period_s=self.control_period_s, **self.position_control)
@@ -297,7 +304,9 @@ class InProcessLab:
             # ---- sensor driver + estimator
             readings, est = run_chain(driver, estimator, t, names, counts)
             joint = est.estimate
-            valid = joint.valid
+            # what the estimator node publishes: its warm-up withholds valid arm joints
+            published = est.names
+            valid = tuple(name in published for name in joint.joint_names)
             q_est = [joint.positions_rad[i] if valid[i] else nan for i in range(3)]
             dq_est = [joint.velocities_rad_s[i] if valid[i] else nan for i in range(3)]
             if not valid[0]:

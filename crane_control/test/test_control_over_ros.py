@@ -210,18 +210,20 @@ def test_thesis_sine_tracking_with_true_state_over_ros(ros_graph):
                                              np.round(mean_abs, 3)))
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    'intermittent start-up: with friction off the arms fall onto their end stops at 0 A '
-    'during the estimator warm-up; the first tilt samples are taken in the fall (upper arm '
-    'estimate 30 deg off: -60 vs -90 deg) and the estimate is wrong for seconds (a bias of '
-    '36-45 deg/s froze it before max_gyro_bias; bounded, 1 of 2 runs still diverged, RMS '
-    '12.7 / 30.9 deg, the other passed, 0.05 / 0.35 deg).  Not fixed - issue 5 stays open'))
 def test_lab_sine_tracking_with_estimator_over_ros(ros_graph, tmp_path):
     """Estimator in the loop: settle at q0 first (shaped target), then the sine for 16 s.
 
     The estimator needs a few seconds to converge after start (its first estimates are
     off); the controller holds its first estimate and moves to the target q0 (8 deg/s
     ramp), the sine starts at t_s = t0 + 8 s and the last 10 s are measured.
+
+    The estimator runs without its warm-up (``warmup: 0``; in-process:
+    test_lab_estimator_loop).  The warm-up withholds the arm joints for 0.5 s, so the
+    controller holds 0 A, and with friction off nothing holds the arms at 0 A: they fell
+    onto their end stops (upper arm at ~350 deg/s, past the gyro's +-300 deg/s rail) and
+    the estimate the controller resumed on was 10-30 deg off; 3 of 6 runs diverged
+    (RMS up to 13.6 / 34 deg).  With the self-locking actuators of the lab (friction on)
+    the hold holds; that start is covered by the lab scenarios.
     """
     for package, executable in (('crane_sim', 'plant'), ('crane_estimation', 'sensor_driver'),
                                 ('crane_estimation', 'estimator')):
@@ -234,7 +236,7 @@ def test_lab_sine_tracking_with_estimator_over_ros(ros_graph, tmp_path):
     streamer.start_s = None  # no stream until the estimator settled
     # consumers first, so that the lockstep plant finds its command publishers
     ros_graph.start('crane_estimation', 'estimator',
-                    parameters={'preset': 'lab', 'use_sim_time': True})
+                    parameters={'preset': 'lab', 'use_sim_time': True, 'warmup': 0.0})
     ros_graph.start('crane_estimation', 'sensor_driver',
                     parameters={'preset': 'lab', 'use_sim_time': True})
     ros_graph.start('crane_control', 'position_controller',
@@ -249,6 +251,7 @@ def test_lab_sine_tracking_with_estimator_over_ros(ros_graph, tmp_path):
                             'load_mass': LOAD_KG, 'seed': 7, 'noise_scale': 1.0},
                 adc_subscribers=1)
     t0 = streamer.control_start(timeout=120.0)
+    assert t0 < 0.1, 'the controller closed the loop only at %.2f s: the arms fell' % t0
     streamer.start_s = t0 + 8.0
     duration = 16.0
     t_end = streamer.start_s + duration

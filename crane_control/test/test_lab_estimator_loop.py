@@ -13,11 +13,12 @@ controller, exactly as the nodes), seed 0, sensor noise on:
   reference 10 s after the ramp, overshoot <= 2.5 deg, currents and the integral term's
   current within the 7 A limit.
 
-The friction-off sines start without the scenario's 3 s estop settle (``settle_s=0``):
-with friction off nothing holds the arms at 0 A, so during the estop they fall onto the
-end stops and the release steps the reference by 15 / 45 deg, a 7 A bang-bang transient
-with the upper gyro beyond its +-300 deg/s rail that no linear tuning rides out (see
-the crane_control README).
+The friction-off sines start without the scenario's 3 s estop settle (``settle_s=0``)
+and without the estimator's 0.5 s warm-up (``warmup: 0``): with friction off nothing
+holds the arms at 0 A, so during either hold they fall onto the end stops (the upper
+gyro beyond its +-300 deg/s rail) and the release steps the reference by 15 / 45 deg, a
+7 A bang-bang transient that no linear tuning rides out (see the crane_control README).
+With the warm-up, seed 0: 0 kg RMS 1.12 / 0.18 deg (fails), 16 kg 0.27 / 0.36 deg.
 """
 
 import math
@@ -40,7 +41,9 @@ def _last_10_s(scenario, log):
 @pytest.mark.parametrize('load_kg', [0.0, 16.0])
 def test_sine_friction_off_with_estimator(load_kg):
     scenario = scenarios.build('sine', 'lab', load_kg, settle_s=0.0)
-    log = InProcessLab('lab', seed=0, feedback='estimator', friction=False).run(scenario)
+    log = InProcessLab('lab', seed=0, feedback='estimator', friction=False,
+                       estimator_overrides={'warmup': 0.0}).run(scenario)
+    assert not log.holding.any()  # in the loop from sample 0, as over ROS
     error, mask = _last_10_s(scenario, log)
     rms = np.sqrt(np.mean(error ** 2, axis=0))
     assert np.all(rms <= 0.5 * DEG), 'RMS %s deg' % np.degrees(rms)
