@@ -93,6 +93,13 @@ def test_thesis_ramp_between_joint_limits(direction):
     # t = 0.4 s) = the static sag of xi(0) = 0, D^-1 (tau_L - G) / (A1 A2 + P1/P2) = 4.9e-3,
     # plus the lag without feed-forward, 0.04 x_d' = 6.6e-3 (ERRATA 16); the same with a
     # 1 ms control period, so it is the law and the ERRATA 23 start, not the sampling.
+    # The ERRATA 23 reference run is this one: it reports the excursions past the limits,
+    # <= 0.13 deg (here 0.124 / 0.108 deg lifting, 0.128 / 0.120 lowering, 10 ms hold), and
+    # its peak currents below; so its peak error is this 1.15e-2 rad as well, and ERRATA
+    # 16's "ramp errors 4-8e-3 rad" is the lag alone.
+    q = log.q[:, 1:]
+    assert np.max(lower[1:] - q) <= np.radians(0.13)
+    assert np.max(q - upper[1:]) <= np.radians(0.13)
     assert np.max(error) < 1.2e-2
     assert np.max(error[log.window(2.0)]) < 1e-2
     assert np.max(error[log.window(12.0)]) < 1e-3
