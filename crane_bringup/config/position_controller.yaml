@@ -30,3 +30,6 @@
     stream_timeout: 0.5            # a reference stream older than this brakes to rest [s]; design choice
     resume_ramp: 0.5               # after a hold (stale joint_states, estop) the currents fade in over this time [s] (0 = at once): no jolt on recovery; design choice
     state_timeout: 0.1             # no valid joint_states for this long (node clock) -> zero current, holding [s]: 10 PLC cycles; design choice
+    stall_timeout: 5.0             # stall guard [s]: an arm at the current limit, both arms still and an arm > stall_error off for this long -> zero current (self-locking holds) and g_hat = g until the reference moves; 0 = off; design choice (Sec. 6.2.2: full current, arm not moving)
+    stall_travel: 0.017453292519943295  # stall guard: an arm that moved less than this is still [rad] (1 deg; the estimate's noise peaks at ~0.5 deg); design choice
+    stall_error: 0.008726646259971648  # stall guard: reference error a stall needs, and reference motion that ends it [rad] (0.5 deg); design choice

@@ -753,19 +753,6 @@ WINDOWED = ('max_abs_error', 'rms_error', 'peak_abs_current', 'mean_abs_current'
 # ----------------------------------------------------------------------------- known misses
 _AFTER_FAILED_LIFT = ('lab_day: starts from where a previous move that needs a lift with this '
                       'load ended (Sec. 6.2.2: the lower actuator cannot lift a load)')
-_LOAD_OFF_ARMS_RISE = (
-    'integral wind-up against stiction: before the landing the upper arm sticks 2 deg below '
-    'its reference at 6.4-6.8 A with the lower arm at 7 A, and the gravity estimate K_i xi '
-    'has grown to 27 m/s^2 (2.8 g); when the load lands the axial load drops (the law then '
-    'assumes no load, load_follows_slack_wire), the upper arm breaks loose and is 1.8 deg '
-    'above its reference 2.3 s later (lifting the load off), the estimate unwinds to '
-    '-14 m/s^2 and drives it down again: second contact at 0.37 m/s (in-process, 16 kg, '
-    'seed 0).  Projecting the estimate onto [0, 2 g] (BacksteppingController '
-    'gravity_estimate_bounds_m_s2, off by default) makes that contact 0.010 m/s, but leaves '
-    'the lab lower ramp 1.31 deg short (bound 1 deg): driving the self-locking actuator down '
-    'needs a negative estimate, so the scalar xi is a friction compensator as much as a '
-    'gravity estimate.  A per-joint gravity estimate (tried in-process, with a 0.5 deg '
-    'integral dead zone) did not help (0.31 m/s here, 0.15 m/s at 6 kg).  Open in issue 5')
 _HEAVE_AFTER_STALLED_LIFT = (
     "lab_day: 'move to heave' must lift the lower arm to 45 deg; with the load it stalls "
     '1.8-3.9 deg short at the 7 A current limit (Sec. 6.2.2: the lower actuator cannot lift '
@@ -784,7 +771,6 @@ KNOWN_MISSES = {
     ('lab', 'lab_day', 16.0, 'heave: RMS upper error after 2 s'): _AFTER_FAILED_LIFT,
     ('lab', 'lab_day', 16.0, 'lower: final error by 10 s after the ramp'): _AFTER_FAILED_LIFT,
     ('lab', 'lab_day', 16.0, 'heave: lower arm excursion'): _HEAVE_AFTER_STALLED_LIFT,
-    ('lab', 'lab_day', 16.0, 'soft_landing: hardest touchdown'): _LOAD_OFF_ARMS_RISE,
     ('lab', 'lab_day', 6.0, 'heave: RMS upper error after 2 s'): _HEAVE_STICK_SLIP,
     ('lab', 'lab_day', 6.0, 'heave: lower arm excursion'): _HEAVE_AFTER_STALLED_LIFT,
     ('lab', 'lab_day', 6.0, 'lower: final error by 10 s after the ramp'): _AFTER_FAILED_LIFT,

@@ -356,8 +356,10 @@ class BacksteppingController:
         bound; the initial / reset value is clipped too).  With the true g inside the
         bounds the clamp never increases (g - K_i xi)^2, so V stays non-increasing; it
         keeps the scalar integral from winding up to physically meaningless values
-        (e.g. -2.5 g) against stiction.  Off by default (the lab trade-off is in
-        crane_bringup.scenarios, known miss of the lab_day hardest touchdown).
+        (e.g. -2.5 g) against stiction.  Off by default: [0, 2 g] made the 16 kg
+        lab_day's second touchdown soft but left the lab lower ramp 1.31 deg short
+        (driving the self-locking actuator down needs a negative estimate); the
+        position control core's stall guard is what the lab uses against that wind-up.
     :param integral_deadband_rad: dead zone of the integral law per joint (3 values
         >= 0) [rad]: joint i adds nothing to xi' while its reference is at rest and
         |z1_i| <= band_i (0 = always integrate); see the module docstring.

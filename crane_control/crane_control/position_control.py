@@ -12,7 +12,23 @@ driven, the node calls it on each ``joint_states`` message):
      the arms, Sec. 6.2), reason ``'estop'``;
    * no valid sample for ``state_timeout_s`` (node clock,
      :meth:`PositionControlCore.watchdog`): holding, zero current, reason
-     ``'joint_states stale'``.
+     ``'joint_states stale'``;
+   * stall guard (``stall_timeout_s`` > 0; the ``lab`` default 5 s, off in ``thesis``):
+     an arm joint at the current limit, both arms still (neither moved more than
+     ``stall_travel_rad`` from where it stood) and an arm more than ``stall_error_rad``
+     off its reference, all for ``stall_timeout_s`` without a break: the load is beyond what the
+     actuators can move (Sec. 6.2.2: "the actuator motor drew full current, but was
+     not able to move the arm").  The core then holds at zero current (the
+     self-locking actuators hold the arms; a motor at full current and zero speed only
+     heats), reason ``'stalled ...'``, resets g_hat to g (the integral wound up against
+     friction) and drops what was left of a shaped move.  It controls again, faded in
+     over ``resume_ramp_s``, once the reference moves more than ``stall_error_rad`` away
+     from where it stood (a new target or stream).  Only for self-locking actuators:
+     without friction the arms would fall at zero current (hence off in ``thesis``).
+     Without it, in the 16 kg lab_day the upper arm stood 2 deg under its reference at
+     6.8 A for 25 s with g_hat wound up to 2.8 g; when the soft landing put the load down
+     the friction dropped with the load, the arm jumped up, lifted the load off and came
+     down on it again at 0.37 m/s.
 
    Leaving a hold (and the very first sample) re-holds the reference at the
    measured position (:meth:`ReferenceGenerator.hold`), so the position error is
@@ -48,6 +64,7 @@ NUM_JOINTS = 3
 HOLD_NO_DATA = 'no joint_states yet'
 HOLD_ESTOP = 'estop'
 HOLD_STALE = 'joint_states stale'
+HOLD_STALLED = 'stalled'
 
 #: A taut wire must stay taut this long before the law assumes the load hangs again [s]
 #: (:meth:`PositionControlCore.set_load_resting`; our choice: 50 control periods).
@@ -71,6 +88,20 @@ DEFAULT_MAX_JOINT_ACCELERATION_RAD_S2 = (0.5,) * NUM_JOINTS
 #: (a 1e300 rad angle overflowed the law's Lyapunov term; found by input fuzzing).
 MAX_ABS_POSITION_RAD = 2.0 * math.pi
 MAX_ABS_VELOCITY_RAD_S = 20.0
+
+#: Stall guard defaults (our choices; the thesis has none): still = moved less than
+#: 1 deg (the estimate's noise peaks at ~0.5 deg), off by more than 0.5 deg; ``lab``
+#: after 5 s, ``thesis`` off (its actuators are not self-locking).
+DEFAULT_STALL_TRAVEL_RAD = math.radians(1.0)
+DEFAULT_STALL_ERROR_RAD = math.radians(0.5)
+STALL_TIMEOUT_S = {'lab': 5.0, 'thesis': 0.0}
+
+
+def default_stall_timeout_s(preset):
+    """Return the preset's stall guard delay [s] (0 = off)."""
+    if preset not in STALL_TIMEOUT_S:
+        raise ValueError("preset must be 'lab' or 'thesis', got %r" % (preset,))
+    return STALL_TIMEOUT_S[preset]
 
 
 def parse_joint_state(names, positions, velocities, joint_names=JOINT_NAMES,
@@ -149,6 +180,11 @@ class PositionControlCore:
         of the first step after a hold, > 0.
     :param max_step_s: largest ``dt`` handed to the law [s] (a late sample does not
         integrate xi over the whole gap), >= control_period_s.
+    :param stall_timeout_s: stall guard (module docstring) after this long [s]; 0 = off.
+    :param stall_travel_rad: an arm that moved less than this since the stall
+        candidate began is still [rad], > 0.
+    :param stall_error_rad: stall only with an arm this far off its reference; the
+        stall ends when the reference moves this far [rad], > 0.
     :param resume_ramp_s: after a hold that interrupted control (stale data, estop) the
         currents are faded in linearly over this time [s] (0 = at once), so that the
         step from zero to the holding current and the transient of a restarted
@@ -159,7 +195,9 @@ class PositionControlCore:
     """
 
     def __init__(self, controller, generator, state_timeout_s=0.1, control_period_s=0.01,
-                 max_step_s=0.1, resume_ramp_s=0.5):
+                 max_step_s=0.1, resume_ramp_s=0.5, stall_timeout_s=0.0,
+                 stall_travel_rad=DEFAULT_STALL_TRAVEL_RAD,
+                 stall_error_rad=DEFAULT_STALL_ERROR_RAD):
         self.controller = controller
         self.generator = generator
         self.state_timeout_s = self._positive('state_timeout_s', state_timeout_s)
@@ -170,6 +208,14 @@ class PositionControlCore:
             raise ValueError('resume_ramp_s must be finite and >= 0, got %r' % resume_ramp_s)
         self._controlled = False
         self._resume_weight = None     # fade-in weight after a hold (None = not fading)
+        self.stall_timeout_s = stall_timeout_s
+        self.stall_travel_rad = stall_travel_rad
+        self.stall_error_rad = stall_error_rad
+        self.stalled = False
+        self._stall_reason = ''
+        self._stall_since_s = None       # start of a stall candidate (None = none)
+        self._stall_from_q = None        # arm positions at its start
+        self._stall_reference = None     # reference position while stalled
         if self.max_step_s < self.control_period_s:
             raise ValueError('max_step_s (%g) must be >= control_period_s (%g)'
                              % (self.max_step_s, self.control_period_s))
@@ -190,6 +236,36 @@ class PositionControlCore:
         self.load_transition_s = LOAD_TRANSITION_S
         self._taut_since_s = None
 
+    @property
+    def stall_timeout_s(self):
+        """Return the stall guard delay [s] (>= 0, 0 = off; settable)."""
+        return self._stall_timeout_s
+
+    @stall_timeout_s.setter
+    def stall_timeout_s(self, value):
+        value = float(value)
+        if not (math.isfinite(value) and value >= 0.0):
+            raise ValueError('stall_timeout_s must be finite and >= 0, got %r' % value)
+        self._stall_timeout_s = value
+
+    @property
+    def stall_travel_rad(self):
+        """Return the arm travel below which the stall guard counts an arm as still [rad]."""
+        return self._stall_travel_rad
+
+    @stall_travel_rad.setter
+    def stall_travel_rad(self, value):
+        self._stall_travel_rad = self._positive('stall_travel_rad', value)
+
+    @property
+    def stall_error_rad(self):
+        """Return the reference error a stall needs, and the motion that ends it [rad]."""
+        return self._stall_error_rad
+
+    @stall_error_rad.setter
+    def stall_error_rad(self, value):
+        self._stall_error_rad = self._positive('stall_error_rad', value)
+
     @staticmethod
     def _positive(name, value):
         value = float(value)
@@ -203,10 +279,13 @@ class PositionControlCore:
                     max_joint_speed_rad_s=DEFAULT_MAX_JOINT_SPEED_RAD_S,
                     max_joint_acceleration_rad_s2=DEFAULT_MAX_JOINT_ACCELERATION_RAD_S2,
                     stream_timeout_s=0.5, state_timeout_s=0.1, control_period_s=0.01,
-                    max_step_s=0.1, resume_ramp_s=0.5, **controller_kwargs):
+                    max_step_s=0.1, resume_ramp_s=0.5, stall_timeout_s=None,
+                    stall_travel_rad=DEFAULT_STALL_TRAVEL_RAD,
+                    stall_error_rad=DEFAULT_STALL_ERROR_RAD, **controller_kwargs):
         """Build the controller (``BacksteppingController.from_preset``) and the generator.
 
         ``params`` is a parameter dict (``load_parameters``); default: the preset's.
+        ``stall_timeout_s`` None = the preset's (:func:`default_stall_timeout_s`).
         ``controller_kwargs`` go to ``BacksteppingController.from_preset`` (gains,
         feedforward, anti_windup, ...); ``control_period_s`` also makes it reject
         gains unstable at that period.
@@ -216,9 +295,12 @@ class PositionControlCore:
             preset, load_mass_kg=load_mass_kg, params=params, **controller_kwargs)
         generator = make_generator(controller.model, limit_margin_rad, max_joint_speed_rad_s,
                                    max_joint_acceleration_rad_s2, stream_timeout_s)
+        if stall_timeout_s is None:
+            stall_timeout_s = default_stall_timeout_s(preset)
         return cls(controller, generator, state_timeout_s=state_timeout_s,
                    control_period_s=control_period_s, max_step_s=max_step_s,
-                   resume_ramp_s=resume_ramp_s)
+                   resume_ramp_s=resume_ramp_s, stall_timeout_s=stall_timeout_s,
+                   stall_travel_rad=stall_travel_rad, stall_error_rad=stall_error_rad)
 
     # ------------------------------------------------------------------ state
     @property
@@ -230,6 +312,8 @@ class PositionControlCore:
             return HOLD_NO_DATA
         if self.stale:
             return HOLD_STALE
+        if self.stalled:
+            return self._stall_reason
         return ''
 
     @property
@@ -339,7 +423,7 @@ class PositionControlCore:
         time.
         """
         positions = self._check_joint_dict('positions_rad', positions_rad)
-        if not self.started or self.holding:
+        if not self.started or (self.holding and not self.stalled):
             # applied after the (re)hold at the next valid sample, which would otherwise
             # replace it with the measured position
             self._pending_target.update(positions)
@@ -492,8 +576,16 @@ class PositionControlCore:
                 self._resume_weight = 0.0
         else:
             dt = min(t - previous_t, self.max_step_s)
-        self._controlled = True
         ref = self.generator.sample(t, q, self.lower_stop, self.upper_stop)
+        if self.stalled:
+            moved = max(abs(ref.position[i] - self._stall_reference[i]) for i in (1, 2))
+            if moved <= self._stall_error_rad and self._stall_timeout_s > 0.0:
+                out = self._hold_output(t, self._stall_reason, present)
+                self.last_output = out
+                return out
+            self.stalled = False            # a new reference: control, faded in
+            self._stall_since_s = None
+        self._controlled = True
         if not present[0]:
             # Unmeasured base: no error, no current.
             q[0] = ref.position[0]
@@ -507,6 +599,13 @@ class PositionControlCore:
             currents[0] = 0.0
             forces[0] = requested[0] = 0.0
             saturated[0] = False
+        if self._stall_timeout_s > 0.0 and self._stall_check(t, q, res.z1, saturated):
+            self.generator.hold(t, list(ref.position))   # drop the rest of a shaped move
+            self._stall_reference = tuple(ref.position)
+            self.controller.reset(self.controller.g)    # the wind-up against friction
+            out = self._hold_output(t, self._stall_reason, present)
+            self.last_output = out
+            return out
         if self._resume_weight is not None:
             weight = self._resume_weight + self.control_period_s / max(
                 self.resume_ramp_s, self.control_period_s)
@@ -525,6 +624,29 @@ class PositionControlCore:
             integral_frozen=res.integral_frozen)
         self.last_output = out
         return out
+
+    def _stall_check(self, t, q, z1, saturated):
+        """Advance the stall candidate; return True when the stall guard trips."""
+        off = max(abs(z1[1]), abs(z1[2])) > self._stall_error_rad
+        if not ((saturated[1] or saturated[2]) and off):
+            self._stall_since_s = None
+            return False
+        if self._stall_since_s is None or max(
+                abs(q[i] - self._stall_from_q[i]) for i in (1, 2)) > self._stall_travel_rad:
+            self._stall_since_s = t
+            self._stall_from_q = tuple(q)
+            return False
+        if t - self._stall_since_s < self._stall_timeout_s - 1e-9:
+            return False
+        worst = 1 if abs(z1[1]) >= abs(z1[2]) else 2
+        self.stalled = True
+        self._stall_since_s = None
+        self._stall_reason = (
+            '%s: at the current limit and still for %.3g s, %s %.2f deg off its reference; '
+            'zero current (self-locking) until the reference moves'
+            % (HOLD_STALLED, self._stall_timeout_s, JOINT_NAMES[worst],
+               math.degrees(abs(z1[worst]))))
+        return True
 
 
 def make_generator(model, limit_margin_rad, max_joint_speed_rad_s,

@@ -6,7 +6,8 @@ off in ``thesis``, ERRATA 16).  Event driven: each ``joint_states`` message runs
 cycle and publishes ``io/actuator_currents`` stamped with the joint_states stamp
 (the lockstep contract) and ``position_controller/status``.  A watchdog timer on
 the node clock detects stale joint_states; ``estop`` (latched Bool) and stale
-input give zero current (the self-locking actuators hold the arms).
+input give zero current (the self-locking actuators hold the arms), and so does a stall
+(``stall_timeout``: an arm at the current limit that does not move).
 
 Parameters, topics and the safety behaviour: crane_control/README.md.
 """
@@ -18,7 +19,9 @@ from crane_control.backstepping import (BacksteppingGains, check_sampled_stabili
                                         default_gains)
 from crane_control.position_control import (DEFAULT_LIMIT_MARGIN_RAD,
                                             DEFAULT_MAX_JOINT_ACCELERATION_RAD_S2,
-                                            DEFAULT_MAX_JOINT_SPEED_RAD_S, JOINT_NAMES,
+                                            DEFAULT_MAX_JOINT_SPEED_RAD_S,
+                                            DEFAULT_STALL_ERROR_RAD, DEFAULT_STALL_TRAVEL_RAD,
+                                            default_stall_timeout_s, JOINT_NAMES,
                                             LOAD_HANG_CONFIRM_S, LOAD_TRANSITION_S,
                                             parse_joint_state, PositionControlCore)
 from crane_description.parameters import load_parameters
@@ -149,6 +152,15 @@ def parameter_specs(preset):
                       '-> zero current [s]', 1e-3, 60.0),
         ParameterSpec('resume_ramp', 0.5, 'after a hold (stale data, estop) the currents fade '
                       'in over this time (0 = at once) [s]', 0.0, 10.0),
+        ParameterSpec('stall_timeout', default_stall_timeout_s(preset), 'stall guard: an arm '
+                      'joint at the current limit, both arms still (stall_travel) and an arm '
+                      'more than stall_error off its reference for this long -> zero current '
+                      '(self-locking actuators only) and g_hat = g until the reference moves '
+                      'by stall_error; 0 = off (lab 5, thesis 0) [s]', 0.0, 600.0),
+        ParameterSpec('stall_travel', DEFAULT_STALL_TRAVEL_RAD, 'stall guard: an arm that moved '
+                      'less than this is still [rad]', 1e-4, 0.5),
+        ParameterSpec('stall_error', DEFAULT_STALL_ERROR_RAD, 'stall guard: the reference error '
+                      'a stall needs, and the reference motion that ends it [rad]', 1e-4, 0.5),
     ]
 
 
@@ -193,6 +205,8 @@ class PositionControllerNode(Node):
             stream_timeout_s=p['stream_timeout'], state_timeout_s=p['state_timeout'],
             control_period_s=p['control_period'],
             max_step_s=max(0.1, p['control_period']), resume_ramp_s=p['resume_ramp'],
+            stall_timeout_s=p['stall_timeout'], stall_travel_rad=p['stall_travel'],
+            stall_error_rad=p['stall_error'],
             gains=gains, feedforward=p['reference_feedforward'],
             anti_windup=p['anti_windup'],
             integral_reset_on_crossing=p['integral_reset_on_crossing'],
@@ -206,6 +220,7 @@ class PositionControllerNode(Node):
         # reference samples stamped for later control instants, sorted by stamp
         self._pending_references = []
         self._saturated = (False,) * 3
+        self._stalled = False
         self._reported_gravity = None
         self._msg_currents = ActuatorCurrents(joints=list(JOINT_NAMES))
         self._msg_status = ControllerStatus(joints=list(JOINT_NAMES))
@@ -276,6 +291,12 @@ class PositionControllerNode(Node):
                                               p['max_joint_acceleration'], p['stream_timeout'])
             if 'resume_ramp' in changed:
                 self.core.resume_ramp_s = p['resume_ramp']
+            if 'stall_timeout' in changed:
+                self.core.stall_timeout_s = p['stall_timeout']
+            if 'stall_travel' in changed:
+                self.core.stall_travel_rad = p['stall_travel']
+            if 'stall_error' in changed:
+                self.core.stall_error_rad = p['stall_error']
             if 'state_timeout' in changed:
                 self.core.state_timeout_s = p['state_timeout']
                 self._start_watchdog()
@@ -513,6 +534,14 @@ class PositionControllerNode(Node):
             self._saturated = tuple(saturated)
         if out.integral_reset:
             self.diagnostics.count('integral_resets')
+        stalled = self.core.stalled
+        if stalled != self._stalled:
+            self._stalled = stalled
+            if stalled:
+                self.diagnostics.count('stalls')
+                self.get_logger().warn(self.core.hold_reason)
+            else:
+                self.get_logger().info('stall ended: the reference moved; control resumes')
         # nobody listening (a VOLATILE reader not yet matched would miss it as well):
         # skip building the status
         if self.pub_status.get_subscription_count():

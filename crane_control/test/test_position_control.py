@@ -203,3 +203,68 @@ def test_load_resting_ramps_the_mass_and_confirms_a_taut_wire():
     assert not core.load_resting
     core.set_assumed_load_mass(8.0)                            # parameter: at once
     assert core.controller.load_mass_kg == 8.0
+
+
+def _run_stuck(core, q, t_from, t_to, dt=0.01):
+    """Feed a sample at q (the arms do not move) every dt in [t_from, t_to); return outputs."""
+    outs = []
+    for k in range(int(round((t_to - t_from) / dt))):
+        outs.append(core.update(t_from + k * dt, q, (0.0, 0.0, 0.0)))
+    return outs
+
+
+def test_stall_guard_holds_a_stuck_arm_at_zero_and_resumes_on_a_new_reference():
+    """Sec. 6.2.2 ('full current, but not able to move the arm'): lab stall guard."""
+    core = make_core()
+    assert core.stall_timeout_s == 5.0
+    q = list(Q0)
+    core.update(0.0, q, (0.0, 0.0, 0.0))
+    core.set_target({2: Q0[2] + 20.0 * DEG})           # the upper arm will not follow
+    outs = _run_stuck(core, q, 0.01, 12.0)
+    saturated_from = next(o.stamp_s for o in outs if o.saturated[2])
+    tripped = next(o for o in outs if o.holding)
+    # tripped 5 s after the arm stood saturated and off its reference, not earlier
+    assert tripped.stamp_s == pytest.approx(saturated_from + 5.0, abs=0.02)
+    assert tripped.hold_reason.startswith('stalled') and 'upper_arm_joint' in tripped.hold_reason
+    assert core.stalled and core.hold_reason == tripped.hold_reason
+    assert all(o.currents_a == (0.0, 0.0, 0.0) for o in outs if o.stamp_s >= tripped.stamp_s)
+    assert all(not o.holding for o in outs if o.stamp_s < tripped.stamp_s)
+    # the wind-up against friction is gone: g_hat back to g
+    assert core.controller.gravity_estimate_m_s2 == pytest.approx(core.controller.g)
+    # a new target a little further than stall_error moves the reference: control, faded in
+    core.set_target({2: Q0[2] + 10.0 * DEG})
+    resumed = _run_stuck(core, q, 12.0, 14.0)
+    assert not core.stalled
+    # the shaped reference leaves the stalled one; control once it moved by stall_error
+    first = next(o for o in resumed if not o.holding)
+    moved = abs(first.reference.position[2] - tripped.reference.position[2])
+    assert core.stall_error_rad < moved < core.stall_error_rad + 0.2 * DEG
+    full = max(abs(o.currents_a[2]) for o in resumed)
+    assert 0.0 < abs(first.currents_a[2]) < 0.1 * full    # resume_ramp fade-in
+
+
+def test_stall_guard_is_not_tripped_by_an_arm_that_moves():
+    core = make_core()
+    core.update(0.0, Q0, (0.0, 0.0, 0.0))
+    core.set_target({2: Q0[2] + 20.0 * DEG})
+    saturated = False
+    for k in range(1, 1200):                      # 12 s creeping at 1.5 deg/s
+        q = (Q0[0], Q0[1], Q0[2] + 1.5 * DEG * k * 0.01)
+        out = core.update(k * 0.01, q, (0.0, 0.0, 1.5 * DEG))
+        saturated = saturated or out.saturated[2]
+        assert not out.holding
+    assert saturated                              # it was at the limit, and moving
+
+
+def test_stall_guard_off_in_thesis_and_validated():
+    core = PositionControlCore.from_preset('thesis', load_mass_kg=16.0)
+    assert core.stall_timeout_s == 0.0            # no self-locking actuators there
+    core.update(0.0, Q0, (0.0, 0.0, 0.0))
+    core.set_target({2: Q0[2] + 20.0 * DEG})
+    assert not any(o.holding for o in _run_stuck(core, list(Q0), 0.01, 12.0))
+    lab = make_core()
+    for name, bad in (('stall_timeout_s', -1.0), ('stall_timeout_s', float('nan')),
+                      ('stall_travel_rad', 0.0), ('stall_error_rad', -0.1)):
+        with pytest.raises(ValueError, match=name):
+            setattr(lab, name, bad)
+    assert lab.stall_timeout_s == 5.0

@@ -245,6 +245,8 @@ def test_invalid_gains_rejected_with_reason(ros_graph):
         ({'integral_deadband': [0.0, -0.01, 0.0]}, r'in \[0, 0.2\]|>= 0'),
         ({'integral_deadband': [0.0, float('inf'), 0.0]}, 'finite'),
         ({'integral_deadband': [0.01, 0.01]}, '3 (entries|elements)'),
+        ({'stall_timeout': -1.0}, 'range'),
+        ({'stall_travel': 0.0}, 'range'),
     ]
     for values, reason in cases:
         results = ros_graph.set_parameters(NODE, values)
@@ -367,6 +369,31 @@ def test_stop_sensor_keeps_reference_from_moving_further(ros_graph):
     lower_refs = [s.reference[1] for s in statuses]
     assert lower_refs[0] == pytest.approx(Q0[0], abs=0.2 * DEG)
     assert lower_refs[-1] > Q0[0] + 0.2 * DEG
+
+
+def test_stall_guard_holds_a_stuck_arm_and_a_new_target_resumes(ros_graph):
+    """An arm at the current limit that does not move: zero current, then control again."""
+    est = start(ros_graph, state_timeout=5.0)  # the test pauses the samples
+    results = ros_graph.set_parameters(NODE, {'stall_timeout': 0.5})   # live parameter
+    assert all(r.successful for r in results), [r.reason for r in results]
+    est.send()
+    ref = ros_graph.publisher(JointReference, 'position_controller/reference', command_qos())
+    ros_graph.wait_for_subscribers(ref)
+    ref.publish(JointReference(name=['upper_arm_joint'], position=[Q0[1] + 20 * DEG]))
+    ros_graph.spin_for(0.2)
+    answers = [est.send() for _ in range(200)]  # 2 s of stamps; the arms never move
+    first_held = next(k for k, (_, s) in enumerate(answers) if s.holding)
+    stalled = answers[first_held][1]
+    assert stalled.hold_reason.startswith('stalled'), stalled.hold_reason
+    assert any(s.saturated[2] for _, s in answers[:first_held])     # it pushed at 7 A
+    assert all(max(abs(v) for v in c.current) == 0.0 for c, _ in answers[first_held:])
+    assert all(s.holding for _, s in answers[first_held:])
+    assert stalled.gravity_estimate == pytest.approx(9.81, abs=0.01)  # g_hat back to g
+    ref.publish(JointReference(name=['upper_arm_joint'], position=[Q0[1] + 5 * DEG]))
+    ros_graph.spin_for(0.2)
+    resumed = [est.send() for _ in range(50)]
+    assert not resumed[-1][1].holding
+    assert max(abs(c.current[2]) for c, _ in resumed) > 0.5
 
 
 def test_unknown_digital_channels_are_counted_and_known_ones_still_apply(ros_graph):

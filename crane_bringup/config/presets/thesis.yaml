@@ -14,6 +14,7 @@
       a1: [0.0, 0.0, 0.0]          # A1 from the Lyapunov equation [1/s]
       a2: [0.0, 0.0, 0.0]          # A2 from the Lyapunov equation [1/s]
       k_i: 400.0                   # integral gain K_i [(m/s^2) per unit xi]: Table 4.1
+    stall_timeout: 0.0             # no stall guard: the thesis' actuators are not self-locking (zero current would let the arms fall)
 
 # winch_controller (crane_winch): the appendix soft landing (ERRATA D decision table).
 /**/winch_controller:
