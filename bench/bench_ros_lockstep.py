@@ -8,7 +8,8 @@ discovery), with and without the runner's recorder (raw subscriptions of every t
 MCAP writing), alternating, ``--repeat`` times each.  RTF = simulated seconds / wall
 seconds of the run proper (start-up and the evaluation of the recording excluded).
 Also prints the CPU seconds each node process used during the run (its process group,
-/proc), which shows the bottleneck.  Issue target: RTF >= 5.
+/proc), which shows the bottleneck.  Issue target: RTF >= 5.  The position controller's
+stall guard is off (``NO_STALL_GUARD``): the same workload as the tables before it.
 
 Usage: python bench/bench_ros_lockstep.py [--seconds 60] [--repeat 2] [--json PATH]
 (after ``source env.sh``).
@@ -26,6 +27,11 @@ from crane_bringup.ros_scenario import run_on_ros
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from benchlib import (add_json_argument, describe, figure, group_cpu_seconds,  # noqa: E402
                       process_cpu_seconds)
+
+
+NO_STALL_GUARD = {'position_controller': {'stall_timeout': 0.0}}
+"""The workload of the tables before the stall guard (bench_inprocess_lab's docstring): with
+16 kg the guard parks the stalled arms at 0 A from 28 s on."""
 
 
 def run_once(seconds, record, preset='lab', load=16.0):
@@ -46,7 +52,8 @@ def run_once(seconds, record, preset='lab', load=16.0):
             cpu[process.node.name] += group_cpu_seconds(process.pid)
 
     with tempfile.TemporaryDirectory(prefix='bench_lockstep_') as folder:
-        log = run_on_ros(scenario, folder, record=record, on_run_start=start, on_run_end=end)
+        log = run_on_ros(scenario, folder, record=record, on_run_start=start, on_run_end=end,
+                         node_parameters=NO_STALL_GUARD)
     return log.real_time_factor, cpu, own['end'] - own['start'], log.run_wall_time_s
 
 

@@ -326,7 +326,8 @@ def _subscription(entry):
 
 
 def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, output=None,
-               startup_timeout_s=60.0, record=True, on_run_start=None, on_run_end=None):
+               startup_timeout_s=60.0, record=True, on_run_start=None, on_run_end=None,
+               node_parameters=None):
     """Run ``scenario`` on the live graph in lockstep; return its :class:`ScenarioLog`.
 
     :param output_dir: the rosbag2 recording goes to ``<output_dir>/recording``, the node
@@ -340,6 +341,8 @@ def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, outpu
     :param on_run_start, on_run_end: optional ``callable(lab)`` called right after the
         plant is released and right after the last sample (e.g. to read the CPU time
         of the node processes, ``lab.processes``).
+    :param node_parameters: ``{node: {parameter: value}}`` set on top of the scenario's
+        (e.g. a study, a benchmark's fixed workload).
     """
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -357,10 +360,12 @@ def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, outpu
     remaps = {}
     if scenario.feedback == 'true_state':
         remaps['position_controller'] = {'joint_states': 'sim/joint_states'}
+    parameters = _node_parameters(scenario, seed)
+    for node, values in (node_parameters or {}).items():
+        parameters[node] = dict(parameters.get(node, {}), **values)
     lab = Lab(graph, preset=scenario.preset, lockstep=True, env=env, output=output,
               log_path=os.path.join(output_dir, 'nodes.log'),
-              extra_parameters=_node_parameters(scenario, seed), skip=('teleop',),
-              remaps=remaps)
+              extra_parameters=parameters, skip=('teleop',), remaps=remaps)
     context = rclpy.Context()
     use_discovery_profile()          # the runner's participant too (the Lab's nodes have it)
     rclpy.init(context=context, domain_id=domain_id, args=[])
