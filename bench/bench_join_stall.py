@@ -30,7 +30,8 @@ import tempfile
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from benchlib import add_json_argument, figure, load_average, realtime_lab  # noqa: E402
+from benchlib import (add_json_argument, figure, load_average, realtime_lab,  # noqa: E402
+                      stop_realtime_lab)
 
 TRANSPORTS = ('shared-memory', 'lab')
 #: The position controller's state_timeout default [ms]: a longer gap opens the loop.
@@ -125,14 +126,7 @@ def measure(transport, joins, load_kg=6.0, log_dir=None):
             spin_for(0.5)
         dead = [p.node.name for p in lab.dead()]
     finally:
-        try:
-            lab.stop()
-        finally:
-            if node is not None:
-                node.destroy_node()
-            executor.shutdown()
-            rclpy.shutdown(context=context)
-            lease.release()
+        stop_realtime_lab(lab, node, executor, context, lease)
     return {'gaps_ms': gaps, 'dead': dead, 'log_dir': log_dir}
 
 

@@ -40,7 +40,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from benchlib import (add_json_argument, figure, group_cpu_seconds,  # noqa: E402
-                      load_average, percentile, realtime_lab)
+                      load_average, percentile, realtime_lab, stop_realtime_lab)
 
 PERIOD_NS = 10000000
 JOINTS = ['base_joint', 'lower_arm_joint', 'upper_arm_joint']
@@ -187,14 +187,8 @@ def measure(seconds, settle_s, load_kg=6.0, log_dir=None, stages=False):
         probe.recording = False
         dead = [p.node.name for p in lab.dead()]
     finally:
-        try:
-            lab.stop()
-        finally:
-            if probe is not None:
-                probe.node.destroy_node()
-            executor.shutdown()
-            rclpy.shutdown(context=context)
-            lease.release()
+        stop_realtime_lab(lab, probe.node if probe is not None else None, executor, context,
+                          lease)
     stamps = sorted(probe.adc)
     latencies = []
     from_publish = []

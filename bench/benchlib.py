@@ -159,3 +159,20 @@ def realtime_lab(graph, env, log_dir, load_kg=6.0):
                extra_parameters={'plant': {'load_mass': load_kg},
                                  'position_controller': {'load_mass': load_kg},
                                  'winch_controller': {'load_mass': load_kg}})
+
+
+def stop_realtime_lab(lab, node, executor, context, lease):
+    """Stop the lab's processes, then this process's ROS side (also if the stop failed).
+
+    ``node`` (the bench's own rclpy node, or None) is destroyed, ``executor`` shut down,
+    ``context`` shut down and the domain ``lease`` released.
+    """
+    import rclpy
+    try:
+        lab.stop()
+    finally:
+        if node is not None:
+            node.destroy_node()
+        executor.shutdown()
+        rclpy.shutdown(context=context)
+        lease.release()
