@@ -584,7 +584,6 @@ class PositionControlCore:
                 self.last_output = out
                 return out
             self.stalled = False            # a new reference: control, faded in
-            self._stall_since_s = None
         self._controlled = True
         if not present[0]:
             # Unmeasured base: no error, no current.
@@ -599,7 +598,11 @@ class PositionControlCore:
             currents[0] = 0.0
             forces[0] = requested[0] = 0.0
             saturated[0] = False
-        if self._stall_timeout_s > 0.0 and self._stall_check(t, q, res.z1, saturated):
+        reason = self._stall_tripped(t, q, res.z1, saturated) if self._stall_timeout_s > 0.0 \
+            else None
+        if reason is not None:
+            self.stalled = True
+            self._stall_reason = reason
             self.generator.hold(t, list(ref.position))   # drop the rest of a shaped move
             self._stall_reference = tuple(ref.position)
             self.controller.reset(self.controller.g)    # the wind-up against friction
@@ -625,28 +628,25 @@ class PositionControlCore:
         self.last_output = out
         return out
 
-    def _stall_check(self, t, q, z1, saturated):
-        """Advance the stall candidate; return True when the stall guard trips."""
+    def _stall_tripped(self, t, q, z1, saturated):
+        """Advance the stall candidate; return the hold reason when it trips, else None."""
         off = max(abs(z1[1]), abs(z1[2])) > self._stall_error_rad
         if not ((saturated[1] or saturated[2]) and off):
             self._stall_since_s = None
-            return False
+            return None
         if self._stall_since_s is None or max(
                 abs(q[i] - self._stall_from_q[i]) for i in (1, 2)) > self._stall_travel_rad:
             self._stall_since_s = t
             self._stall_from_q = tuple(q)
-            return False
+            return None
         if t - self._stall_since_s < self._stall_timeout_s - 1e-9:
-            return False
-        worst = 1 if abs(z1[1]) >= abs(z1[2]) else 2
-        self.stalled = True
+            return None
         self._stall_since_s = None
-        self._stall_reason = (
-            '%s: at the current limit and still for %.3g s, %s %.2f deg off its reference; '
-            'zero current (self-locking) until the reference moves'
-            % (HOLD_STALLED, self._stall_timeout_s, JOINT_NAMES[worst],
-               math.degrees(abs(z1[worst]))))
-        return True
+        worst = 1 if abs(z1[1]) >= abs(z1[2]) else 2
+        return ('%s: at the current limit and still for %.3g s, %s %.2f deg off its '
+                'reference; zero current (self-locking) until the reference moves'
+                % (HOLD_STALLED, self._stall_timeout_s, JOINT_NAMES[worst],
+                   math.degrees(abs(z1[worst]))))
 
 
 def make_generator(model, limit_margin_rad, max_joint_speed_rad_s,
