@@ -580,6 +580,8 @@ class BacksteppingController:
             ``acceleration``) or a (position, velocity, acceleration) tuple;
             velocity / acceleration may be None (zero).
         :returns: :class:`ControlResult`.
+        :raises ValueError: non-finite or badly sized input, or a state / reference so
+            large that the law's forces overflow to inf or NaN (xi is then not advanced).
         """
         dt = float(dt)
         if not dt > 0.0 or math.isinf(dt):
@@ -652,6 +654,12 @@ class BacksteppingController:
 
         g_hat = self.gravity_estimate_m_s2
         forces_req = [nominal[i] - per_g[i] * g_hat for i in range(3)]
+        if not (math.isfinite(forces_req[0]) and math.isfinite(forces_req[1])
+                and math.isfinite(forces_req[2])):
+            # e.g. a finite but absurd reference (1e308 rad/s): inf - inf; never a NaN command
+            raise ValueError('the law gave non-finite forces %s for q %s, dq %s, reference '
+                             '%s / %s / %s: not applied'
+                             % (forces_req, q, dq, xd, xd_dot, xd_ddot))
         if self._linear_actuators:
             k = self._amps_per_force_signed
             currents = [forces_req[0] * k[0], forces_req[1] * k[1], forces_req[2] * k[2]]

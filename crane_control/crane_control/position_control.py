@@ -84,10 +84,14 @@ DEFAULT_MAX_JOINT_SPEED_RAD_S = (math.radians(8.0),) * NUM_JOINTS
 DEFAULT_MAX_JOINT_ACCELERATION_RAD_S2 = (0.5,) * NUM_JOINTS
 
 
-#: Plausibility bounds of a joint state sample: beyond them it is rejected, not used
-#: (a 1e300 rad angle overflowed the law's Lyapunov term; found by input fuzzing).
+#: Plausibility bounds of a joint state sample and of a reference (target or stream
+#: sample): beyond them it is rejected, not used (found by input fuzzing: a 1e300 rad angle
+#: overflowed the law's Lyapunov term, and a stream sample with v = -1e308 rad/s, a = 1e308
+#: rad/s^2 extrapolated to inf - inf = NaN and the law published NaN currents).  The
+#: acceleration bound is ours: the lab's references need < 1 rad/s^2 (eq. 6.1: 0.86).
 MAX_ABS_POSITION_RAD = 2.0 * math.pi
 MAX_ABS_VELOCITY_RAD_S = 20.0
+MAX_ABS_ACCELERATION_RAD_S2 = 100.0
 
 #: Stall guard defaults (our choices; the thesis has none): still = moved less than
 #: 1 deg (the estimate's noise peaks at ~0.5 deg), off by more than 0.5 deg; ``lab``
@@ -422,7 +426,7 @@ class PositionControlCore:
         kept and applied after the (re)hold.  The trapezoid starts at the latest sample
         time.
         """
-        positions = self._check_joint_dict('positions_rad', positions_rad)
+        positions = self._check_joint_dict('positions_rad', positions_rad, MAX_ABS_POSITION_RAD)
         if not self.started or (self.holding and not self.stalled):
             # applied after the (re)hold at the next valid sample, which would otherwise
             # replace it with the measured position
@@ -440,10 +444,12 @@ class PositionControlCore:
         Joints not named are frozen at their present reference position.  Ignored
         (returns False) before the first sample.
         """
-        positions = self._check_joint_dict('positions_rad', positions_rad)
-        velocities = self._check_joint_dict('velocities_rad_s', velocities_rad_s or {})
+        positions = self._check_joint_dict('positions_rad', positions_rad, MAX_ABS_POSITION_RAD)
+        velocities = self._check_joint_dict('velocities_rad_s', velocities_rad_s or {},
+                                            MAX_ABS_VELOCITY_RAD_S)
         accelerations = self._check_joint_dict('accelerations_rad_s2',
-                                               accelerations_rad_s2 or {})
+                                               accelerations_rad_s2 or {},
+                                               MAX_ABS_ACCELERATION_RAD_S2)
         if not self.started:
             return False
         p = self._current_reference_position()
@@ -457,7 +463,8 @@ class PositionControlCore:
         return True
 
     @staticmethod
-    def _check_joint_dict(name, values):
+    def _check_joint_dict(name, values, bound):
+        """Return {joint index: float}; ValueError for a bad index or |value| > bound."""
         out = {}
         for key, value in dict(values).items():
             i = int(key)
@@ -466,6 +473,9 @@ class PositionControlCore:
             value = float(value)
             if not math.isfinite(value):
                 raise ValueError('%s[%d] must be finite, got %r' % (name, i, value))
+            if abs(value) > bound:
+                raise ValueError('%s[%d] = %r beyond the plausible |%g|'
+                                 % (name, i, value, bound))
             out[i] = value
         return out
 

@@ -268,3 +268,26 @@ def test_stall_guard_off_in_thesis_and_validated():
         with pytest.raises(ValueError, match=name):
             setattr(lab, name, bad)
     assert lab.stall_timeout_s == 5.0
+
+
+def test_absurd_references_are_rejected_and_the_law_never_commands_nan():
+    """Input fuzzing found it: v = -1e308, a = 1e308 extrapolated to inf - inf = NaN currents."""
+    core = make_core()
+    core.update(0.0, Q0, (0.0, 0.0, 0.0))
+    for kwargs, match in (
+            (dict(velocities_rad_s={1: -1e308}, accelerations_rad_s2={1: 1e308}), 'velocities'),
+            (dict(velocities_rad_s={1: 0.0}, accelerations_rad_s2={1: 1e3}), 'accelerations'),
+            (dict(velocities_rad_s={1: 25.0}), 'velocities')):
+        with pytest.raises(ValueError, match=match):
+            core.set_stream(0.0, {1: Q0[1]}, **kwargs)
+    with pytest.raises(ValueError, match='positions'):
+        core.set_target({2: 7.0})
+    core.set_stream(0.0, {1: Q0[1]}, {1: 20.0}, {1: 100.0})     # at the bounds: taken
+    out = core.update(0.01, Q0, (0.0, 0.0, 0.0))
+    assert all(math.isfinite(c) and abs(c) <= 7.0 for c in out.currents_a)
+    # the law itself: a finite but absurd reference overflows -> ValueError, xi kept
+    law = core.controller
+    g_hat = law.gravity_estimate_m_s2
+    with pytest.raises(ValueError, match='non-finite forces'):
+        law.step(0.01, Q0, (0.0, 0.0, 0.0), (Q0, (0.0, -1e308, -1e308), (0.0, 1e308, 1e308)))
+    assert law.gravity_estimate_m_s2 == g_hat
