@@ -8,7 +8,9 @@ discovery), with and without the runner's recorder (raw subscriptions of every t
 MCAP writing), alternating, ``--repeat`` times each.  RTF = simulated seconds / wall
 seconds of the run proper (start-up and the evaluation of the recording excluded).
 Also prints the CPU seconds each node process used during the run (its process group,
-/proc), which shows the bottleneck.  Issue target: RTF >= 5.  The position controller's
+/proc), which shows the bottleneck.  Issue target: RTF >= 5.  A third variant hosts every
+node in one ``container`` process (``crane up --composed``; no target of its own: the
+issue's figure is for one process per node).  The position controller's
 stall guard is off (``NO_STALL_GUARD``): the same workload as the tables before it.
 
 Usage: python bench/bench_ros_lockstep.py [--seconds 60] [--repeat 2] [--json PATH]
@@ -34,7 +36,7 @@ NO_STALL_GUARD = {'position_controller': {'stall_timeout': 0.0}}
 16 kg the guard parks the stalled arms at 0 A from 28 s on."""
 
 
-def run_once(seconds, record, preset='lab', load=16.0):
+def run_once(seconds, record, preset='lab', load=16.0, composed=False):
     """Return (RTF, {node: CPU s during the run}, runner CPU s, wall s) of one lockstep run."""
     scenario = copy.copy(scenarios.build('lab_day', preset, load))
     scenario.duration_s = float(seconds)
@@ -53,7 +55,7 @@ def run_once(seconds, record, preset='lab', load=16.0):
 
     with tempfile.TemporaryDirectory(prefix='bench_lockstep_') as folder:
         log = run_on_ros(scenario, folder, record=record, on_run_start=start, on_run_end=end,
-                         node_parameters=NO_STALL_GUARD)
+                         node_parameters=NO_STALL_GUARD, composed=composed)
     return log.real_time_factor, cpu, own['end'] - own['start'], log.run_wall_time_s
 
 
@@ -66,22 +68,28 @@ def main(argv=None):
                         help='only the run without the recorder')
     parser.add_argument('--executor', choices=('events', 'single'), default=None,
                         help='CRANE_EXECUTOR of the nodes (default: the nodes\' default, '
-                             'events; the position_controller always spins single-threaded)')
+                             'events)')
+    parser.add_argument('--no-composed', action='store_true',
+                        help='leave out the run with every node in one container process')
     add_json_argument(parser)
     args = parser.parse_args(argv)
     if args.executor:
         os.environ['CRANE_EXECUTOR'] = args.executor
     variants = (False,) if args.no_record_only else (False, True)
+    if not args.no_composed:
+        variants += ('composed',)
     rtf = {v: [] for v in variants}
     cpu = {v: [] for v in variants}
+    labels = {False: 'without recorder', True: 'with recorder', 'composed': 'composed'}
     for _ in range(args.repeat):
-        for record in variants:
-            value, nodes, runner, wall = run_once(args.seconds, record)
-            rtf[record].append(value)
+        for variant in variants:
+            value, nodes, runner, wall = run_once(args.seconds, variant is True,
+                                                  composed=variant == 'composed')
+            rtf[variant].append(value)
             nodes = dict(nodes, runner=runner)
-            cpu[record].append((nodes, wall))
+            cpu[variant].append((nodes, wall))
             print('lockstep %g s lab_day %-17s RTF %5.2f  wall %5.1f s  CPU s: %s' % (
-                args.seconds, 'with recorder' if record else 'without recorder', value,
+                args.seconds, labels[variant], value,
                 wall, ', '.join('%s %.1f' % item for item in nodes.items())))
             sys.stdout.flush()
     best = max(rtf[False])
@@ -99,6 +107,14 @@ def main(argv=None):
     if True in rtf:
         figure('ros_lockstep_rtf_recorded', 'ROS lockstep with the runner recording every '
                'topic: RTF', max(rtf[True]), 'x', json_path=args.json)
+    if 'composed' in rtf:
+        nodes, wall = max(cpu['composed'], key=lambda item: args.seconds / item[1])
+        figure('ros_lockstep_rtf_composed', 'ROS lockstep, all nodes in one container '
+               'process (crane up --composed): RTF', max(rtf['composed']), 'x',
+               detail='%s; CPU (best run, %% of one core): %s' % (
+                   describe(rtf['composed'], '%.2f'), ', '.join(
+                       '%s %.0f%%' % (name, 100.0 * seconds / wall)
+                       for name, seconds in nodes.items())), json_path=args.json)
     return 0
 
 

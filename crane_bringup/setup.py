@@ -36,6 +36,7 @@ setup(
     entry_points={
         'console_scripts': [
             'crane = crane_bringup.cli:main',
+            'container = crane_bringup.container:main',
             'fault_relay = crane_bringup.fault_relay:main',
         ],
     },

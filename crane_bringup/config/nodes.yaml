@@ -5,35 +5,44 @@
 #   --params-file config/presets/<preset>.yaml  (if the file exists)
 #   -p preset:=<preset>                     (nodes with `model: true`)
 #   -p use_sim_time:=true                   (all nodes, when the plant runs in lockstep)
+# `plugin` (module:class) is the node's class: `crane up --composed` and
+# `ros2 run crane_bringup container` host the nodes in one process with it, as a
+# component container does (crane_bringup.container).
 namespace: /crane
 nodes:
   - name: plant              # simulated lab hardware (left out on the real lab)
     package: crane_sim
     executable: plant
+    plugin: crane_sim.plant_node:PlantNode
     config: plant.yaml
     model: true
     simulation_only: true
   - name: winch_controller   # manual winch speed mode + winch/soft_land action (crane_winch)
     package: crane_winch
     executable: winch_controller
+    plugin: crane_winch.winch_controller_node:WinchControllerNode
     config: winch_controller.yaml
     model: true
   - name: sensor_driver      # io/adc counts -> imu/* (crane_estimation)
     package: crane_estimation
     executable: sensor_driver
+    plugin: crane_estimation.sensor_driver_node:SensorDriverNode
     config: sensor_driver.yaml
     model: true
   - name: estimator          # imu/* -> joint_states, estimator/state (crane_estimation)
     package: crane_estimation
     executable: estimator
+    plugin: crane_estimation.estimator_node:EstimatorNode
     config: estimator.yaml
     model: true
   - name: position_controller  # backstepping joint control with integral action (crane_control)
     package: crane_control
     executable: position_controller
+    plugin: crane_control.position_controller_node:PositionControllerNode
     config: position_controller.yaml
     model: true
   - name: teleop               # joystick (sensor_msgs/Joy on joy) -> references, winch speed, estop
     package: crane_control
     executable: teleop
+    plugin: crane_control.teleop_node:TeleopNode
     config: teleop.yaml

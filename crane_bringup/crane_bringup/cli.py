@@ -2,9 +2,10 @@
 
 Sub-commands:
 
-``crane up [--preset lab|thesis] [--hardware] [--lockstep] [--restart] [--duration S]``
-    start every node of ``config/nodes.yaml`` as its own process, stream the logs
-    with a ``[node]`` prefix, stop them all on Ctrl-C.
+``crane up [--preset lab|thesis] [--hardware] [--lockstep] [--composed] [--restart] [--duration S]``
+    start every node of ``config/nodes.yaml`` as its own process (``--composed``: all in
+    one container process), stream the logs with a ``[node]`` prefix, stop them all on
+    Ctrl-C.
 ``crane nodes``
     print the node graph and the command line of every node.
 ``crane scenario NAME [--preset] [--output DIR] [--inprocess]``
@@ -36,7 +37,7 @@ def cmd_up(args):
     from crane_bringup.launcher import Lab, print_line
     graph = load_graph(args.graph)
     lab = Lab(graph, preset=args.preset, simulation=not args.hardware, lockstep=args.lockstep,
-              output=print_line, log_path=args.log)
+              output=print_line, log_path=args.log, composed=args.composed)
     stopping = []
 
     def on_signal(signum, _frame):
@@ -45,9 +46,10 @@ def cmd_up(args):
 
     signal.signal(signal.SIGTERM, on_signal)
     names = ', '.join(node.name for node in lab.nodes)
-    print_line('[crane] starting %d nodes in %s (preset %s%s): %s' % (
+    print_line('[crane] starting %d nodes in %s (preset %s%s%s): %s' % (
         len(lab.nodes), graph.namespace, args.preset,
-        ', lockstep' if args.lockstep else '', names))
+        ', lockstep' if args.lockstep else '',
+        ', composed in one process' if args.composed else '', names))
     try:
         lab.start()
         lab.watch(restart=args.restart, duration=args.duration)
@@ -237,7 +239,12 @@ def build_parser():
                     help='leave the plant out: a hardware driver serves the io/* topics')
     up.add_argument('--lockstep', action='store_true',
                     help='simulated time in lockstep with the plant (as fast as possible)')
-    up.add_argument('--restart', action='store_true', help='restart nodes that die')
+    up.add_argument('--composed', action='store_true',
+                    help='host every node in one process (crane_bringup container, as a '
+                         'component container does): same names, parameters and topics, '
+                         'about a third of the CPU and latency (bench/README.md)')
+    up.add_argument('--restart', action='store_true',
+                    help='restart nodes that die (with --composed: the container)')
     up.add_argument('--duration', type=float, help='stop after this many seconds')
     up.add_argument('--log', help='also append all node output to this file')
     up.set_defaults(func=cmd_up)

@@ -28,6 +28,7 @@ class NodeEntry:
         self.name = entry['name']
         self.package = entry['package']
         self.executable = entry['executable']
+        self.plugin = entry.get('plugin')  # 'module:Class' of the node (container.py)
         self.config = entry.get('config')
         self.model = bool(entry.get('model', False))
         self.simulation_only = bool(entry.get('simulation_only', False))

@@ -109,12 +109,26 @@ class LabProcess:
         return stop_process_group(self.popen, pgid, timeout)
 
 
+class _ContainerEntry:
+    """What :class:`LabProcess` needs of a node entry, for the composed lab's process."""
+
+    name = 'container'
+    package = 'crane_bringup'
+    executable = 'container'
+
+
+CONTAINER = _ContainerEntry()
+
+
 class Lab:
     """The set of node processes of one ``crane up``."""
 
     def __init__(self, graph, preset='lab', simulation=True, lockstep=False, env=None,
-                 output=print, log_path=None, extra_parameters=None, skip=(), remaps=None):
+                 output=print, log_path=None, extra_parameters=None, skip=(), remaps=None,
+                 composed=False):
+        """Select the nodes; ``composed``: all of them in one ``container`` process."""
         self.graph = graph
+        self.composed = composed
         self.preset = preset
         self.lockstep = lockstep
         from crane_bringup.domains import with_discovery_profile
@@ -134,8 +148,23 @@ class Lab:
             node, self.graph.namespace, self.preset, self.lockstep,
             self.extra_parameters.get(node.name), self.remaps.get(node.name))
 
+    def container_command(self):
+        """Return the argv of the one process that hosts every node (``composed``)."""
+        import json
+
+        from crane_bringup.container import graph_specs
+        from crane_bringup.graph import Graph
+        graph = Graph(self.graph.namespace, self.nodes, self.graph.config_dir)
+        specs = graph_specs(graph, self.preset, lockstep=self.lockstep,
+                            extra_parameters=self.extra_parameters, remaps=self.remaps)
+        return [executable_path('crane_bringup', 'container'), '--spec', json.dumps(specs)]
+
     def start(self):
         """Start every node of the graph (the plant first, then the others)."""
+        if self.composed:
+            self.processes.append(LabProcess(CONTAINER, self.container_command(), self.env,
+                                             self.output, self.log_file))
+            return self
         for node in self.nodes:
             self.processes.append(LabProcess(node, self.command(node), self.env, self.output,
                                              self.log_file))

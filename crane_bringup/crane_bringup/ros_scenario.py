@@ -327,7 +327,7 @@ def _subscription(entry):
 
 def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, output=None,
                startup_timeout_s=60.0, record=True, on_run_start=None, on_run_end=None,
-               node_parameters=None):
+               node_parameters=None, composed=False):
     """Run ``scenario`` on the live graph in lockstep; return its :class:`ScenarioLog`.
 
     :param output_dir: the rosbag2 recording goes to ``<output_dir>/recording``, the node
@@ -343,6 +343,8 @@ def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, outpu
         of the node processes, ``lab.processes``).
     :param node_parameters: ``{node: {parameter: value}}`` set on top of the scenario's
         (e.g. a study, a benchmark's fixed workload).
+    :param composed: host every node in one ``container`` process (``crane up
+        --composed``) instead of one process each.
     """
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -365,7 +367,8 @@ def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, outpu
         parameters[node] = dict(parameters.get(node, {}), **values)
     lab = Lab(graph, preset=scenario.preset, lockstep=True, env=env, output=output,
               log_path=os.path.join(output_dir, 'nodes.log'),
-              extra_parameters=parameters, skip=('teleop',), remaps=remaps)
+              extra_parameters=parameters, skip=('teleop',), remaps=remaps,
+              composed=composed)
     context = rclpy.Context()
     use_discovery_profile()          # the runner's participant too (the Lab's nodes have it)
     rclpy.init(context=context, domain_id=domain_id, args=[])

@@ -56,3 +56,36 @@ def test_crane_up_starts_all_nodes_and_leaves_no_orphans():
         assert _processes_in_domain(lease.domain_id) == [], 'orphan node processes'
     finally:
         lease.release()
+
+
+def test_crane_up_composed_hosts_every_node_in_one_process():
+    """``crane up --composed``: one container process, every node up, a clean stop."""
+    lease = DomainLease()
+    try:
+        env = ros_environment(lease.domain_id)
+        crane = os.path.join(os.path.dirname(sys.executable), 'crane')
+        if not os.access(crane, os.X_OK):
+            from crane_bringup.launcher import executable_path
+            crane = executable_path('crane_bringup', 'crane')
+        process = subprocess.Popen([crane, 'up', '--composed', '--duration', '8'], env=env,
+                                   stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                   start_new_session=True)
+        try:
+            output, _ = process.communicate(timeout=90)
+        finally:
+            if process.poll() is None:
+                os.killpg(process.pid, 9)
+        text = output.decode('utf-8', 'replace')
+        assert process.returncode == 0, text
+        namespace = load_graph().namespace.strip('/')
+        for node in load_graph().select(simulation=True):
+            # each node's start-up line, from the one container process
+            assert '[container] ' in text and '[%s.%s]: %s up' % (
+                namespace, node.name, node.name) in text, 'node %s did not start:\n%s' % (
+                    node.name, text)
+        assert 'exited with code' not in text, text
+        stopped = [line for line in text.splitlines() if line.startswith('[crane] stopped:')]
+        assert stopped == ['[crane] stopped: container (0)'], text
+        assert _processes_in_domain(lease.domain_id) == [], 'orphan node processes'
+    finally:
+        lease.release()

@@ -22,6 +22,41 @@ def test_every_executable_of_the_graph_is_installed():
             assert os.path.isfile(params_file), params_file
 
 
+def test_every_node_of_the_graph_names_its_class_for_the_container():
+    """``plugin`` is the class ``ros2 run`` starts, so a composed lab runs the same nodes."""
+    from rclpy.node import Node
+
+    from crane_bringup.container import graph_specs, load_plugin
+    graph = load_graph()
+    executables = {}
+    for node in graph.nodes:
+        node_class = load_plugin(node.plugin)
+        assert issubclass(node_class, Node), node.plugin
+        # the executable's module defines (or imports) the same class
+        module = node.plugin.split(':')[0]
+        assert node_class.__module__ == module, node.plugin
+        executables[node.name] = node.executable
+    specs = graph_specs(graph, 'thesis', lockstep=True, skip=('teleop',),
+                        extra_parameters={'plant': {'seed': 3}})
+    by_name = {name: args for name, _, args in specs}
+    assert 'teleop' not in by_name and set(by_name) == set(executables) - {'teleop'}
+    plant = [n for n in graph.nodes if n.name == 'plant'][0]
+    # exactly the arguments the node's own process gets
+    assert by_name['plant'] == ros_arguments(plant, graph.namespace, 'thesis', True,
+                                             {'seed': 3})
+
+
+@pytest.mark.parametrize('plugin, message', [
+    ('crane_sim.plant_node', "not of the form 'module:Class'"),
+    ('crane_sim.no_such_module:Plant', 'cannot import'),
+    ('crane_sim.plant_node:NoSuchNode', 'has no NoSuchNode'),
+])
+def test_a_bad_plugin_is_named_with_the_reason(plugin, message):
+    from crane_bringup.container import load_plugin
+    with pytest.raises(ValueError, match=message):
+        load_plugin(plugin)
+
+
 def test_hardware_graph_leaves_only_the_plant_out():
     graph = load_graph()
     sim = [n.name for n in graph.select(simulation=True)]

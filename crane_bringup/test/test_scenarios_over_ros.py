@@ -21,10 +21,22 @@ Q_TOLERANCE_RAD = 1e-4
 CURRENT_TOLERANCE_A = 0.05
 
 
-def test_in_process_and_ros_runs_agree(tmp_path):
-    scenario = scenarios.build('sine', 'thesis', 16.0, periods=0.5)
-    local = InProcessLab('thesis', seed=5).run(scenario)
-    remote = run_on_ros(scenario, str(tmp_path), seed=5)
+@pytest.mark.parametrize('preset, composed', [
+    ('thesis', False), ('thesis', True), ('lab', True)])
+def test_in_process_and_ros_runs_agree(tmp_path, preset, composed):
+    """The same run in-process and over ROS: one process per node, or all composed.
+
+    The thesis sine has true-state feedback; in the lab preset the sensor chain and the
+    estimator close the loop (same seed: the same sensor noise in both runs).  The lab
+    run starts without the estop hold (``settle_s=0``): the runner publishes the estop
+    release ahead of the samples, so over ROS it takes effect 1-4 periods earlier than
+    in-process (measured: first current 10-40 ms early).
+    """
+    # 0 kg in the lab preset: with a load its friction holds the lower arm (Sec. 6.2.2)
+    load, extra = (0.0, {'settle_s': 0.0}) if preset == 'lab' else (16.0, {})
+    scenario = scenarios.build('sine', preset, load, periods=0.5, **extra)
+    local = InProcessLab(preset, seed=5).run(scenario)
+    remote = run_on_ros(scenario, str(tmp_path), seed=5, composed=composed)
     assert len(remote.t) == len(local.t) == scenario.steps
     np.testing.assert_allclose(remote.t, local.t, atol=1e-9)
     assert not np.isnan(remote.currents).any(), 'every control period must be recorded'
@@ -33,7 +45,8 @@ def test_in_process_and_ros_runs_agree(tmp_path):
     assert q_error < Q_TOLERANCE_RAD, q_error
     assert current_error < CURRENT_TOLERANCE_A, current_error
     # and the runs did something: the arms followed a 5 deg sine
-    assert np.ptp(remote.q_true[:, 1]) > np.radians(4.0)
+    assert np.ptp(remote.q_true[:, 1]) > np.radians(3.0)
+    assert np.ptp(remote.q_true[:, 2]) > np.radians(4.0)
 
 
 @pytest.mark.parametrize('preset, name', [

@@ -77,6 +77,8 @@ class EstimatorNode(Node):
         self._joint_names = []
         self.diagnostics.before_publish = self._diagnostic_values
         self.diagnostics.set_status(OK, 'waiting for imu/lower_arm and imu/upper_arm')
+        self.get_logger().info('estimator up: preset %s, Kalman backend %s, warm-up %g s' % (
+            model['preset'], self.params['kalman_backend'], self.params['warmup']))
 
     def _now_s(self):
         return self.get_clock().now().nanoseconds * 1e-9
