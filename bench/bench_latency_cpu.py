@@ -26,8 +26,12 @@ Measured over ``--seconds`` (60) after a settling time:
 
 Issue targets: p50 <= 2 ms, p99 <= 5 ms, no cycle missed, all nodes <= 30 % of a core.
 
-Usage: python bench/bench_latency_cpu.py [--seconds 60] [--settle 5] [--json PATH]
-(after ``source env.sh``).
+Two configurations, one after the other, each measured as above: ``processes`` (a
+process per node, ``crane up``) and ``composed`` (every node in one container process,
+``crane up --composed``: same nodes, names, parameters and topics).
+
+Usage: python bench/bench_latency_cpu.py [--seconds 60] [--settle 5]
+[--configurations processes composed] [--json PATH] (after ``source env.sh``).
 """
 
 import argparse
@@ -43,6 +47,7 @@ from benchlib import (add_json_argument, figure, group_cpu_seconds,  # noqa: E40
                       load_average, percentile, realtime_lab, stop_realtime_lab)
 
 PERIOD_NS = 10000000
+CONFIGURATIONS = ('processes', 'composed')
 JOINTS = ['base_joint', 'lower_arm_joint', 'upper_arm_joint']
 
 
@@ -138,7 +143,7 @@ def stage_latencies(probe):
     return out
 
 
-def measure(seconds, settle_s, load_kg=6.0, log_dir=None, stages=False):
+def measure(seconds, settle_s, load_kg=6.0, log_dir=None, stages=False, composed=False):
     """Run the real-time lab; return a dict of latencies [ms], misses and CPU shares."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -150,7 +155,7 @@ def measure(seconds, settle_s, load_kg=6.0, log_dir=None, stages=False):
     lease = DomainLease()
     env = ros_environment(lease.domain_id)
     log_dir = log_dir or tempfile.mkdtemp(prefix='bench_latency_')
-    lab = realtime_lab(graph, env, log_dir, load_kg)
+    lab = realtime_lab(graph, env, log_dir, load_kg, composed=composed)
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=lease.domain_id, args=[])
     executor = SingleThreadedExecutor(context=context)
@@ -225,9 +230,25 @@ def main(argv=None):
     parser.add_argument('--stages', action='store_true',
                         help='also subscribe to imu/upper_arm and joint_states and print the '
                         'latency of each stage (publish -> publish); adds two readers')
+    parser.add_argument('--configurations', nargs='+', choices=CONFIGURATIONS,
+                        default=list(CONFIGURATIONS),
+                        help='processes = a process per node (crane up), composed = every '
+                             'node in one container process (crane up --composed); '
+                             'default both, one after the other')
     add_json_argument(parser)
     args = parser.parse_args(argv)
-    r = measure(args.seconds, args.settle, stages=args.stages)
+    for configuration in args.configurations:
+        report(configuration, measure(args.seconds, args.settle, stages=args.stages,
+                                      composed=configuration == 'composed'), args.json)
+    return 0
+
+
+def report(configuration, r, json_path):
+    """Print the figures of one configuration's run ``r`` (see :func:`measure`)."""
+    key = '' if configuration == 'processes' else '_' + configuration
+    where = {'processes': 'a process per node',
+             'composed': 'composed in one process'}[configuration]
+    print('--- %s (%s)' % (configuration, where))
     lat = r['latencies_ms']
     p50, p99 = percentile(lat, 50), percentile(lat, 99)
     print('%d samples in %.1f s; dead nodes: %s; node logs: %s' % (
@@ -252,22 +273,23 @@ def main(argv=None):
                                    len(lat), r['wall_s'], percentile(pub, 50),
                                    percentile(pub, 99), (r['publish_lag_ms'] or (0.0,))[0],
                                    load_average()))
-    figure('latency_p50_ms', 'real time 100 Hz over ROS: latency adc stamp -> currents, p50',
-           p50, 'ms', 2.0, '<=', detail, args.json)
-    figure('latency_p99_ms', 'real time 100 Hz over ROS: latency adc stamp -> currents, p99',
-           p99, 'ms', 5.0, '<=', json_path=args.json)
+    figure('latency_p50_ms' + key, 'real time 100 Hz over ROS (%s): latency adc stamp -> '
+           'currents, p50' % where, p50, 'ms', 2.0, '<=', detail, json_path)
+    figure('latency_p99_ms' + key, 'real time 100 Hz over ROS (%s): latency adc stamp -> '
+           'currents, p99' % where, p99, 'ms', 5.0, '<=', json_path=json_path)
     missed = r['missed'] + r['unanswered'] + r['slipped_ticks']
-    figure('missed_cycles', 'real time 100 Hz over ROS: control cycles missed', missed,
+    figure('missed_cycles' + key, 'real time 100 Hz over ROS (%s): control cycles missed'
+           % where, missed,
            'cycles', 0, '<=',
            'answer after the next tick %d, no answer %d, plant ticks slipped %d (of %d)'
-           % (r['missed'], r['unanswered'], r['slipped_ticks'], r['samples']), args.json)
+           % (r['missed'], r['unanswered'], r['slipped_ticks'], r['samples']), json_path)
     total = 100.0 * sum(r['cpu'].values())
     shares = sorted(r['cpu'].items(), key=lambda kv: -kv[1])
     per_node = ', '.join('%s %.1f %%' % (name, 100.0 * share) for name, share in shares)
-    figure('cpu_all_nodes_pct', 'real time 100 Hz: CPU of all nodes together', total,
+    figure('cpu_all_nodes_pct' + key, 'real time 100 Hz (%s): CPU of all nodes together'
+           % where, total,
            '% core', 30.0, '<=', per_node + '; host load average %s' % load_average(),
-           args.json)
-    return 0
+           json_path)
 
 
 if __name__ == '__main__':

@@ -146,19 +146,21 @@ def load_average():
         return '?'
 
 
-def realtime_lab(graph, env, log_dir, load_kg=6.0):
+def realtime_lab(graph, env, log_dir, load_kg=6.0, composed=False):
     """Return the simulated lab as ``crane up`` runs it, for the real-time benches.
 
     ``crane_bringup.launcher.Lab`` on ``graph`` in real time (plant at 100 Hz), with
     ``load_kg`` on the plant and assumed by both controllers, teleop left out, node logs
-    in ``log_dir/nodes.log``.  Not started.
+    in ``log_dir/nodes.log``; ``composed``: every node in one container process (``crane
+    up --composed``).  Not started.
     """
     from crane_bringup.launcher import Lab
     return Lab(graph, preset='lab', lockstep=False, env=env, output=None,
                log_path=os.path.join(log_dir, 'nodes.log'), skip=('teleop',),
                extra_parameters={'plant': {'load_mass': load_kg},
                                  'position_controller': {'load_mass': load_kg},
-                                 'winch_controller': {'load_mass': load_kg}})
+                                 'winch_controller': {'load_mass': load_kg}},
+               composed=composed)
 
 
 def stop_realtime_lab(lab, node, executor, context, lease):

@@ -24,6 +24,7 @@ Usage::
 """
 
 import argparse
+import gc
 import importlib
 import json
 import sys
@@ -157,6 +158,11 @@ def main(argv=None):
     code = 0
     try:
         container = Container(specs)
+        # Everything made so far (modules, models, nodes) lives as long as the process:
+        # out of the collector's sight, a full collection no longer walks it (measured:
+        # gen-2 collections of 9-33 ms in the container without this, a missed cycle each)
+        gc.collect()
+        gc.freeze()
         executor = make_executor()
         profiler.start()
         container.spin(executor, lambda: rclpy.ok() and not stop.requested)
