@@ -18,7 +18,9 @@ talks over DDS:
    each with the ``joint_states`` of its instant, so it has the exact sample even
    when this process is slow) and the events due by then (shaped targets, SoftLand
    goals, winch speed references, estop release), as the in-process runner applies
-   them.
+   them.  Events that carry no stamp (a SoftLand goal, the estop release) instead
+   hold the plant at the sample before their time until the controllers answered
+   it, and go out before that time is released.
 3. Every topic under the namespace is recorded (raw CDR) to a rosbag2 folder
    ``<output>/recording``; after the run the :class:`ScenarioLog` is built from the
    recording, so the metrics are computed from what a user could replay.
@@ -127,8 +129,12 @@ class _Runner:
         if self._deferred or self._goal_in_flight is not None or not self._publish_for(t_s):
             self._deferred.append(t_s)
 
-    def _goal_may_go(self, t_event):
-        """Return True once the plant waits at the sample before ``t_event``, answered."""
+    def _goal_may_go(self, t_event, answers=('io/winch_command',)):
+        """Return True once the plant waits at the sample before ``t_event``, answered.
+
+        ``answers``: the command topics whose answer to that sample must be in (seen by
+        the recorder; without one, the plant's /clock alone).
+        """
         before_ns = int(round((t_event - scenario_defs.CONTROL_PERIOD_S) * NS))
         if before_ns < 0:
             return True
@@ -136,9 +142,9 @@ class _Runner:
             return False
         if self.recorder is None:
             return True
-        answered = self.recorder.last_stamp_ns.get(
-            self.namespace.rstrip('/') + '/io/winch_command', -1)
-        return answered >= before_ns
+        prefix = self.namespace.rstrip('/') + '/'
+        return all(self.recorder.last_stamp_ns.get(prefix + topic, -1) >= before_ns
+                   for topic in answers)
 
     @property
     def waiting(self):
@@ -167,6 +173,13 @@ class _Runner:
             t_event, kind, payload = events[self.next_event]
             if kind == 'winch' and payload.kind == 'soft_land' and \
                     not self._goal_may_go(t_event):
+                return False
+            # The estop Bool has no stamp: sent ahead with the stream it would act 1-4
+            # periods early.  Like a goal it waits until the controllers have answered
+            # the sample before its time (still held), then goes out before that time's
+            # lockstep/driver_time: the controllers answer t_event unheld, as in-process.
+            if kind == 'estop_release' and not self._goal_may_go(
+                    t_event, ('io/actuator_currents', 'io/winch_command')):
                 return False
             self.next_event += 1
             if kind == 'estop_release':

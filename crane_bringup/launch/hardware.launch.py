@@ -1,7 +1,7 @@
 """Launch the crane lab on the real hardware: every node except the plant.
 
 A hardware driver must serve the io/* topics (README: "Running on the lab hardware").
-ros2 launch crane_bringup hardware.launch.py [preset:=lab|thesis]
+ros2 launch crane_bringup hardware.launch.py [preset:=lab|thesis] [composed:=true]
 """
 
 import os

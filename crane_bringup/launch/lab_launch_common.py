@@ -17,6 +17,14 @@ def _nodes(context, simulation):
     if preset not in PRESETS:
         raise RuntimeError('preset must be one of %s, got %r' % (PRESETS, preset))
     lockstep = LaunchConfiguration('lockstep').perform(context).lower() in ('true', '1')
+    composed = LaunchConfiguration('composed').perform(context).lower() in ('true', '1')
+    if composed:
+        # one process hosts every node with the arguments below (crane_bringup.container);
+        # no name / namespace here: those would remap every node of the process
+        arguments = ['--preset', preset] + (['--lockstep'] if lockstep and simulation else []) \
+            + ([] if simulation else ['--hardware'])
+        return [Node(package='crane_bringup', executable='container', arguments=arguments,
+                     output='screen', emulate_tty=True)]
     actions = []
     for entry in graph.select(simulation=simulation):
         parameters = entry.parameter_files(preset)
@@ -34,5 +42,7 @@ def generate(simulation):
                               description='physical parameter preset: lab | thesis'),
         DeclareLaunchArgument('lockstep', default_value='false',
                               description='simulation only: lockstep sim time (/clock)'),
+        DeclareLaunchArgument('composed', default_value='false',
+                              description='host every node in one process (container)'),
         OpaqueFunction(function=_nodes, args=[simulation]),
     ])

@@ -1,6 +1,6 @@
 """Launch the whole simulated crane lab (every node of config/nodes.yaml, with the plant).
 
-ros2 launch crane_bringup sim.launch.py [preset:=lab|thesis] [lockstep:=true]
+ros2 launch crane_bringup sim.launch.py [preset:=lab|thesis] [lockstep:=true] [composed:=true]
 """
 
 import os

@@ -112,11 +112,12 @@ def fake_launch(monkeypatch):
 @pytest.mark.parametrize('launch_file, simulation', [
     ('sim.launch.py', True), ('hardware.launch.py', False)])
 def test_launch_files_start_the_graph_nodes(fake_launch, launch_file, simulation):
+    """One Node action per graph node, with its files and overrides."""
     module = runpy.run_path(os.path.join(LAUNCH_DIR, launch_file))
     description = module['generate_launch_description']()
     opaque = [a for a in description.args[0] if 'function' in a.kwargs][0]
-    nodes = opaque.kwargs['function']({'preset': 'thesis', 'lockstep': 'true'},
-                                      *opaque.kwargs['args'])
+    nodes = opaque.kwargs['function']({'preset': 'thesis', 'lockstep': 'true',
+                                       'composed': 'false'}, *opaque.kwargs['args'])
     expected = load_graph().select(simulation=simulation)
     assert [n.kwargs['name'] for n in nodes] == [e.name for e in expected]
     for node, entry in zip(nodes, expected):
@@ -126,3 +127,25 @@ def test_launch_files_start_the_graph_nodes(fake_launch, launch_file, simulation
         overrides = node.kwargs['parameters'][-1]
         if entry.model:
             assert overrides['preset'] == 'thesis'
+
+
+
+@pytest.mark.parametrize('launch_file, simulation', [
+    ('sim.launch.py', True), ('hardware.launch.py', False)])
+def test_launch_files_composed_start_one_container(fake_launch, launch_file, simulation):
+    """composed:=true: one container process with the preset, lockstep and hardware flags."""
+    from crane_bringup.container import _parser
+    module = runpy.run_path(os.path.join(LAUNCH_DIR, launch_file))
+    description = module['generate_launch_description']()
+    declared = [a.args[0] for a in description.args[0] if a.args]
+    assert 'composed' in declared
+    opaque = [a for a in description.args[0] if 'function' in a.kwargs][0]
+    actions = opaque.kwargs['function']({'preset': 'thesis', 'lockstep': 'true',
+                                         'composed': 'true'}, *opaque.kwargs['args'])
+    assert len(actions) == 1
+    container = actions[0].kwargs
+    assert (container['package'], container['executable']) == ('crane_bringup', 'container')
+    assert 'name' not in container and 'namespace' not in container
+    options = _parser().parse_args(container['arguments'])
+    assert options.preset == 'thesis'
+    assert options.lockstep is simulation and options.hardware is not simulation

@@ -22,19 +22,20 @@ CURRENT_TOLERANCE_A = 0.05
 
 
 @pytest.mark.parametrize('preset, composed', [
-    ('thesis', False), ('thesis', True), ('lab', True)])
+    ('thesis', False), ('thesis', True), ('lab', False), ('lab', True)])
 def test_in_process_and_ros_runs_agree(tmp_path, preset, composed):
     """The same run in-process and over ROS: one process per node, or all composed.
 
     The thesis sine has true-state feedback; in the lab preset the sensor chain and the
-    estimator close the loop (same seed: the same sensor noise in both runs).  The lab
-    run starts without the estop hold (``settle_s=0``): the runner publishes the estop
-    release ahead of the samples, so over ROS it takes effect 1-4 periods earlier than
-    in-process (measured: first current 10-40 ms early).
+    estimator close the loop (same seed: the same sensor noise in both runs), and the
+    run starts under the estop for 3 s: its release has no stamp, so the runner holds
+    the plant until the controllers answered the sample before it (sent ahead with the
+    stream it acted 1-4 periods early: currents 10-40 ms early, 2 A apart).
     """
     # 0 kg in the lab preset: with a load its friction holds the lower arm (Sec. 6.2.2)
-    load, extra = (0.0, {'settle_s': 0.0}) if preset == 'lab' else (16.0, {})
-    scenario = scenarios.build('sine', preset, load, periods=0.5, **extra)
+    load = 0.0 if preset == 'lab' else 16.0
+    scenario = scenarios.build('sine', preset, load, periods=0.5)
+    assert (scenario.estop_until_s > 0.0) == (preset == 'lab')
     local = InProcessLab(preset, seed=5).run(scenario)
     remote = run_on_ros(scenario, str(tmp_path), seed=5, composed=composed)
     assert len(remote.t) == len(local.t) == scenario.steps
