@@ -2,7 +2,7 @@
 
 Sub-commands:
 
-``crane up [--preset lab|thesis] [--hardware] [--lockstep] [--composed] [--restart] [--duration S]``
+``crane up [--preset lab|thesis] [--hardware] [--lockstep] [--composed] [--restart]``
     start every node of ``config/nodes.yaml`` as its own process (``--composed``: all in
     one container process), stream the logs with a ``[node]`` prefix, stop them all on
     Ctrl-C.

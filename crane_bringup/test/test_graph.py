@@ -129,7 +129,6 @@ def test_launch_files_start_the_graph_nodes(fake_launch, launch_file, simulation
             assert overrides['preset'] == 'thesis'
 
 
-
 @pytest.mark.parametrize('launch_file, simulation', [
     ('sim.launch.py', True), ('hardware.launch.py', False)])
 def test_launch_files_composed_start_one_container(fake_launch, launch_file, simulation):
