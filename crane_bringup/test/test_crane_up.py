@@ -89,3 +89,38 @@ def test_crane_up_composed_hosts_every_node_in_one_process():
         assert _processes_in_domain(lease.domain_id) == [], 'orphan node processes'
     finally:
         lease.release()
+
+
+def test_composed_nodes_look_the_same_from_outside(ros_graph):
+    """The container's nodes: their names, topics and live parameter sets, over ROS.
+
+    What a user does with ``ros2 node list``, ``ros2 topic echo`` and ``ros2 param set``:
+    a gain set on the composed position controller takes effect, an invalid one is
+    rejected with a reason and the old value stays.
+    """
+    from sensor_msgs.msg import JointState
+
+    from crane_bringup.launcher import executable_path
+    graph = load_graph()
+    expected = [node.name for node in graph.select(simulation=True, skip=('teleop',))]
+    ros_graph.start_process([executable_path('crane_bringup', 'container'), '--preset', 'lab',
+                             '--skip', 'teleop'], label='container')
+    joints = ros_graph.collect(JointState, graph.namespace + '/joint_states')
+    # after the estimator's warm-up (0.5 s) both arm joints are in every message
+    ros_graph.spin_until(
+        lambda: joints.last is not None
+        and {'lower_arm_joint', 'upper_arm_joint'} <= set(joints.last.name),
+        30.0, 'arm joints on joint_states from the composed estimator')
+    ros_graph.spin_until(
+        lambda: set(expected) <= {name for name, namespace
+                                  in ros_graph.node.get_node_names_and_namespaces()
+                                  if namespace == graph.namespace},
+        10.0, 'every composed node in the graph')
+    controller = graph.namespace + '/position_controller'
+    assert [r.successful for r in ros_graph.set_parameters(controller, {'gains.k_i': 40.0})] \
+        == [True]
+    rejected = ros_graph.set_parameters(controller, {'gains.k_i': -1.0})
+    assert not rejected[0].successful and rejected[0].reason
+    assert ros_graph.get_parameters(controller, ['gains.k_i']) == {'gains.k_i': 40.0}
+    [process] = ros_graph.processes
+    assert process.alive(), ros_graph.logs()
