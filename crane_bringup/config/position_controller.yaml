@@ -33,3 +33,4 @@
     stall_timeout: 5.0             # stall guard [s]: an arm at the current limit, both arms still and an arm > stall_error off for this long -> zero current (self-locking holds) and g_hat = g until the reference moves; 0 = off; design choice (Sec. 6.2.2: full current, arm not moving)
     stall_travel: 0.017453292519943295  # stall guard: an arm that moved less than this is still [rad] (1 deg; the estimate's noise peaks at ~0.5 deg); design choice
     stall_error: 0.008726646259971648  # stall guard: reference error a stall needs, and reference motion that ends it [rad] (0.5 deg); design choice
+    limit_current_at_stops: true   # while an arm's stop sensor is active (io/digital), its current towards that stop is at most the static holding current (g_hat = g, assumed load; 0 if holding needs none that way): a wound-up integral cannot press an arm into its end stop; issue 5 "never drive further into an active stop sensor"; design choice

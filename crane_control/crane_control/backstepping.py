@@ -509,6 +509,24 @@ class BacksteppingController:
             raise ValueError('load_mass_kg must be finite and >= 0, got %r' % load_mass_kg)
         self.load_mass_kg = load_mass_kg
 
+    def holding_currents(self, q):
+        """Return (currents (3,) [A], lift signs (3,)) of holding the crane still at ``q``.
+
+        The static law at rest with z = 0 and g_hat = g: u = Q^-1 (G - tau_L) g (eq. 4.16
+        with the code's Phi, ERRATA 18/19), for the load mass this controller assumes,
+        as motor currents.  ``lift signs``: the sign of the current that drives each joint
+        towards larger q (+1 / -1; Q is diagonal, crane_model.dynamics_terms).
+        """
+        q = [float(v) for v in q]
+        dyn = self.model.dynamics_terms(q, (0.0, 0.0, 0.0), self.load_mass_kg)
+        grav, tau_l, qmat = dyn[2], dyn[3], dyn[4]
+        forces = [float(grav[i] - tau_l[i]) / float(qmat[i][i]) for i in range(3)]
+        currents = [float(v) for v in self.actuators.force_to_current(np.array(forces))]
+        unit = self.actuators.force_to_current(np.ones(NUM_JOINTS)) - \
+            self.actuators.force_to_current(np.zeros(NUM_JOINTS))
+        signs = [1.0 if float(qmat[i][i]) * float(unit[i]) > 0.0 else -1.0 for i in range(3)]
+        return currents, signs
+
     def reset(self, gravity_estimate_m_s2=None):
         """Reset the integral state to g_hat = K_i xi (default: the initial estimate)."""
         if gravity_estimate_m_s2 is None:

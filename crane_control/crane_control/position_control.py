@@ -189,6 +189,8 @@ class PositionControlCore:
         candidate began is still [rad], > 0.
     :param stall_error_rad: stall only with an arm this far off its reference; the
         stall ends when the reference moves this far [rad], > 0.
+    :param limit_current_at_stops: while a joint's stop sensor is active, its current
+        towards that stop is cut to the static holding current (:meth:`_limit_at_stops`).
     :param resume_ramp_s: after a hold that interrupted control (stale data, estop) the
         currents are faded in linearly over this time [s] (0 = at once), so that the
         step from zero to the holding current and the transient of a restarted
@@ -201,8 +203,10 @@ class PositionControlCore:
     def __init__(self, controller, generator, state_timeout_s=0.1, control_period_s=0.01,
                  max_step_s=0.1, resume_ramp_s=0.5, stall_timeout_s=0.0,
                  stall_travel_rad=DEFAULT_STALL_TRAVEL_RAD,
-                 stall_error_rad=DEFAULT_STALL_ERROR_RAD):
+                 stall_error_rad=DEFAULT_STALL_ERROR_RAD, limit_current_at_stops=True):
         self.controller = controller
+        self.limit_current_at_stops = bool(limit_current_at_stops)
+        self.stop_limited_cycles = 0     # cycles in which _limit_at_stops cut a current
         self.generator = generator
         self.state_timeout_s = self._positive('state_timeout_s', state_timeout_s)
         self.control_period_s = self._positive('control_period_s', control_period_s)
@@ -285,7 +289,8 @@ class PositionControlCore:
                     stream_timeout_s=0.5, state_timeout_s=0.1, control_period_s=0.01,
                     max_step_s=0.1, resume_ramp_s=0.5, stall_timeout_s=None,
                     stall_travel_rad=DEFAULT_STALL_TRAVEL_RAD,
-                    stall_error_rad=DEFAULT_STALL_ERROR_RAD, **controller_kwargs):
+                    stall_error_rad=DEFAULT_STALL_ERROR_RAD, limit_current_at_stops=True,
+                    **controller_kwargs):
         """Build the controller (``BacksteppingController.from_preset``) and the generator.
 
         ``params`` is a parameter dict (``load_parameters``); default: the preset's.
@@ -304,7 +309,8 @@ class PositionControlCore:
         return cls(controller, generator, state_timeout_s=state_timeout_s,
                    control_period_s=control_period_s, max_step_s=max_step_s,
                    resume_ramp_s=resume_ramp_s, stall_timeout_s=stall_timeout_s,
-                   stall_travel_rad=stall_travel_rad, stall_error_rad=stall_error_rad)
+                   stall_travel_rad=stall_travel_rad, stall_error_rad=stall_error_rad,
+                   limit_current_at_stops=limit_current_at_stops)
 
     # ------------------------------------------------------------------ state
     @property
@@ -619,6 +625,8 @@ class PositionControlCore:
             out = self._hold_output(t, self._stall_reason, present)
             self.last_output = out
             return out
+        if self.limit_current_at_stops and (any(self.lower_stop) or any(self.upper_stop)):
+            self._limit_at_stops(q, currents, forces, saturated)
         if self._resume_weight is not None:
             weight = self._resume_weight + self.control_period_s / max(
                 self.resume_ramp_s, self.control_period_s)
@@ -637,6 +645,42 @@ class PositionControlCore:
             integral_frozen=res.integral_frozen)
         self.last_output = out
         return out
+
+    def _limit_at_stops(self, q, currents, forces, saturated):
+        """Never drive further into an active stop sensor (issue 5), at the current level.
+
+        The reference generator already keeps the reference from moving into an active
+        stop; this cuts what the law itself commands.  While a joint's sensor at its
+        upper (lower) end is active, its current towards that end is at most the
+        current that holds the crane still there (:meth:`BacksteppingController.
+        holding_currents`, g_hat = g, the assumed load) - zero if holding needs none in
+        that direction.  The references stay ``limit_margin`` inside the sensor band, so
+        an active sensor means the arm is already past its reference, and what pushes on
+        comes from the other arm: the inertia coupling D23 passes the acceleration the
+        law demands of a stalled arm to its neighbour's actuator (lab_day, 6 kg: the
+        lower arm stalled 43 deg below its reference, 103 A requested for it and 32 A
+        for the upper arm, which stood at 7 A against its upper stop for 8 s), or a
+        wound-up g_hat (one for both arms, ERRATA 18).  A cut current is reported as
+        saturated.  In place on the ``currents``, ``forces`` and ``saturated`` lists.
+        """
+        controller = self.controller
+        hold, lift = controller.holding_currents(q)
+        cut = False
+        for i in (1, 2):
+            for active, direction in ((self.upper_stop[i], 1.0), (self.lower_stop[i], -1.0)):
+                if not active:
+                    continue
+                towards = direction * lift[i]          # sign of a current into the stop
+                cap = max(0.0, towards * hold[i])
+                if towards * currents[i] > cap:
+                    currents[i] = towards * cap
+                    force = controller.actuators.current_to_force(
+                        [currents[0], currents[1], currents[2]])
+                    forces[i] = float(force[i])
+                    saturated[i] = True
+                    cut = True
+        if cut:
+            self.stop_limited_cycles += 1
 
     def _stall_tripped(self, t, q, z1, saturated):
         """Advance the stall candidate; return the hold reason when it trips, else None."""

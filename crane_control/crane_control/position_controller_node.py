@@ -161,6 +161,9 @@ def parameter_specs(preset):
                       'less than this is still [rad]', 1e-4, 0.5),
         ParameterSpec('stall_error', DEFAULT_STALL_ERROR_RAD, 'stall guard: the reference error '
                       'a stall needs, and the reference motion that ends it [rad]', 1e-4, 0.5),
+        ParameterSpec('limit_current_at_stops', True, 'while an arm\'s stop sensor is active '
+                      '(io/digital), its current towards that stop is at most the static '
+                      'holding current (zero if holding needs none that way) [bool]'),
     ]
 
 
@@ -207,6 +210,7 @@ class PositionControllerNode(Node):
             max_step_s=max(0.1, p['control_period']), resume_ramp_s=p['resume_ramp'],
             stall_timeout_s=p['stall_timeout'], stall_travel_rad=p['stall_travel'],
             stall_error_rad=p['stall_error'],
+            limit_current_at_stops=p['limit_current_at_stops'],
             gains=gains, feedforward=p['reference_feedforward'],
             anti_windup=p['anti_windup'],
             integral_reset_on_crossing=p['integral_reset_on_crossing'],
@@ -221,6 +225,8 @@ class PositionControllerNode(Node):
         self._pending_references = []
         self._saturated = (False,) * 3
         self._stalled = False
+        self._stop_limited_cycles = 0    # core.stop_limited_cycles seen so far
+        self._stop_limiting = False      # the last cycle cut a current at a stop
         self._reported_gravity = None
         self._msg_currents = ActuatorCurrents(joints=list(JOINT_NAMES))
         self._msg_status = ControllerStatus(joints=list(JOINT_NAMES))
@@ -297,6 +303,8 @@ class PositionControllerNode(Node):
                 self.core.stall_travel_rad = p['stall_travel']
             if 'stall_error' in changed:
                 self.core.stall_error_rad = p['stall_error']
+            if 'limit_current_at_stops' in changed:
+                self.core.limit_current_at_stops = bool(p['limit_current_at_stops'])
             if 'state_timeout' in changed:
                 self.core.state_timeout_s = p['state_timeout']
                 self._start_watchdog()
@@ -534,6 +542,15 @@ class PositionControllerNode(Node):
             self._saturated = tuple(saturated)
         if out.integral_reset:
             self.diagnostics.count('integral_resets')
+        limiting = self.core.stop_limited_cycles != self._stop_limited_cycles
+        if limiting and not self._stop_limiting:          # a new episode at a stop
+            self.diagnostics.count('stop_limits')
+            self.diagnostics.warn_throttled(
+                'stop_limits', 'an arm is at its stop sensor and the law pushes on: its '
+                'current towards the stop is cut to the holding current '
+                '(limit_current_at_stops)', throttle_s=5.0)
+        self._stop_limited_cycles = self.core.stop_limited_cycles
+        self._stop_limiting = limiting
         stalled = self.core.stalled
         if stalled != self._stalled:
             self._stalled = stalled

@@ -291,3 +291,56 @@ def test_absurd_references_are_rejected_and_the_law_never_commands_nan():
     with pytest.raises(ValueError, match='non-finite forces'):
         law.step(0.01, Q0, (0.0, 0.0, 0.0), (Q0, (0.0, -1e308, -1e308), (0.0, 1e308, 1e308)))
     assert law.gravity_estimate_m_s2 == g_hat
+
+
+def _at_stop_core(flag, load=6.0):
+    core = PositionControlCore.from_preset('lab', load_mass_kg=load,
+                                           limit_current_at_stops=flag)
+    core.stall_timeout_s = 0.0
+    return core
+
+
+@pytest.mark.parametrize('flag', [True, False])
+def test_current_towards_an_active_stop_is_cut_to_the_holding_current(flag):
+    """Issue 5, never drive further into an active stop sensor; lab_day 6 kg case.
+
+    The lower arm stalled far below its target makes the law demand a large lower-arm
+    acceleration, and the inertia coupling D23 hands the upper actuator a lifting
+    current while the upper arm already is at its upper stop sensor.
+    """
+    core = _at_stop_core(flag)
+    upper_limit = core.controller.model.joint_upper_limits[2]
+    q = (0.0, 41.1 * DEG, upper_limit - 0.5 * DEG)     # inside the 1 deg sensor band
+    core.update(0.0, q, (0.0, 0.0, 0.0))
+    core.set_target({1: 84.0 * DEG})                   # the lower arm will not follow
+    core.set_stop_sensors((False,) * 3, (False, False, True))
+    outs = _run_stuck(core, list(q), 0.01, 2.0)
+    hold, lift = core.controller.holding_currents(q)
+    assert lift[2] == 1.0 and 0.5 < hold[2] < 1.5      # lifting current holds the arm
+    upper = [o.currents_a[2] for o in outs[50:]]
+    if flag:
+        assert max(upper) == pytest.approx(hold[2])    # cut, never above holding
+        assert all(o.saturated[2] for o in outs[50:] if o.currents_a[2] == hold[2])
+        assert core.stop_limited_cycles >= 150
+    else:
+        assert max(upper) == pytest.approx(7.0)        # pressed into the stop at the limit
+        assert core.stop_limited_cycles == 0
+    # the lower arm is not at a stop: its law is untouched
+    assert max(o.currents_a[1] for o in outs[50:]) == pytest.approx(7.0)
+
+
+def test_at_a_lower_stop_no_current_pushes_down():
+    core = _at_stop_core(True)
+    lower_limit = core.controller.model.joint_lower_limits[2]
+    q = (0.0, 60.0 * DEG, lower_limit + 0.5 * DEG)
+    core.update(0.0, q, (0.0, 0.0, 0.0))
+    core.set_stop_sensors((False, False, True), (False,) * 3)
+    core.controller.reset(-3.0 * core.controller.g)    # a g_hat wound up against friction
+    outs = _run_stuck(core, list(q), 0.01, 0.3)
+    hold, lift = core.controller.holding_currents(q)
+    assert hold[2] > 0.0                               # holding needs lift: cap down = 0
+    assert min(o.currents_a[2] for o in outs) >= 0.0   # never towards the lower stop
+    assert any(o.currents_a[2] == 0.0 and o.saturated[2] for o in outs)
+    # with the sensor released the same law pushes down
+    core.set_stop_sensors((False,) * 3, (False,) * 3)
+    assert core.update(0.3, q, (0.0, 0.0, 0.0)).currents_a[2] < 0.0
