@@ -27,7 +27,8 @@ def _processes_in_domain(domain_id):
     return found
 
 
-def test_crane_up_starts_all_nodes_and_leaves_no_orphans():
+def _run_crane_up(*arguments):
+    """Run ``crane up ARGUMENTS`` in a leased domain; return its output (rc 0, no orphans)."""
     lease = DomainLease()
     try:
         env = ros_environment(lease.domain_id)
@@ -35,7 +36,7 @@ def test_crane_up_starts_all_nodes_and_leaves_no_orphans():
         if not os.access(crane, os.X_OK):
             from crane_bringup.launcher import executable_path
             crane = executable_path('crane_bringup', 'crane')
-        process = subprocess.Popen([crane, 'up', '--duration', '10'], env=env,
+        process = subprocess.Popen([crane, 'up'] + list(arguments), env=env,
                                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                    start_new_session=True)
         try:
@@ -45,50 +46,39 @@ def test_crane_up_starts_all_nodes_and_leaves_no_orphans():
                 os.killpg(process.pid, 9)
         text = output.decode('utf-8', 'replace')
         assert process.returncode == 0, text
-        names = [node.name for node in load_graph().select(simulation=True)]
-        for name in names:
-            assert ('[%s] ' % name) in text, 'no output of node %s:\n%s' % (name, text)
         assert 'exited with code' not in text, text
-        stopped = [line for line in text.splitlines() if line.startswith('[crane] stopped:')]
-        assert stopped, text
-        for name in names:
-            assert '%s (0)' % name in stopped[0] or '%s (-2)' % name in stopped[0], stopped[0]
         assert _processes_in_domain(lease.domain_id) == [], 'orphan node processes'
+        return text
     finally:
         lease.release()
+
+
+def _stopped_line(text):
+    stopped = [line for line in text.splitlines() if line.startswith('[crane] stopped:')]
+    assert stopped, text
+    return stopped[0]
+
+
+def test_crane_up_starts_all_nodes_and_leaves_no_orphans():
+    text = _run_crane_up('--duration', '10')
+    names = [node.name for node in load_graph().select(simulation=True)]
+    for name in names:
+        assert ('[%s] ' % name) in text, 'no output of node %s:\n%s' % (name, text)
+    stopped = _stopped_line(text)
+    for name in names:
+        assert '%s (0)' % name in stopped or '%s (-2)' % name in stopped, stopped
 
 
 def test_crane_up_composed_hosts_every_node_in_one_process():
     """``crane up --composed``: one container process, every node up, a clean stop."""
-    lease = DomainLease()
-    try:
-        env = ros_environment(lease.domain_id)
-        crane = os.path.join(os.path.dirname(sys.executable), 'crane')
-        if not os.access(crane, os.X_OK):
-            from crane_bringup.launcher import executable_path
-            crane = executable_path('crane_bringup', 'crane')
-        process = subprocess.Popen([crane, 'up', '--composed', '--duration', '8'], env=env,
-                                   stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                   start_new_session=True)
-        try:
-            output, _ = process.communicate(timeout=90)
-        finally:
-            if process.poll() is None:
-                os.killpg(process.pid, 9)
-        text = output.decode('utf-8', 'replace')
-        assert process.returncode == 0, text
-        namespace = load_graph().namespace.strip('/')
-        for node in load_graph().select(simulation=True):
-            # each node's start-up line, from the one container process
-            assert '[container] ' in text and '[%s.%s]: %s up' % (
-                namespace, node.name, node.name) in text, 'node %s did not start:\n%s' % (
-                    node.name, text)
-        assert 'exited with code' not in text, text
-        stopped = [line for line in text.splitlines() if line.startswith('[crane] stopped:')]
-        assert stopped == ['[crane] stopped: container (0)'], text
-        assert _processes_in_domain(lease.domain_id) == [], 'orphan node processes'
-    finally:
-        lease.release()
+    text = _run_crane_up('--composed', '--duration', '8')
+    namespace = load_graph().namespace.strip('/')
+    for node in load_graph().select(simulation=True):
+        # each node's start-up line, from the one container process
+        assert '[container] ' in text and '[%s.%s]: %s up' % (
+            namespace, node.name, node.name) in text, 'node %s did not start:\n%s' % (
+                node.name, text)
+    assert _stopped_line(text) == '[crane] stopped: container (0)', text
 
 
 def test_composed_nodes_look_the_same_from_outside(ros_graph):
