@@ -8,7 +8,7 @@ Sub-commands:
     Ctrl-C.
 ``crane nodes``
     print the node graph and the command line of every node.
-``crane scenario NAME [--preset] [--output DIR] [--inprocess]``
+``crane scenario NAME [--preset] [--output DIR] [--inprocess] [--composed]``
     run a thesis experiment (lift, lower, sine, heave, soft_landing, filters, lab_day)
     on the live node graph in lockstep (or in-process), print its metric table and write
     report.md with figures into DIR.
@@ -96,7 +96,7 @@ def _run_one_load(args, output, scenario, progress):
           'in %s' % (scenario.name, args.preset, scenario.load_mass_kg,
                      scenario.duration_s, os.path.join(run_dir, 'nodes.log')), flush=True)
     return run_on_ros(scenario, run_dir, seed=args.seed, progress=progress,
-                      isolated=not args.environment_domain)
+                      isolated=not args.environment_domain, composed=args.composed)
 
 
 def _load_worker(args, output, load, index, sim_times, results):
@@ -266,6 +266,9 @@ def build_parser():
                                'the loads at once, each in its own process and leased '
                                'domain (default 0 = one per load up to the core count; '
                                '1 = one after another)')
+    scenario.add_argument('--composed', action='store_true',
+                          help='over ROS: host every node in one container process (crane '
+                               'up --composed) instead of one process each')
     scenario.add_argument('--environment-domain', action='store_true',
                           help='run in the ROS_DOMAIN_ID of the environment (to watch it '
                                'with other tools) instead of a private leased domain')

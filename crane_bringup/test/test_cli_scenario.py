@@ -60,3 +60,20 @@ def test_two_loads_run_at_once_and_report_both(tmp_path):
              for load in ('16', '6')]
     (start_a, end_a), (start_b, end_b) = spans
     assert start_b < end_a and start_a < end_b, 'the runs did not overlap: %s' % spans
+
+
+def test_scenario_over_ros_in_the_composed_lab(tmp_path):
+    """``crane scenario --composed``: the same run with every node in one container."""
+    output = tmp_path / 'sine'
+    env = dict(os.environ)
+    env.pop('ROS_DOMAIN_ID', None)
+    proc = subprocess.run(
+        [sys.executable, '-m', 'crane_bringup.cli', 'scenario', 'sine', '--preset', 'thesis',
+         '--composed', '--quiet', '--output', str(output)],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=300,
+        start_new_session=True)
+    print(proc.stdout[-4000:])
+    assert proc.returncode == 0, proc.stdout[-4000:]      # every metric as documented
+    assert 'sine (thesis, 16 kg)' in proc.stdout
+    log = (output / 'runs' / 'sine_thesis_16kg' / 'nodes.log').read_text()
+    assert '[container] ' in log and '[plant] ' not in log    # one process hosted them
