@@ -148,3 +148,26 @@ def test_launch_files_composed_start_one_container(fake_launch, launch_file, sim
     options = _parser().parse_args(container['arguments'])
     assert options.preset == 'thesis'
     assert options.lockstep is simulation and options.hardware is not simulation
+
+
+@pytest.mark.parametrize('spec, code, message', [
+    ('not json', 2, '--spec is not'),
+    ('[["plant", "crane_sim.plant_node:NoSuchNode", []]]', 1,
+     'node plant (crane_sim.plant_node:NoSuchNode) failed to start'),
+    ('[["plant", "crane_sim.plant_node:PlantNode", ["--ros-args", "-p", "frequency:=-5.0"]]]',
+     1, 'node plant (crane_sim.plant_node:PlantNode) failed to start'),
+])
+def test_container_names_the_node_that_cannot_start(spec, code, message):
+    """A bad spec or a node that refuses its parameters: a clear line and an exit code."""
+    import subprocess
+
+    from crane_bringup.domains import DomainLease, ros_environment
+    lease = DomainLease()
+    try:
+        result = subprocess.run([executable_path('crane_bringup', 'container'), '--spec', spec],
+                                env=ros_environment(lease.domain_id), capture_output=True,
+                                text=True, timeout=60, start_new_session=True)
+    finally:
+        lease.release()
+    assert result.returncode == code, result.stdout + result.stderr
+    assert message in result.stderr, result.stderr
