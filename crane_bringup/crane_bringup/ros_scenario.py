@@ -18,9 +18,9 @@ talks over DDS:
    each with the ``joint_states`` of its instant, so it has the exact sample even
    when this process is slow) and the events due by then (shaped targets, SoftLand
    goals, winch speed references, estop release), as the in-process runner applies
-   them.  Events that carry no stamp (a SoftLand goal, the estop release) instead
-   hold the plant at the sample before their time until the controllers answered
-   it, and go out before that time is released.
+   them.  Events that carry no stamp (a SoftLand goal, a winch speed or brake, the
+   estop release) instead hold the plant at the sample before their time until the
+   controllers answered it, and go out before that time is released.
 3. Every topic under the namespace is recorded (raw CDR) to a rosbag2 folder
    ``<output>/recording``; after the run the :class:`ScenarioLog` is built from the
    recording, so the metrics are computed from what a user could replay.
@@ -171,8 +171,9 @@ class _Runner:
         events = self.events
         while self.next_event < len(events) and events[self.next_event][0] <= t_s + 1e-9:
             t_event, kind, payload = events[self.next_event]
-            if kind == 'winch' and payload.kind == 'soft_land' and \
-                    not self._goal_may_go(t_event):
+            # A winch action has no stamp (a goal, a Float64 speed): it waits until the
+            # winch controller answered the sample before its time (see poll).
+            if kind == 'winch' and not self._goal_may_go(t_event):
                 return False
             # The estop Bool has no stamp: sent ahead with the stream it would act 1-4
             # periods early.  Like a goal it waits until the controllers have answered

@@ -75,6 +75,20 @@ def test_scenarios_complete_over_ros_with_their_metrics(tmp_path, preset, name):
     results = metrics.evaluate(scenario, log)
     assert results, 'the scenario defines metrics'
     assert metrics.all_ok(results), metrics.table(results)
+    if name == 'lab_day':
+        # and it is the in-process run: every event at its sample (estop release, goal,
+        # winch speed and brake wait for the answers before their time); what is left is
+        # rounding of the stream's sample times, grown by stick-slip (measured 4.6e-5 rad,
+        # 16 kg 2.3e-4 rad; before the winch actions waited: 1e-2 rad, wire 1e-3 m)
+        local = InProcessLab(preset, seed=0).run(scenario)
+        assert len(local.t) == len(log.t)
+        assert np.abs(log.wire_on_reel - local.wire_on_reel).max() < 1e-6
+        dq = np.abs(log.q_true - local.q_true).max(axis=1)
+        dc = np.abs(log.currents - local.currents).max(axis=1)
+        first = [float(log.t[np.argmax(d > thr)]) if (d > thr).any() else None
+                 for d, thr in ((dq, 1e-9), (dc, 1e-6))]
+        assert dq.max() < 1e-3, 'q %.3g rad apart; first q / current differences at %s s' % (
+            dq.max(), first)
 
 
 def test_winch_actions_over_ros_follow_the_in_process_run(tmp_path):

@@ -279,7 +279,7 @@ class PositionControllerNode(Node):
             if 'load_transition' in changed:
                 self.core.load_transition_s = float(p['load_transition'])
             if 'load_follows_slack_wire' in changed and not p['load_follows_slack_wire']:
-                self._set_load_resting(False, 'load_follows_slack_wire off', confirm=False)
+                self._set_load_resting(False, 'load_follows_slack_wire off')
             if 'reference_feedforward' in changed:
                 controller.feedforward = bool(p['reference_feedforward'])
             if 'anti_windup' in changed:
@@ -481,11 +481,16 @@ class PositionControllerNode(Node):
             self._last_winch_stamp_s = stamp_s
         self._last_winch_s = self._now_s()
         if self.params['load_follows_slack_wire']:
+            # the hang confirmation runs on the sample times (as in-process), not on the
+            # node clock: with use_sim_time that is /clock, whose arrival before or after
+            # this sample is up to DDS (lockstep runs drifted 3e-3 rad from in-process)
             self._set_load_resting(bool(msg.slack_wire), 'io/winch slack_wire %s'
-                                   % ('true' if msg.slack_wire else 'false'))
+                                   % ('true' if msg.slack_wire else 'false'),
+                                   stamp_s if stamp_s > 0.0 else self._now_s())
 
-    def _set_load_resting(self, resting, why, confirm=True):
-        if self.core.set_load_resting(resting, self._now_s() if confirm else None):
+    def _set_load_resting(self, resting, why, t_s=None):
+        """Tell the core; ``t_s`` = time of the flag's sample [s] (None: at once)."""
+        if self.core.set_load_resting(resting, t_s):
             self.diagnostics.count('load_resting_changes')
             if resting:
                 self.get_logger().info('load rests on the ground (%s): assuming no load' % why,
@@ -499,8 +504,7 @@ class PositionControllerNode(Node):
         if self.core.load_resting and (
                 self._last_winch_s is None
                 or self._now_s() - self._last_winch_s > self.core.state_timeout_s):
-            self._set_load_resting(False, 'io/winch stale (> %g s)' % self.core.state_timeout_s,
-                                   confirm=False)
+            self._set_load_resting(False, 'io/winch stale (> %g s)' % self.core.state_timeout_s)
         was_stale = self.core.stale
         self.core.watchdog(self._now_s())
         if self.core.stale and not was_stale:

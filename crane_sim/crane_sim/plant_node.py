@@ -549,7 +549,17 @@ class PlantNode(Node):
             adc.channels = self._adc_channels = list(channels)
         adc.counts = array('h', counts)
         adc.header.stamp = stamp
-        self.pub_adc.publish(adc)
+        # Lockstep: io/digital and io/winch go out before io/adc.  The position controller
+        # uses the stop sensors and the slack flag of sample k with the joint_states of k,
+        # three hops after io/adc; published after io/adc, a preempted plant let
+        # joint_states k win the race now and then (lockstep lab_day: 3e-3 rad from the
+        # in-process run in 1 of 3 runs; in this order 4.6e-5 rad, the rounding of the
+        # stream's sample times).  It costs the chain ~0.1 ms a period (lockstep RTF about
+        # 5 % lower, measured), so real time, where a flag one period late is harmless,
+        # keeps io/adc first for its latency.
+        lockstep = self.pub_clock is not None
+        if not lockstep:
+            self.pub_adc.publish(adc)
         names, states = plant.digital_inputs()
         digital = self._msg_digital
         if names != self._digital_channels:
@@ -562,6 +572,8 @@ class PlantNode(Node):
             setattr(winch, key, value)
         winch.header.stamp = stamp
         self.pub_winch.publish(winch)
+        if lockstep:
+            self.pub_adc.publish(adc)
         if self.pub_joints.get_subscription_count():
             joints = self._msg_joints
             joints.position = array('d', plant.q)
