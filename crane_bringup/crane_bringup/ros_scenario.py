@@ -129,11 +129,11 @@ class _Runner:
         if self._deferred or self._goal_in_flight is not None or not self._publish_for(t_s):
             self._deferred.append(t_s)
 
-    def _goal_may_go(self, t_event, answers=('io/winch_command',)):
+    def _answered_before(self, t_event):
         """Return True once the plant waits at the sample before ``t_event``, answered.
 
-        ``answers``: the command topics whose answer to that sample must be in (seen by
-        the recorder; without one, the plant's /clock alone).
+        Answered: both controllers' commands for that sample are in (seen by the
+        recorder; without one, the plant's /clock alone).
         """
         before_ns = int(round((t_event - scenario_defs.CONTROL_PERIOD_S) * NS))
         if before_ns < 0:
@@ -144,7 +144,7 @@ class _Runner:
             return True
         prefix = self.namespace.rstrip('/') + '/'
         return all(self.recorder.last_stamp_ns.get(prefix + topic, -1) >= before_ns
-                   for topic in answers)
+                   for topic in ('io/actuator_currents', 'io/winch_command'))
 
     @property
     def waiting(self):
@@ -171,16 +171,12 @@ class _Runner:
         events = self.events
         while self.next_event < len(events) and events[self.next_event][0] <= t_s + 1e-9:
             t_event, kind, payload = events[self.next_event]
-            # A winch action has no stamp (a goal, a Float64 speed): it waits until the
-            # winch controller answered the sample before its time (see poll).
-            if kind == 'winch' and not self._goal_may_go(t_event):
-                return False
-            # The estop Bool has no stamp: sent ahead with the stream it would act 1-4
-            # periods early.  Like a goal it waits until the controllers have answered
-            # the sample before its time (still held), then goes out before that time's
-            # lockstep/driver_time: the controllers answer t_event unheld, as in-process.
-            if kind == 'estop_release' and not self._goal_may_go(
-                    t_event, ('io/actuator_currents', 'io/winch_command')):
+            # Only a target carries a stamp (the controller queues it for its instant).
+            # A winch action (a SoftLand goal, a Float64 speed) and the estop Bool do not:
+            # sent ahead with the stream they acted 1-4 periods early.  They wait until the
+            # controllers answered the sample before their time, then go out before that
+            # time's lockstep/driver_time, so they act from t_event on, as in-process.
+            if kind != 'target' and not self._answered_before(t_event):
                 return False
             self.next_event += 1
             if kind == 'estop_release':

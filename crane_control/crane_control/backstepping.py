@@ -423,6 +423,7 @@ class BacksteppingController:
                 actuators.force_to_current(probe), probe * unit, rtol=1e-12, atol=0.0))
         self._amps_per_force_signed = tuple(float(v) for v in unit)
         self._amps_per_force = tuple(float(v) for v in np.abs(unit - zero))
+        self._current_per_force_sign = tuple(1.0 if v > 0.0 else -1.0 for v in unit - zero)
         # CraneModel.dynamics_terms_scalar: the float tuple dynamics_terms wraps
         # (D11, D22, D23, D33, C q' (3), G (3), tau_L (3), Q22, Q33).
         self._terms_scalar = getattr(model, 'dynamics_terms_scalar', None)
@@ -522,10 +523,8 @@ class BacksteppingController:
         grav, tau_l, qmat = dyn[2], dyn[3], dyn[4]
         forces = [float(grav[i] - tau_l[i]) / float(qmat[i][i]) for i in range(3)]
         currents = [float(v) for v in self.actuators.force_to_current(np.array(forces))]
-        unit = self.actuators.force_to_current(np.ones(NUM_JOINTS)) - \
-            self.actuators.force_to_current(np.zeros(NUM_JOINTS))
-        signs = [1.0 if float(qmat[i][i]) * float(unit[i]) > 0.0 else -1.0 for i in range(3)]
-        return currents, signs
+        sign = self._current_per_force_sign
+        return currents, [sign[i] if float(qmat[i][i]) > 0.0 else -sign[i] for i in range(3)]
 
     def reset(self, gravity_estimate_m_s2=None):
         """Reset the integral state to g_hat = K_i xi (default: the initial estimate)."""

@@ -160,13 +160,15 @@ class CycleOutput:
     ``z1`` [rad], ``z2`` [rad/s], ``xi``, ``gravity_estimate_m_s2`` [m/s^2],
     ``reference`` (:data:`JointReference` used), ``holding`` (bool),
     ``hold_reason`` (str, '' when controlling), ``present`` (bools: state measured),
-    ``integral_reset`` (bool: the crossing reset fired); as the law's ControlResult
-    also ``forces_requested``, ``lyapunov`` (NaN while holding), ``integral_frozen``.
+    ``integral_reset`` (bool: the crossing reset fired), ``stop_limited`` (bool: a current
+    towards an active stop sensor was cut); as the law's ControlResult also
+    ``forces_requested``, ``lyapunov`` (NaN while holding), ``integral_frozen``.
     """
 
     __slots__ = ('stamp_s', 'currents_a', 'forces', 'saturated', 'z1', 'z2', 'xi',
                  'gravity_estimate_m_s2', 'reference', 'holding', 'hold_reason', 'present',
-                 'integral_reset', 'forces_requested', 'lyapunov', 'integral_frozen')
+                 'integral_reset', 'forces_requested', 'lyapunov', 'integral_frozen',
+                 'stop_limited')
 
     def __init__(self, **kwargs):
         """Store the fields given as keywords."""
@@ -523,7 +525,8 @@ class PositionControlCore:
             z1=zero, z2=zero, xi=controller.xi,
             gravity_estimate_m_s2=controller.gravity_estimate_m_s2, reference=reference,
             holding=True, hold_reason=reason, present=tuple(present), integral_reset=False,
-            forces_requested=zero, lyapunov=float('nan'), integral_frozen=True)
+            forces_requested=zero, lyapunov=float('nan'), integral_frozen=True,
+            stop_limited=False)
 
     def hold_output(self, t):
         """Return the zero-current output for time ``t`` (watchdog / estop publishing)."""
@@ -625,8 +628,9 @@ class PositionControlCore:
             out = self._hold_output(t, self._stall_reason, present)
             self.last_output = out
             return out
-        if self.limit_current_at_stops and (any(self.lower_stop) or any(self.upper_stop)):
-            self._limit_at_stops(q, currents, forces, saturated)
+        stop_limited = self.limit_current_at_stops and (
+            any(self.lower_stop) or any(self.upper_stop)) and self._limit_at_stops(
+                q, currents, forces, saturated)
         if self._resume_weight is not None:
             weight = self._resume_weight + self.control_period_s / max(
                 self.resume_ramp_s, self.control_period_s)
@@ -642,7 +646,7 @@ class PositionControlCore:
             gravity_estimate_m_s2=res.gravity_estimate_m_s2, reference=ref, holding=False,
             hold_reason='', present=present, integral_reset=res.integral_reset,
             forces_requested=tuple(requested), lyapunov=res.lyapunov,
-            integral_frozen=res.integral_frozen)
+            integral_frozen=res.integral_frozen, stop_limited=bool(stop_limited))
         self.last_output = out
         return out
 
@@ -661,7 +665,8 @@ class PositionControlCore:
         lower arm stalled 43 deg below its reference, 103 A requested for it and 32 A
         for the upper arm, which stood at 7 A against its upper stop for 8 s), or a
         wound-up g_hat (one for both arms, ERRATA 18).  A cut current is reported as
-        saturated.  In place on the ``currents``, ``forces`` and ``saturated`` lists.
+        saturated.  In place on the ``currents``, ``forces`` and ``saturated`` lists;
+        returns True if a current was cut.
         """
         controller = self.controller
         hold, lift = controller.holding_currents(q)
@@ -681,6 +686,7 @@ class PositionControlCore:
                     cut = True
         if cut:
             self.stop_limited_cycles += 1
+        return cut
 
     def _stall_tripped(self, t, q, z1, saturated):
         """Advance the stall candidate; return the hold reason when it trips, else None."""

@@ -225,8 +225,7 @@ class PositionControllerNode(Node):
         self._pending_references = []
         self._saturated = (False,) * 3
         self._stalled = False
-        self._stop_limited_cycles = 0    # core.stop_limited_cycles seen so far
-        self._stop_limiting = False      # the last cycle cut a current at a stop
+        self._stop_limited = False       # the last output cut a current at a stop
         self._reported_gravity = None
         self._msg_currents = ActuatorCurrents(joints=list(JOINT_NAMES))
         self._msg_status = ControllerStatus(joints=list(JOINT_NAMES))
@@ -546,15 +545,13 @@ class PositionControllerNode(Node):
             self._saturated = tuple(saturated)
         if out.integral_reset:
             self.diagnostics.count('integral_resets')
-        limiting = self.core.stop_limited_cycles != self._stop_limited_cycles
-        if limiting and not self._stop_limiting:          # a new episode at a stop
+        if out.stop_limited and not self._stop_limited:     # a new episode at a stop
             self.diagnostics.count('stop_limits')
             self.diagnostics.warn_throttled(
                 'stop_limits', 'an arm is at its stop sensor and the law pushes on: its '
                 'current towards the stop is cut to the holding current '
                 '(limit_current_at_stops)', throttle_s=5.0)
-        self._stop_limited_cycles = self.core.stop_limited_cycles
-        self._stop_limiting = limiting
+        self._stop_limited = out.stop_limited
         stalled = self.core.stalled
         if stalled != self._stalled:
             self._stalled = stalled

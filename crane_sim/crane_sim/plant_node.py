@@ -557,8 +557,7 @@ class PlantNode(Node):
         # stream's sample times).  It costs the chain ~0.1 ms a period (lockstep RTF about
         # 5 % lower, measured), so real time, where a flag one period late is harmless,
         # keeps io/adc first for its latency.
-        lockstep = self.pub_clock is not None
-        if not lockstep:
+        if not self.lockstep:
             self.pub_adc.publish(adc)
         names, states = plant.digital_inputs()
         digital = self._msg_digital
@@ -572,7 +571,7 @@ class PlantNode(Node):
             setattr(winch, key, value)
         winch.header.stamp = stamp
         self.pub_winch.publish(winch)
-        if lockstep:
+        if self.lockstep:
             self.pub_adc.publish(adc)
         if self.pub_joints.get_subscription_count():
             joints = self._msg_joints
