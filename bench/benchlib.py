@@ -167,14 +167,9 @@ def stop_realtime_lab(lab, node, executor, context, lease):
     """Stop the lab's processes, then this process's ROS side (also if the stop failed).
 
     ``node`` (the bench's own rclpy node, or None) is destroyed, ``executor`` shut down,
-    ``context`` shut down and the domain ``lease`` released.
+    ``context`` shut down and the domain ``lease`` released
+    (``crane_bringup.launcher.stop_lab_then_ros``).
     """
-    import rclpy
-    try:
-        lab.stop()
-    finally:
-        if node is not None:
-            node.destroy_node()
-        executor.shutdown()
-        rclpy.shutdown(context=context)
-        lease.release()
+    from crane_bringup.launcher import stop_lab_then_ros
+    stop_lab_then_ros(lab, executor, context, lease,
+                      destroy=node.destroy_node if node is not None else None)

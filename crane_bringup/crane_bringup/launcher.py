@@ -224,6 +224,24 @@ class Lab:
         return False
 
 
+def stop_lab_then_ros(lab, executor, context, lease=None, destroy=None):
+    """Stop the lab's processes, then the caller's ROS side (also if the stop failed).
+
+    ``destroy`` (callable or None) destroys the caller's own node(s) first; then
+    ``executor`` and ``context`` are shut down and the domain ``lease`` (or None) released.
+    """
+    import rclpy
+    try:
+        lab.stop()
+    finally:
+        if destroy is not None:
+            destroy()
+        executor.shutdown()
+        rclpy.shutdown(context=context)
+        if lease is not None:
+            lease.release()
+
+
 def print_line(line):
     """Print one prefixed log line (flushes, for piping)."""
     sys.stdout.write(line + '\n')

@@ -361,7 +361,7 @@ def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, outpu
 
     from crane_bringup.domains import DomainLease, ros_environment, use_discovery_profile
     from crane_bringup.graph import load_graph
-    from crane_bringup.launcher import Lab
+    from crane_bringup.launcher import Lab, stop_lab_then_ros
     from rclpy.parameter import Parameter
 
     os.makedirs(output_dir, exist_ok=True)
@@ -457,15 +457,8 @@ def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, outpu
             handle = fut.result() if fut.done() else None
             goals.append((t_goal, bool(handle is not None and handle.accepted)))
     finally:
-        try:
-            lab.stop()
-        finally:
-            if runner is not None:
-                runner.destroy()
-            executor.shutdown()
-            rclpy.shutdown(context=context)
-            if lease is not None:
-                lease.release()
+        stop_lab_then_ros(lab, executor, context, lease,
+                          destroy=runner.destroy if runner is not None else None)
     if record:
         log = log_from_recording(recording_path, scenario, graph.namespace)
     else:
