@@ -242,8 +242,10 @@ class MetricResult:
     """One evaluated metric.
 
     Fields: ``name``, ``value`` (SI), ``bound`` (low, high), ``unit``, ``passed``,
-    ``status`` ('pass' | 'FAIL' | 'KNOWN MISS' | 'known miss passed'), ``known_miss``
-    (reason or None), ``source``, ``error`` (str if it could not be evaluated).
+    ``status`` ('pass' | 'FAIL' | 'KNOWN MISS' | 'known miss passed' | 'reported'),
+    ``known_miss`` (reason or None), ``source``, ``error`` (str if it could not be
+    evaluated).  'reported' = a value without a bound (``bound == (None, None)``), e.g. a
+    thesis figure given for another load: printed, not judged.
     """
 
     __slots__ = ('name', 'value', 'bound', 'unit', 'passed', 'status', 'known_miss', 'source',
@@ -263,6 +265,8 @@ class MetricResult:
                        and (low is None or value >= low) and (high is None or value <= high))
         if known_miss:
             self.status = 'KNOWN MISS' if not self.passed else 'known miss passed'
+        elif low is None and high is None and self.passed:
+            self.status = 'reported'
         else:
             self.status = 'pass' if self.passed else 'FAIL'
 
@@ -275,7 +279,7 @@ class MetricResult:
         so some documented lab_day misses come and go between revisions; the table flags
         them and the understood misses are asserted with their values in the tests.
         """
-        return self.status in ('pass', 'KNOWN MISS', 'known miss passed')
+        return self.status in ('pass', 'KNOWN MISS', 'known miss passed', 'reported')
 
     def formatted(self):
         """Return (value, bound) as display strings."""
@@ -293,7 +297,7 @@ class MetricResult:
             bound = '>= %s' % _fmt(display(low, unit))
         else:
             bound = '-'
-        if unit:
+        if unit and bound != '-':
             bound += ' ' + unit
         return value, bound
 

@@ -186,6 +186,7 @@ def write_report(logs, metrics, output_dir, scenario):
         ok = metric_functions.all_ok(results)
         passed = sum(r.status == 'pass' for r in results)
         known = sum(r.status == 'KNOWN MISS' for r in results)
+        reported = sum(r.status == 'reported' for r in results)
         lines += [
             '## %s, preset %s, %g kg (%s)' % (sc.name, sc.preset, log.load_mass_kg, sc.figure),
             '',
@@ -194,8 +195,9 @@ def write_report(logs, metrics, output_dir, scenario):
             '- feedback: %s; seed %d; %.2f s simulated in %.2f s wall (real-time factor %.1f)'
             % (log.feedback, log.seed, log.duration_s, log.wall_time_s,
                log.duration_s / max(log.wall_time_s, 1e-9)),
-            '- result: %d of %d metrics pass, %d known misses, %s'
+            '- result: %d of %d metrics pass, %d known misses%s, %s'
             % (passed, len(results), known,
+               ', %d reported without a bound' % reported if reported else '',
                'everything as documented' if ok else '**unexpected failures**'),
             '',
             markdown_table(results),

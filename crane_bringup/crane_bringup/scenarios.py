@@ -81,6 +81,30 @@ LOADS_KG = {'thesis': 16.0, 'lab': 6.0}
 """Default true load per preset [kg]: the thesis' simulations use 16 kg (Sec. 4.1.4), its
 lab tests 6 kg (Sec. 6.2.2); ``lab_day`` runs both."""
 
+THESIS_LOAD_KG = 16.0
+"""The load of the thesis' simulation figures [kg] (Sec. 4.1.4, Figs. 4.2-4.4)."""
+
+
+THESIS_CURRENTS = 'the thesis gives its currents for 16 kg only'
+INTEGRATOR_SPEED = (
+    'how fast the integral action removes the gravity deviation depends on the load (its '
+    'regressor tau_L - G grows with it): g_hat = K_i xi 13 s into the lower scenario is 9.1 '
+    'of 9.81 at 16 kg, 4.6 at 6 kg, 1.1 at 0 kg; the lower arm error 5 s after that ramp '
+    '0.52e-3, 2.1e-3, 2.4e-3 rad')
+
+
+def _at_thesis_load(load_mass_kg, bound, source, why):
+    """Return ``dict(bound=, source=)`` of a row whose bound is a 16 kg thesis figure.
+
+    At :data:`THESIS_LOAD_KG` the row is judged against ``bound``; at another load its
+    value is reported without a bound (status 'reported'), ``why`` saying why the
+    16 kg figure does not carry over (:data:`THESIS_CURRENTS`, :data:`INTEGRATOR_SPEED`).
+    """
+    if load_mass_kg == THESIS_LOAD_KG:
+        return dict(bound=bound, source=source)
+    return dict(bound=(None, None), source='%s; a %g kg figure, no bound at %g kg: %s' % (
+        source, THESIS_LOAD_KG, load_mass_kg, why))
+
 
 # ----------------------------------------------------------------------------- pieces
 class HoldReference:
@@ -424,19 +448,22 @@ def _ramp(name, preset, load_mass_kg, settle_s=None, after_s=None):
                        'crane_control/test/test_closed_loop.py',
                        source='issue: < 1e-2 rad; thesis "scale of 1e-3"'),
             MetricSpec('max error from 5 s after the ramp', 'max_abs_error',
-                       dict(joints=ARMS, t_from=t_end + 5.0), (None, 1e-3), 'rad',
-                       source='issue; Sec. 4.1.4: integrator removes the deviation in ~5 s'),
+                       dict(joints=ARMS, t_from=t_end + 5.0), unit='rad',
+                       **_at_thesis_load(load_mass_kg, (None, 1e-3), 'issue; Sec. 4.1.4: '
+                                         'integrator removes the deviation in ~5 s',
+                                         INTEGRATOR_SPEED)),
             MetricSpec('peak |current| lower', 'peak_abs_current', dict(joint=1),
-                       (1.9, 2.8), 'A',
-                       source='Sec. 4.1.4 "about 2.3 A"; ERRATA 24/25: ramp-start kick '
-                       '2.2-2.5 A with the 10 ms hold'),
+                       **_at_thesis_load(load_mass_kg, (1.9, 2.8), 'Sec. 4.1.4 "about 2.3 '
+                                         'A"; ERRATA 24/25: ramp-start kick 2.2-2.5 A with '
+                                         'the 10 ms hold', THESIS_CURRENTS), unit='A'),
             MetricSpec('peak |current| upper', 'peak_abs_current', dict(joint=2),
-                       (1.5, 1.7), 'A',
-                       source='ERRATA 24/25: 1.59 / 1.58 A (the printed 1.2 A contradicts '
-                       'the model)'),
+                       **_at_thesis_load(load_mass_kg, (1.5, 1.7), 'ERRATA 24/25: 1.59 / '
+                                         '1.58 A (the printed 1.2 A contradicts the model)',
+                                         THESIS_CURRENTS), unit='A'),
             MetricSpec('settling time (1e-3 rad)', 'settling_time',
-                       dict(joints=ARMS, band=1e-3, t_from=t_end), (None, 5.0), 's',
-                       source='Sec. 4.1.4: deviation removed in about five seconds'),
+                       dict(joints=ARMS, band=1e-3, t_from=t_end), unit='s',
+                       **_at_thesis_load(load_mass_kg, (None, 5.0), 'Sec. 4.1.4: deviation '
+                                         'removed in about five seconds', INTEGRATOR_SPEED)),
         ]
     return _scenario(
         name, preset, load_mass_kg, t_end + after, start, segments, metrics=metrics,
@@ -497,15 +524,18 @@ def sine(preset='lab', load_mass_kg=None, settle_s=None, periods=None):
     else:
         metrics = [
             MetricSpec('max error after 3 s', 'max_abs_error', dict(joints=ARMS, t_from=3.0),
-                       (None, 4e-3), 'rad',
-                       source='Sec. 4.1.4 "converge in about two seconds", "scale of 1e-3"; '
-                       'ERRATA 16 lag 2.5e-3'),
+                       unit='rad',
+                       **_at_thesis_load(load, (None, 4e-3), 'Sec. 4.1.4 "converge in about '
+                                         'two seconds", "scale of 1e-3"; ERRATA 16 lag 2.5e-3',
+                                         INTEGRATOR_SPEED)),
             MetricSpec('mean |current| lower', 'mean_abs_current',
-                       dict(joint=1, t_from=4.0, t_to=12.0), (1.89, 2.31), 'A',
-                       source='Sec. 4.1.4: about 2.1 A +-10 %'),
+                       dict(joint=1, t_from=4.0, t_to=12.0),
+                       **_at_thesis_load(load, (1.89, 2.31), 'Sec. 4.1.4: about 2.1 A +-10 %',
+                                         THESIS_CURRENTS), unit='A'),
             MetricSpec('mean |current| upper', 'mean_abs_current',
-                       dict(joint=2, t_from=4.0, t_to=12.0), (1.53, 1.87), 'A',
-                       source='Sec. 4.1.4: about 1.7 A +-10 %'),
+                       dict(joint=2, t_from=4.0, t_to=12.0),
+                       **_at_thesis_load(load, (1.53, 1.87), 'Sec. 4.1.4: about 1.7 A +-10 %',
+                                         THESIS_CURRENTS), unit='A'),
             MetricSpec('tip x min', 'tip_extreme', dict(axis=0, which='min', t_from=4.0),
                        (1.72, 1.76), 'm', source='Sec. 4.1.4: x 1.74-1.9 m (ERRATA 22)'),
             MetricSpec('tip x max', 'tip_extreme', dict(axis=0, which='max', t_from=4.0),
@@ -552,8 +582,9 @@ def heave(preset='lab', load_mass_kg=None, settle_s=None, duration_s=None):
                        dict(joints=(2,), t_from=late), (None, 1.5e-2), 'rad',
                        source='ERRATA 16 lag 0.04 x_d\' = 1.1e-2 rad at 5 deg x pi 1/s'),
             MetricSpec('lower arm excursion', 'max_abs_error',
-                       dict(joints=(1,), t_from=late), (None, 2e-3), 'rad',
-                       source='lower arm held (eq. 6.1)'),
+                       dict(joints=(1,), t_from=late), unit='rad',
+                       **_at_thesis_load(load, (None, 2e-3), 'lower arm held (eq. 6.1)',
+                                         INTEGRATOR_SPEED)),
         ]
     return _scenario('heave', preset, load, duration, HEAVE_POSE, segments, metrics=metrics,
                      settle=settle,
@@ -765,7 +796,23 @@ _HEAVE_STICK_SLIP = ('eq. 6.1 with friction: the self-locking upper actuator mus
                      '(thesis Fig. 6.4/6.7 lab runs lag and are out of phase too); max stays '
                      'within the 4 deg the thesis lab saw')
 
+_THESIS_DAY_LOWER = (
+    'lab_day: the ramp does not start with xi(0) = 0 (ERRATA 23) but with the gravity '
+    'estimate g_hat = K_i xi converged at the upper limits (10.96 at 16 kg); it falls to 5.3 '
+    'during the ramp and climbs back at the law\'s slow gravity-estimate mode (ERRATA 18: one '
+    'estimate for both arms): lower-arm error 1.02e-3 rad 5 s after the ramp, 0.83e-3 at '
+    '11 s (the lower scenario alone, from xi(0) = 0: 0.52e-3, settled in 2.8 s)')
+_THESIS_DAY_LIFT = (
+    'lab_day: the ramp starts with g_hat = K_i xi where the lower ramp left it (6.76 at '
+    '16 kg, not xi(0) = 0 as in ERRATA 23), short of the 11-13 the lift needs: upper-arm '
+    'error 1.39e-2 rad at 1.05 s into the ramp (the lift scenario alone: 1.17e-2 at 0.4 s, '
+    'static sag of xi(0) = 0 plus the lag without feed-forward, ERRATA 16)')
+
 KNOWN_MISSES = {
+    ('thesis', 'lab_day', 16.0, 'lower: max error from 5 s after the ramp'): _THESIS_DAY_LOWER,
+    ('thesis', 'lab_day', 16.0, 'lower: settling time (1e-3 rad)'): _THESIS_DAY_LOWER,
+    ('thesis', 'lab_day', 16.0, 'lift: max tracking error'): _THESIS_DAY_LIFT,
+    ('thesis', 'lab_day', 6.0, 'lift: max tracking error'): _THESIS_DAY_LIFT,
     ('lab', 'heave', 6.0, 'RMS upper error after 2 s'): _HEAVE_STICK_SLIP,
     ('lab', 'lab_day', 16.0, 'heave: max upper error after 2 s'): _AFTER_FAILED_LIFT,
     ('lab', 'lab_day', 16.0, 'heave: RMS upper error after 2 s'): _AFTER_FAILED_LIFT,
@@ -780,10 +827,12 @@ revision (seed 0) and documented instead of loosening the bound."""
 
 
 def _apply_known_misses(scenario):
+    # an entry measured for this very scenario and load replaces the reason a lab_day
+    # part brought along (measured on the part run alone)
     for metric in scenario.metrics:
         reason = KNOWN_MISSES.get((scenario.preset, scenario.name, scenario.load_mass_kg,
                                    metric.name))
-        if reason is not None and not metric.known_miss:
+        if reason is not None:
             metric.known_miss = reason
     return scenario
 

@@ -147,6 +147,39 @@ def test_lab_day_16kg_as_documented():
     assert log.wire_on_reel[-1] == pytest.approx(log.wire_on_reel[0], abs=0.1)
 
 
+@pytest.fixture(scope='module')
+def thesis_lab_days():
+    return {load: run('lab_day', 'thesis', load) for load in (16.0, 6.0)}
+
+
+@pytest.mark.parametrize('load', [16.0, 6.0])
+def test_thesis_lab_day_as_documented(thesis_lab_days, load):
+    """`crane scenario lab_day --preset thesis`: every row as documented, both loads."""
+    _, _, r = thesis_lab_days[load]
+    assert_as_documented(r)
+    currents = [name for name in r if 'current' in name]
+    assert len(currents) == 6                      # sine mean, lower and lift peaks
+    if load == 16.0:
+        # the thesis' 16 kg currents are judged; the misses of the ramps that start with
+        # the gravity estimate of the previous part, by the measured amount
+        assert all(r[name].status == 'pass' for name in currents)
+        assert 1e-3 < r['lower: max error from 5 s after the ramp'].value < 1.2e-3
+        assert 5.0 < r['lower: settling time (1e-3 rad)'].value < 7.0
+        assert 1e-2 < r['lift: max tracking error'].value < 1.5e-2
+    else:
+        # a 16 kg figure is no bound for 6 kg: reported; the currents below the 16 kg
+        # run's, the integral action slower (scenarios.INTEGRATOR_SPEED)
+        heavy = thesis_lab_days[16.0][2]
+        for name in currents:
+            assert r[name].status == 'reported' and r[name].bound == (None, None)
+            assert 0.3 < r[name].value < heavy[name].value
+        for name in ('sine: max error after 3 s', 'heave: lower arm excursion',
+                     'lower: max error from 5 s after the ramp',
+                     'lower: settling time (1e-3 rad)'):
+            assert r[name].status == 'reported' and r[name].bound == (None, None)
+        assert r['lift: max tracking error'].bound == (None, 1e-2)   # still judged
+
+
 def test_same_seed_gives_identical_trajectories():
     scenario = scenarios.build('sine', 'lab')
     a = InProcessLab('lab', seed=3).run(scenario, duration_s=5.0)

@@ -65,6 +65,14 @@ def test_table_marks_known_misses_and_failures(landing_run):
     assert 'FAIL' in metrics.table([bad])
 
 
+def test_a_value_without_a_bound_is_reported_not_judged():
+    shown = metrics.MetricResult('z', 1.3, (None, None), 'A', None, 'a 16 kg figure')
+    broken = metrics.MetricResult('w', float('nan'), (None, None), 'A', None, 'test')
+    assert (shown.status, shown.ok) == ('reported', True)
+    assert shown.formatted() == ('1.3', '-')
+    assert (broken.status, broken.ok) == ('FAIL', False)   # no value is still a failure
+
+
 def test_write_report_checks_its_arguments(tmp_path, landing_run):
     scenario, log, results = landing_run
     with pytest.raises(ValueError, match='one metric list'):
