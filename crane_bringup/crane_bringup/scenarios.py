@@ -510,10 +510,10 @@ def sine(preset='lab', load_mass_kg=None, settle_s=None, periods=None):
         last = max(settle, end - 10.0)
         metrics = [
             MetricSpec('RMS error, last 10 s', 'rms_error', dict(joints=ARMS, t_from=last),
-                       (None, 0.5 * DEG), 'deg', known_miss=STICK_SLIP if load > 0 else None,
+                       (None, 0.5 * DEG), 'deg', known_miss=STICK_SLIP,
                        source='issue (lab, estimator + noise)'),
             MetricSpec('max error, last 10 s', 'max_abs_error', dict(joints=ARMS, t_from=last),
-                       (None, 1.5 * DEG), 'deg', known_miss=STICK_SLIP if load > 0 else None,
+                       (None, 1.5 * DEG), 'deg', known_miss=STICK_SLIP,
                        source='issue (lab, estimator + noise)'),
             MetricSpec('peak |current| lower', 'peak_abs_current', dict(joint=1, t_from=settle),
                        (None, 7.0), 'A', source='current limit (Sec. 6.2.2)'),
@@ -808,7 +808,40 @@ _THESIS_DAY_LIFT = (
     'error 1.39e-2 rad at 1.05 s into the ramp (the lift scenario alone: 1.17e-2 at 0.4 s, '
     'static sag of xi(0) = 0 plus the lag without feed-forward, ERRATA 16)')
 
+_BREAK_LOOSE = (
+    'the self-locking upper actuator breaks loose at the ramp start with a jerk (31 deg/s '
+    'at 3.27 s, seed 0), 4x the 8 deg/s the estimator bound is for; the estimate lags it by '
+    '2.04 deg (seeds 1 and 2: 1.27 and 1.49 deg, inside the bound)')
+_WOUND_UP_LANDING = (
+    'held by stiction at the A.2 pose, the arms do not follow the estimate\'s noise, and '
+    'the integral term winds up on it to its anti-windup cap (g_hat 9.8 -> 33 m/s^2 by 9 s; '
+    'lower 7 A, upper 5.3 A).  At touchdown the 16 kg leave the tip, the upper actuator\'s '
+    'static friction (proportional to its axial load) drops below the wound-up current, and '
+    'the arm breaks loose 0.5 deg up, lifts the load off, and drops it when the integral '
+    'reverses: a contact at 0.26 m/s.  The stall guard acts only at the current limit; an '
+    'integral dead band prevents it but failed the lab_day 6 kg landing (crane_control '
+    'README); in lab_day the 16 kg landing is soft (0.010 m/s)')
+_HEAVY_UPPER_STUCK = (
+    'with 16 kg the upper actuator\'s static friction (proportional to its axial load) '
+    'holds the arm after its first move up: it stays at -50.5..-51 deg, 4 deg above the '
+    'heave mean, while the law\'s -1.4..-2.5 A cannot break it loose downwards (seed 0)')
+_HEAVY_LOWER_STUCK = (
+    'with 16 kg both self-locking actuators stick short of the lower limits: lower arm '
+    '1.06 deg above, upper 0.57 deg below at -5.4 / -1.6 A, and the scalar xi cannot remove '
+    'both offsets (it drives both arms the same way, crane_control README)')
+
+_HEAVE_AFTER_STUCK_SINE = (
+    'lab_day without a load: the sine\'s stick-slip (STICK_SLIP) leaves the lower arm stuck '
+    '1.2 deg short of 45 deg; it enters the heave 0.97 deg low and creeps back in slips '
+    '(44.03 -> 44.73 deg, seed 0) while the scalar xi winds up on both arms\' errors')
+
 KNOWN_MISSES = {
+    ('lab', 'lift', 0.0, 'max estimator error'): _BREAK_LOOSE,
+    ('lab', 'lab_day', 0.0, 'heave: lower arm excursion'): _HEAVE_AFTER_STUCK_SINE,
+    ('lab', 'soft_landing', 16.0, 'hardest touchdown'): _WOUND_UP_LANDING,
+    ('lab', 'heave', 16.0, 'max upper error after 2 s'): _HEAVY_UPPER_STUCK,
+    ('lab', 'heave', 16.0, 'RMS upper error after 2 s'): _HEAVY_UPPER_STUCK,
+    ('lab', 'lower', 16.0, 'final error by 10 s after the ramp'): _HEAVY_LOWER_STUCK,
     ('thesis', 'lab_day', 16.0, 'lower: max error from 5 s after the ramp'): _THESIS_DAY_LOWER,
     ('thesis', 'lab_day', 16.0, 'lower: settling time (1e-3 rad)'): _THESIS_DAY_LOWER,
     ('thesis', 'lab_day', 16.0, 'lift: max tracking error'): _THESIS_DAY_LIFT,

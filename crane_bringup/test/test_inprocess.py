@@ -147,6 +147,30 @@ def test_lab_day_16kg_as_documented():
     assert log.wire_on_reel[-1] == pytest.approx(log.wire_on_reel[0], abs=0.1)
 
 
+@pytest.mark.parametrize('name', ['lift', 'lower', 'sine', 'heave', 'soft_landing', 'filters'])
+@pytest.mark.parametrize('load', [0.0, 16.0])
+def test_lab_scenarios_at_the_other_loads_as_documented(name, load):
+    """The lab preset without a load (Sec. 6.2.1) and with the thesis' 16 kg."""
+    scenario, _, r = run(name, 'lab', load)
+    assert_as_documented(r)
+    misses = {m.name for m in scenario.metrics if m.known_miss}
+    if (name, load) == ('soft_landing', 16.0):
+        # scenarios._WOUND_UP_LANDING: the first contact is soft, the arm then lifts the
+        # load off and drops it
+        assert r['touchdown speed'].value < 0.02 < r['hardest touchdown'].value < 0.5
+    if (name, load) == ('lower', 16.0):
+        assert 1.0 * DEG < r['final error by 10 s after the ramp'].value < 1.5 * DEG
+    if name in ('lift', 'lower', 'heave', 'filters') and load == 0.0:
+        # the thesis' no-load lab runs: only the documented estimator miss of the lift
+        assert misses <= {'max estimator error'}
+
+
+def test_lab_day_without_a_load_as_documented():
+    _, _, r = run('lab_day', 'lab', 0.0)
+    assert_as_documented(r)
+    assert 0.5 * DEG < r['heave: lower arm excursion'].value < 1.5 * DEG
+
+
 @pytest.fixture(scope='module')
 def thesis_lab_days():
     return {load: run('lab_day', 'thesis', load) for load in (16.0, 6.0)}
