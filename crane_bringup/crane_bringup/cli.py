@@ -23,6 +23,7 @@ import argparse
 import signal
 import sys
 
+from crane_bringup import arguments
 from crane_bringup.graph import load_graph, PRESETS
 
 
@@ -245,7 +246,8 @@ def build_parser():
                          'about a third of the CPU and latency (bench/README.md)')
     up.add_argument('--restart', action='store_true',
                     help='restart nodes that die (with --composed: the container)')
-    up.add_argument('--duration', type=float, help='stop after this many seconds')
+    up.add_argument('--duration', type=arguments.positive_float,
+                    help='stop after this many seconds')
     up.add_argument('--log', help='also append all node output to this file')
     up.set_defaults(func=cmd_up)
 
@@ -261,7 +263,7 @@ def build_parser():
     inprocess.add_arguments(scenario)
     scenario.add_argument('--inprocess', action='store_true',
                           help='run the ROS-free cores wired together (no DDS, fast)')
-    scenario.add_argument('--jobs', '-j', type=int, default=0,
+    scenario.add_argument('--jobs', '-j', type=arguments.non_negative_int, default=0,
                           help='over ROS with several loads (lab_day: 16 and 6 kg): run '
                                'the loads at once, each in its own process and leased '
                                'domain (default 0 = one per load up to the core count; '

@@ -40,6 +40,7 @@ import time
 
 import numpy as np
 
+from crane_bringup import arguments
 from crane_bringup import scenarios as scenario_defs
 from crane_description.parameters import load_parameters
 
@@ -515,10 +516,11 @@ def add_arguments(parser):
                         help='scenario (thesis experiment)')
     parser.add_argument('--preset', choices=scenario_defs.PRESETS, default='lab',
                         help='parameter preset (ERRATA.md); default lab')
-    parser.add_argument('--load', type=float, action='append', default=None,
+    parser.add_argument('--load', type=arguments.non_negative_float, action='append', default=None,
                         help='true load [kg] (repeat for several runs); default the '
                              "scenario's (lab_day: 16 and 6 kg)")
-    parser.add_argument('--seed', type=int, default=0, help='sensor noise seed')
+    parser.add_argument('--seed', type=arguments.non_negative_int, default=0,
+                        help='sensor noise seed')
     parser.add_argument('--feedback', choices=FEEDBACKS, default=None,
                         help="controller feedback (default: lab estimator, thesis true state)")
     parser.add_argument('--output', '-o', default=None,
@@ -575,12 +577,13 @@ def add_sweep_arguments(parser):
     """Add the ``crane sweep`` options to ``parser``."""
     parser.add_argument('--preset', choices=scenario_defs.PRESETS, default='lab',
                         help='parameter preset; default lab')
-    parser.add_argument('--masses', type=float, nargs='+',
+    parser.add_argument('--masses', type=arguments.non_negative_float, nargs='+',
                         default=[0.0, 2.0, 6.0, 10.0, 16.0, 25.0],
                         help='load masses [kg] of the soft landings')
-    parser.add_argument('--processes', type=int, default=None,
+    parser.add_argument('--processes', type=arguments.positive_int, default=None,
                         help='worker processes (default: the cores available)')
-    parser.add_argument('--seed', type=int, default=0, help='sensor noise seed')
+    parser.add_argument('--seed', type=arguments.non_negative_int, default=0,
+                        help='sensor noise seed')
 
 
 def run_sweep(args):

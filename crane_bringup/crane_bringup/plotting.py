@@ -143,6 +143,8 @@ def plot_recording(path, specs, output, title=None, time_source='log', overlay=F
     :param specs: spec strings (:func:`parse_spec`), one subplot each (``overlay``: all
         on one axis).
     """
+    import numpy as np
+
     from crane_bringup.recording import multi_series, recording_info
     if not specs:
         raise ValueError('no field spec given (e.g. /crane/sim/joint_states:position[1])')
@@ -156,6 +158,11 @@ def plot_recording(path, specs, output, title=None, time_source='log', overlay=F
         series = []
         for topic, field in group:
             t, y = next(data)
+            if len(t) and not np.isfinite(y).any():
+                # a missing index / name is NaN per message (an empty joint_states);
+                # missing in every message, the spec names nothing there is to plot
+                raise ValueError('%s:%s has no value in any of its %d messages (index or '
+                                 'name out of range)' % (topic, field, len(t)))
             series.append(('%s %s' % (topic, field), t, y))
         panels.append({'series': series, 'ylabel': axis_label(field for _, field in group)})
     if overlay:

@@ -47,6 +47,8 @@ from collections import namedtuple
 
 import yaml
 
+from crane_bringup import arguments
+
 #: rosbag2's delimiter line between the definitions of a complete message definition.
 DEFINITION_SEPARATOR = '=' * 80
 #: Primitive .msg field types (rosbag2's PRIMITIVE_TYPES).
@@ -881,8 +883,9 @@ def add_arguments(parser):
                              'default: /rosout, /parameter_events, hidden topics)')
     parser.add_argument('--use-sim-time', action='store_true',
                         help='log times from /clock (the lab in lockstep)')
-    parser.add_argument('--duration', type=float, help='stop after this many seconds '
-                        '(wall clock); default: until Ctrl-C')
+    parser.add_argument('--duration', type=arguments.positive_float,
+                        help='stop after this many seconds (wall clock); default: until '
+                             'Ctrl-C')
     parser.add_argument('--compression', choices=('zstd', 'lz4', 'none'), default='zstd',
                         help='MCAP chunk compression (default zstd)')
     parser.set_defaults(func=run)

@@ -20,6 +20,8 @@ import sys
 import threading
 import time
 
+from crane_bringup import arguments
+
 #: Topics replayed by default: the lab's hardware boundary from the plant (DESIGN.md).
 DEFAULT_TOPICS = ('io/adc', 'io/digital', 'io/winch')
 
@@ -218,14 +220,15 @@ def add_arguments(parser):
     parser.add_argument('--topics', nargs='+', default=None, metavar='TOPIC',
                         help='topics to replay (exact or /-suffix); default: %s'
                              % ' '.join(DEFAULT_TOPICS))
-    parser.add_argument('--rate', type=float, default=1.0,
+    parser.add_argument('--rate', type=arguments.positive_float, default=1.0,
                         help='speed factor (2 = twice real time); default 1')
     parser.add_argument('--clock', action='store_true',
                         help='also publish /clock from the recorded header stamps '
                              '(for nodes with use_sim_time)')
     parser.add_argument('-r', '--remap', action='append', metavar='FROM:=TO',
                         help='publish recorded topic FROM on TO (repeatable)')
-    parser.add_argument('--wait-for-subscribers', type=float, default=3.0, metavar='S',
+    parser.add_argument('--wait-for-subscribers', type=arguments.non_negative_float,
+                        default=3.0, metavar='S',
                         help='wait up to S seconds for a subscriber on every topic '
                              'before playing (default 3)')
     parser.add_argument('--start', type=float, default=0.0, metavar='S',

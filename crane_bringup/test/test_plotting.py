@@ -101,6 +101,9 @@ def test_cli_writes_png_and_lists_fields(recording, tmp_path, capsys):
     assert 'ambiguous' in capsys.readouterr().err
     assert plotting.main([recording, 'io/winch:wire_on_reeel', '-o', output]) == 2
     assert "field 'wire_on_reeel'" in capsys.readouterr().err
+    # an index no message has plots nothing: an error, not an empty figure
+    assert plotting.main([recording, 'sim/joint_states:position[9]', '-o', output]) == 2
+    assert 'no value in any of its 50 messages' in capsys.readouterr().err
 
 
 def test_plotted_data_are_the_recorded_values(recording):
