@@ -140,6 +140,8 @@ class InProcessLab:
         values are for studies, e.g. the thesis soft landing at 1 ms).
     :param kalman_backend: estimator Kalman implementation ('scalar' | 'filterpy').
     :param position_control: extra keyword arguments of ``PositionControlCore.from_preset``.
+        With ``friction=False`` the park rule is off unless given here: nothing holds
+        the arms at zero current without the self-locking friction.
     :param winch_settings: overrides of the winch controller settings.
     :param load_follows_slack_wire: the position controller assumes no load while the
         winch feedback reports a slack wire (the node parameter of that name).
@@ -206,9 +208,12 @@ class InProcessLab:
         driver = SensorDriverCore.from_parameters(params.get('sensors'))
         estimator = EstimatorCore.from_parameters(
             params, dict({'kalman_backend': self.kalman_backend}, **self.estimator_overrides))
+        position_kwargs = dict(self.position_control)
+        if self.friction is False:
+            position_kwargs.setdefault('park_timeout_s', 0.0)
         position = PositionControlCore.from_preset(
             self.preset, params=params, load_mass_kg=assumed,
-            control_period_s=self.control_period_s, **self.position_control)
+            control_period_s=self.control_period_s, **position_kwargs)
         settings = {'preset': self.preset, 'load_mass': assumed,
                     'control_period': self.control_period_s}
         settings.update(self.winch_settings)

@@ -812,15 +812,6 @@ _BREAK_LOOSE = (
     'the self-locking upper actuator breaks loose at the ramp start with a jerk (31 deg/s '
     'at 3.27 s, seed 0), 4x the 8 deg/s the estimator bound is for; the estimate lags it by '
     '2.04 deg (seeds 1 and 2: 1.27 and 1.49 deg, inside the bound)')
-_WOUND_UP_LANDING = (
-    'held by stiction at the A.2 pose, the arms do not follow the estimate\'s noise, and '
-    'the integral term winds up on it to its anti-windup cap (g_hat 9.8 -> 33 m/s^2 by 9 s; '
-    'lower 7 A, upper 5.3 A).  At touchdown the 16 kg leave the tip, the upper actuator\'s '
-    'static friction (proportional to its axial load) drops below the wound-up current, and '
-    'the arm breaks loose 0.5 deg up, lifts the load off, and drops it when the integral '
-    'reverses: a contact at 0.26 m/s.  The stall guard acts only at the current limit; an '
-    'integral dead band prevents it but failed the lab_day 6 kg landing (crane_control '
-    'README); in lab_day the 16 kg landing is soft (0.010 m/s)')
 _HEAVY_UPPER_STUCK = (
     'with 16 kg the upper actuator\'s static friction (proportional to its axial load) '
     'holds the arm after its first move up: it stays at -50.5..-51 deg, 4 deg above the '
@@ -832,13 +823,13 @@ _HEAVY_LOWER_STUCK = (
 
 _HEAVE_AFTER_STUCK_SINE = (
     'lab_day without a load: the sine\'s stick-slip (STICK_SLIP) leaves the lower arm stuck '
-    '1.2 deg short of 45 deg; it enters the heave 0.97 deg low and creeps back in slips '
-    '(44.03 -> 44.73 deg, seed 0) while the scalar xi winds up on both arms\' errors')
+    'short of 45 deg (43.3 deg at its end); it enters the heave 1.46 deg low and creeps back '
+    'in slips (43.54 -> 44.81 deg, seed 0) while the scalar xi winds up on both arms\' '
+    'errors')
 
 KNOWN_MISSES = {
     ('lab', 'lift', 0.0, 'max estimator error'): _BREAK_LOOSE,
     ('lab', 'lab_day', 0.0, 'heave: lower arm excursion'): _HEAVE_AFTER_STUCK_SINE,
-    ('lab', 'soft_landing', 16.0, 'hardest touchdown'): _WOUND_UP_LANDING,
     ('lab', 'heave', 16.0, 'max upper error after 2 s'): _HEAVY_UPPER_STUCK,
     ('lab', 'heave', 16.0, 'RMS upper error after 2 s'): _HEAVY_UPPER_STUCK,
     ('lab', 'lower', 16.0, 'final error by 10 s after the ramp'): _HEAVY_LOWER_STUCK,

@@ -155,9 +155,11 @@ def test_lab_scenarios_at_the_other_loads_as_documented(name, load):
     assert_as_documented(r)
     misses = {m.name for m in scenario.metrics if m.known_miss}
     if (name, load) == ('soft_landing', 16.0):
-        # scenarios._WOUND_UP_LANDING: the first contact is soft, the arm then lifts the
-        # load off and drops it
-        assert r['touchdown speed'].value < 0.02 < r['hardest touchdown'].value < 0.5
+        # parked arms (position_control park rule): one soft contact.  Without the park
+        # the integral wound up on the estimate's noise while stiction held the arms, and
+        # the upper arm broke loose when the load landed: a second contact at 0.26 m/s
+        assert r['hardest touchdown'].value < 0.02
+        assert not misses
     if (name, load) == ('lower', 16.0):
         assert 1.0 * DEG < r['final error by 10 s after the ramp'].value < 1.5 * DEG
     if name in ('lift', 'lower', 'heave', 'filters') and load == 0.0:
@@ -168,7 +170,7 @@ def test_lab_scenarios_at_the_other_loads_as_documented(name, load):
 def test_lab_day_without_a_load_as_documented():
     _, _, r = run('lab_day', 'lab', 0.0)
     assert_as_documented(r)
-    assert 0.5 * DEG < r['heave: lower arm excursion'].value < 1.5 * DEG
+    assert 1.0 * DEG < r['heave: lower arm excursion'].value < 2.0 * DEG
 
 
 @pytest.fixture(scope='module')

@@ -29,6 +29,18 @@ driven, the node calls it on each ``joint_states`` message):
      6.8 A for 25 s with g_hat wound up to 2.8 g; when the soft landing put the load down
      the friction dropped with the load, the arm jumped up, lifted the load off and came
      down on it again at 0.37 m/s.
+   * park rule (``park_timeout_s`` > 0; the ``lab`` default 5 s, off in ``thesis``): the
+     reference at rest (zero velocity and acceleration on both arms), both arms still
+     (``stall_travel_rad``) and both within ``park_band_rad`` of the reference, all for
+     ``park_timeout_s`` without a break: the arms are in position, and the self-locking
+     actuators hold them at zero current.  The core holds as for a stall, reason
+     ``'parked ...'``, with g_hat reset to g, until the reference moves more than
+     ``park_band_rad`` or an arm more than ``stall_travel_rad`` (then faded in over
+     ``resume_ramp_s``).  Without it, an arm that stiction holds does not follow the
+     estimate's noise, and the integral term winds up on that noise (lab soft landing,
+     16 kg: g_hat 9.8 -> 33 m/s^2 in 9 s, 7 A / 5.3 A into standing arms); when the load
+     touched down, the friction dropped with it, the upper arm broke loose, lifted the
+     load off and dropped it at 0.26 m/s.  Parked, it touches down once at 0.010 m/s.
 
    Leaving a hold (and the very first sample) re-holds the reference at the
    measured position (:meth:`ReferenceGenerator.hold`), so the position error is
@@ -65,6 +77,7 @@ HOLD_NO_DATA = 'no joint_states yet'
 HOLD_ESTOP = 'estop'
 HOLD_STALE = 'joint_states stale'
 HOLD_STALLED = 'stalled'
+HOLD_PARKED = 'parked'
 
 #: A taut wire must stay taut this long before the law assumes the load hangs again [s]
 #: (:meth:`PositionControlCore.set_load_resting`; our choice: 50 control periods).
@@ -99,6 +112,17 @@ MAX_ABS_ACCELERATION_RAD_S2 = 100.0
 DEFAULT_STALL_TRAVEL_RAD = math.radians(1.0)
 DEFAULT_STALL_ERROR_RAD = math.radians(0.5)
 STALL_TIMEOUT_S = {'lab': 5.0, 'thesis': 0.0}
+
+
+DEFAULT_PARK_BAND_RAD = math.radians(0.5)
+PARK_TIMEOUT_S = {'lab': 5.0, 'thesis': 0.0}
+
+
+def default_park_timeout_s(preset):
+    """Return the preset's park rule delay [s] (0 = off)."""
+    if preset not in PARK_TIMEOUT_S:
+        raise ValueError("preset must be 'lab' or 'thesis', got %r" % (preset,))
+    return PARK_TIMEOUT_S[preset]
 
 
 def default_stall_timeout_s(preset):
@@ -193,6 +217,10 @@ class PositionControlCore:
         stall ends when the reference moves this far [rad], > 0.
     :param limit_current_at_stops: while a joint's stop sensor is active, its current
         towards that stop is cut to the static holding current (:meth:`_limit_at_stops`).
+    :param park_timeout_s: park rule (module docstring) after this long [s]; 0 = off.
+    :param park_band_rad: park only with both arms within this of their reference; the
+        park ends when the reference moves this far, or an arm ``stall_travel_rad``
+        [rad], > 0.
     :param resume_ramp_s: after a hold that interrupted control (stale data, estop) the
         currents are faded in linearly over this time [s] (0 = at once), so that the
         step from zero to the holding current and the transient of a restarted
@@ -205,7 +233,8 @@ class PositionControlCore:
     def __init__(self, controller, generator, state_timeout_s=0.1, control_period_s=0.01,
                  max_step_s=0.1, resume_ramp_s=0.5, stall_timeout_s=0.0,
                  stall_travel_rad=DEFAULT_STALL_TRAVEL_RAD,
-                 stall_error_rad=DEFAULT_STALL_ERROR_RAD, limit_current_at_stops=True):
+                 stall_error_rad=DEFAULT_STALL_ERROR_RAD, limit_current_at_stops=True,
+                 park_timeout_s=0.0, park_band_rad=DEFAULT_PARK_BAND_RAD):
         self.controller = controller
         self.limit_current_at_stops = bool(limit_current_at_stops)
         self.stop_limited_cycles = 0     # cycles in which _limit_at_stops cut a current
@@ -226,6 +255,12 @@ class PositionControlCore:
         self._stall_since_s = None       # start of a stall candidate (None = none)
         self._stall_from_q = None        # arm positions at its start
         self._stall_reference = None     # reference position while stalled
+        self.park_timeout_s = park_timeout_s
+        self.park_band_rad = park_band_rad
+        self.parked = False              # the stall hold entered by the park rule
+        self._park_since_s = None        # start of a park candidate (None = none)
+        self._park_from_q = None         # arm positions at its start
+        self._parked_q = None            # arm positions when parked
         if self.max_step_s < self.control_period_s:
             raise ValueError('max_step_s (%g) must be >= control_period_s (%g)'
                              % (self.max_step_s, self.control_period_s))
@@ -276,6 +311,27 @@ class PositionControlCore:
     def stall_error_rad(self, value):
         self._stall_error_rad = self._positive('stall_error_rad', value)
 
+    @property
+    def park_timeout_s(self):
+        """Return the park rule's delay [s] (>= 0, 0 = off; settable)."""
+        return self._park_timeout_s
+
+    @park_timeout_s.setter
+    def park_timeout_s(self, value):
+        value = float(value)
+        if not (math.isfinite(value) and value >= 0.0):
+            raise ValueError('park_timeout_s must be finite and >= 0, got %r' % value)
+        self._park_timeout_s = value
+
+    @property
+    def park_band_rad(self):
+        """Return the reference error within which the arms may park [rad]."""
+        return self._park_band_rad
+
+    @park_band_rad.setter
+    def park_band_rad(self, value):
+        self._park_band_rad = self._positive('park_band_rad', value)
+
     @staticmethod
     def _positive(name, value):
         value = float(value)
@@ -292,11 +348,13 @@ class PositionControlCore:
                     max_step_s=0.1, resume_ramp_s=0.5, stall_timeout_s=None,
                     stall_travel_rad=DEFAULT_STALL_TRAVEL_RAD,
                     stall_error_rad=DEFAULT_STALL_ERROR_RAD, limit_current_at_stops=True,
+                    park_timeout_s=None, park_band_rad=DEFAULT_PARK_BAND_RAD,
                     **controller_kwargs):
         """Build the controller (``BacksteppingController.from_preset``) and the generator.
 
         ``params`` is a parameter dict (``load_parameters``); default: the preset's.
-        ``stall_timeout_s`` None = the preset's (:func:`default_stall_timeout_s`).
+        ``stall_timeout_s`` / ``park_timeout_s`` None = the preset's
+        (:func:`default_stall_timeout_s`, :func:`default_park_timeout_s`).
         ``controller_kwargs`` go to ``BacksteppingController.from_preset`` (gains,
         feedforward, anti_windup, ...); ``control_period_s`` also makes it reject
         gains unstable at that period.
@@ -308,11 +366,14 @@ class PositionControlCore:
                                    max_joint_acceleration_rad_s2, stream_timeout_s)
         if stall_timeout_s is None:
             stall_timeout_s = default_stall_timeout_s(preset)
+        if park_timeout_s is None:
+            park_timeout_s = default_park_timeout_s(preset)
         return cls(controller, generator, state_timeout_s=state_timeout_s,
                    control_period_s=control_period_s, max_step_s=max_step_s,
                    resume_ramp_s=resume_ramp_s, stall_timeout_s=stall_timeout_s,
                    stall_travel_rad=stall_travel_rad, stall_error_rad=stall_error_rad,
-                   limit_current_at_stops=limit_current_at_stops)
+                   limit_current_at_stops=limit_current_at_stops,
+                   park_timeout_s=park_timeout_s, park_band_rad=park_band_rad)
 
     # ------------------------------------------------------------------ state
     @property
@@ -598,11 +659,19 @@ class PositionControlCore:
         ref = self.generator.sample(t, q, self.lower_stop, self.upper_stop)
         if self.stalled:
             moved = max(abs(ref.position[i] - self._stall_reference[i]) for i in (1, 2))
-            if moved <= self._stall_error_rad and self._stall_timeout_s > 0.0:
+            if self.parked:
+                # parked: until the reference moves by the band or an arm by stall_travel
+                # (the estimate's noise peaks at ~0.5 deg: a parked arm is still)
+                drift = max(abs(q[i] - self._parked_q[i]) for i in (1, 2))
+                keep = (moved <= self._park_band_rad and drift <= self._stall_travel_rad
+                        and self._park_timeout_s > 0.0)
+            else:
+                keep = moved <= self._stall_error_rad and self._stall_timeout_s > 0.0
+            if keep:
                 out = self._hold_output(t, self._stall_reason, present)
                 self.last_output = out
                 return out
-            self.stalled = False            # a new reference: control, faded in
+            self.stalled = self.parked = False   # a new reference: control, faded in
         self._controlled = True
         if not present[0]:
             # Unmeasured base: no error, no current.
@@ -619,8 +688,14 @@ class PositionControlCore:
             saturated[0] = False
         reason = self._stall_tripped(t, q, res.z1, saturated) if self._stall_timeout_s > 0.0 \
             else None
+        parked = False
+        if reason is None and self._park_timeout_s > 0.0:
+            reason = self._park_tripped(t, q, res.z1, ref)
+            parked = reason is not None
         if reason is not None:
             self.stalled = True
+            self.parked = parked
+            self._parked_q = tuple(q)
             self._stall_reason = reason
             self.generator.hold(t, list(ref.position))   # drop the rest of a shaped move
             self._stall_reference = tuple(ref.position)
@@ -687,6 +762,25 @@ class PositionControlCore:
         if cut:
             self.stop_limited_cycles += 1
         return cut
+
+    def _park_tripped(self, t, q, z1, ref):
+        """Advance the park candidate; return the hold reason when it trips, else None."""
+        at_rest = all(ref.velocity[i] == 0.0 and ref.acceleration[i] == 0.0 for i in (1, 2))
+        if not (at_rest and max(abs(z1[1]), abs(z1[2])) <= self._park_band_rad):
+            self._park_since_s = None
+            return None
+        if self._park_since_s is None or max(
+                abs(q[i] - self._park_from_q[i]) for i in (1, 2)) > self._stall_travel_rad:
+            self._park_since_s = t
+            self._park_from_q = tuple(q)
+            return None
+        if t - self._park_since_s < self._park_timeout_s - 1e-9:
+            return None
+        self._park_since_s = None
+        return ('%s: in position (within %.2f deg) and still for %.3g s; zero current '
+                '(self-locking) until the reference moves %.2f deg or an arm %.2f deg'
+                % (HOLD_PARKED, math.degrees(self._park_band_rad), self._park_timeout_s,
+                   math.degrees(self._park_band_rad), math.degrees(self._stall_travel_rad)))
 
     def _stall_tripped(self, t, q, z1, saturated):
         """Advance the stall candidate; return the hold reason when it trips, else None."""

@@ -20,7 +20,8 @@ from crane_control.backstepping import (BacksteppingGains, check_sampled_stabili
 from crane_control.position_control import (DEFAULT_LIMIT_MARGIN_RAD,
                                             DEFAULT_MAX_JOINT_ACCELERATION_RAD_S2,
                                             DEFAULT_MAX_JOINT_SPEED_RAD_S,
-                                            DEFAULT_STALL_ERROR_RAD, DEFAULT_STALL_TRAVEL_RAD,
+                                            DEFAULT_PARK_BAND_RAD, DEFAULT_STALL_ERROR_RAD,
+                                            DEFAULT_STALL_TRAVEL_RAD, default_park_timeout_s,
                                             default_stall_timeout_s, JOINT_NAMES,
                                             LOAD_HANG_CONFIRM_S, LOAD_TRANSITION_S,
                                             parse_joint_state, PositionControlCore)
@@ -161,6 +162,14 @@ def parameter_specs(preset):
                       'less than this is still [rad]', 1e-4, 0.5),
         ParameterSpec('stall_error', DEFAULT_STALL_ERROR_RAD, 'stall guard: the reference error '
                       'a stall needs, and the reference motion that ends it [rad]', 1e-4, 0.5),
+        ParameterSpec('park_timeout', default_park_timeout_s(preset), 'park rule: the '
+                      'reference at rest, both arms still (stall_travel) and within park_band '
+                      'of it for this long -> zero current (self-locking actuators only) and '
+                      'g_hat = g until the reference moves by park_band or an arm by '
+                      'stall_travel; 0 = off (lab 5, thesis 0) [s]', 0.0, 600.0),
+        ParameterSpec('park_band', DEFAULT_PARK_BAND_RAD, 'park rule: the reference error '
+                      'within which the arms park, and the reference motion that ends it '
+                      '[rad]', 1e-4, 0.5),
         ParameterSpec('limit_current_at_stops', True, 'while an arm\'s stop sensor is active '
                       '(io/digital), its current towards that stop is at most the static '
                       'holding current (zero if holding needs none that way) [bool]'),
@@ -210,6 +219,7 @@ class PositionControllerNode(Node):
             max_step_s=max(0.1, p['control_period']), resume_ramp_s=p['resume_ramp'],
             stall_timeout_s=p['stall_timeout'], stall_travel_rad=p['stall_travel'],
             stall_error_rad=p['stall_error'],
+            park_timeout_s=p['park_timeout'], park_band_rad=p['park_band'],
             limit_current_at_stops=p['limit_current_at_stops'],
             gains=gains, feedforward=p['reference_feedforward'],
             anti_windup=p['anti_windup'],
@@ -225,6 +235,7 @@ class PositionControllerNode(Node):
         self._pending_references = []
         self._saturated = (False,) * 3
         self._stalled = False
+        self._parked = False             # the stall-type hold is the park rule's
         self._stop_limited = False       # the last output cut a current at a stop
         self._reported_gravity = None
         self._msg_currents = ActuatorCurrents(joints=list(JOINT_NAMES))
@@ -302,6 +313,10 @@ class PositionControllerNode(Node):
                 self.core.stall_travel_rad = p['stall_travel']
             if 'stall_error' in changed:
                 self.core.stall_error_rad = p['stall_error']
+            if 'park_timeout' in changed:
+                self.core.park_timeout_s = p['park_timeout']
+            if 'park_band' in changed:
+                self.core.park_band_rad = p['park_band']
             if 'limit_current_at_stops' in changed:
                 self.core.limit_current_at_stops = bool(p['limit_current_at_stops'])
             if 'state_timeout' in changed:
@@ -555,11 +570,17 @@ class PositionControllerNode(Node):
         stalled = self.core.stalled
         if stalled != self._stalled:
             self._stalled = stalled
-            if stalled:
+            parked = self.core.parked
+            if stalled and parked:
+                self.diagnostics.count('parks')
+                self.get_logger().info(self.core.hold_reason)
+            elif stalled:
                 self.diagnostics.count('stalls')
                 self.get_logger().warn(self.core.hold_reason)
             else:
-                self.get_logger().info('stall ended: the reference moved; control resumes')
+                self.get_logger().info('%s ended: the reference or an arm moved; control '
+                                       'resumes' % ('park' if self._parked else 'stall'))
+            self._parked = parked
         # nobody listening (a VOLATILE reader not yet matched would miss it as well):
         # skip building the status
         if self.pub_status.get_subscription_count():

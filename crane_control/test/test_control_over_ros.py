@@ -239,8 +239,11 @@ def test_lab_sine_tracking_with_estimator_over_ros(ros_graph, tmp_path):
                     parameters={'preset': 'lab', 'use_sim_time': True, 'warmup': 0.0})
     ros_graph.start('crane_estimation', 'sensor_driver',
                     parameters={'preset': 'lab', 'use_sim_time': True})
+    # no park rule: without friction nothing holds the arms at zero current (the 8 s
+    # hold at q0 below would park them, and they fell)
     ros_graph.start('crane_control', 'position_controller',
-                    parameters={'preset': 'lab', 'load_mass': LOAD_KG, 'use_sim_time': True})
+                    parameters={'preset': 'lab', 'load_mass': LOAD_KG, 'use_sim_time': True,
+                                'park_timeout': 0.0})
     for name in ('/estimator', '/sensor_driver', '/position_controller'):
         ros_graph.wait_for_node(name, timeout=30.0)
     ros_graph.wait_for_subscribers(streamer.pub, timeout=20.0)

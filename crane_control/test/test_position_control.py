@@ -270,6 +270,72 @@ def test_stall_guard_off_in_thesis_and_validated():
     assert lab.stall_timeout_s == 5.0
 
 
+def test_park_rule_holds_arms_in_position_at_zero_and_resumes():
+    """Lab park rule: a held reference, arms still within park_band -> 0 A, g_hat = g."""
+    core = make_core()
+    assert core.park_timeout_s == 5.0 and core.park_band_rad == pytest.approx(0.5 * DEG)
+    # the arms stand (stiction) 0.3 deg off the held reference: the integral winds up
+    core.update(0.0, Q0, (0.0, 0.0, 0.0))
+    q = [Q0[0], Q0[1] + 0.3 * DEG, Q0[2] - 0.3 * DEG]
+    outs = _run_stuck(core, q, 0.01, 8.0)
+    parked = next(o for o in outs if o.holding)
+    assert parked.stamp_s == pytest.approx(5.01, abs=0.02)   # 5 s after the first sample
+    assert parked.hold_reason.startswith('parked') and core.parked and core.stalled
+    before = [o for o in outs if o.stamp_s < parked.stamp_s]
+    assert not any(o.holding for o in before)
+    assert abs(before[-1].gravity_estimate_m_s2 - core.controller.g) > 0.5   # it wound up
+    assert core.controller.gravity_estimate_m_s2 == pytest.approx(core.controller.g)
+    assert all(o.currents_a == (0.0, 0.0, 0.0) for o in outs if o.stamp_s >= parked.stamp_s)
+    # the estimate's noise does not end it; an arm that moves by stall_travel does
+    wiggle = [q[0], q[1] + 0.9 * DEG, q[2]]
+    assert all(o.holding for o in _run_stuck(core, wiggle, 8.0, 9.0))
+    pushed = [q[0], q[1] + 1.1 * DEG, q[2]]
+    first = core.update(9.0, pushed, (0.0, 0.0, 0.0))
+    assert not first.holding and not core.parked
+    full = max(abs(o.currents_a[1]) for o in _run_stuck(core, pushed, 9.01, 10.0))
+    assert 0.0 < abs(first.currents_a[1]) < 0.1 * full       # resume_ramp fade-in
+    # pushed 1.4 deg off the held reference: controlled, not parked
+    assert not any(o.holding for o in _run_stuck(core, pushed, 10.0, 16.0))
+    # back in the band (the law moved it): parked again after 5 s; a new target a little
+    # further than park_band resumes control
+    outs = _run_stuck(core, q, 16.0, 22.0)
+    assert core.parked
+    assert next(o for o in outs if o.holding).stamp_s == pytest.approx(21.0, abs=0.02)
+    core.set_target({2: q[2] + 0.8 * DEG})
+    resumed = _run_stuck(core, q, 22.0, 24.0)
+    first = next(o for o in resumed if not o.holding)
+    moved = abs(first.reference.position[2] - outs[-1].reference.position[2])
+    assert core.park_band_rad < moved < core.park_band_rad + 0.2 * DEG
+
+
+def test_park_rule_waits_for_a_resting_reference_and_arms_in_the_band():
+    core = make_core()
+    core.update(0.0, Q0, (0.0, 0.0, 0.0))
+    # a slow stream (0.05 deg/s) stays inside the band, but the reference is not at rest
+    for k in range(1, 800):
+        t = k * 0.01
+        core.set_stream(t, {2: Q0[2] + 0.05 * DEG * t}, {2: 0.05 * DEG})
+        assert not core.update(t, Q0, (0.0, 0.0, 0.0)).holding
+    # at rest, but an arm 0.6 deg off (outside the 0.5 deg band): no park either
+    core = make_core()
+    core.update(0.0, Q0, (0.0, 0.0, 0.0))
+    off = [Q0[0], Q0[1], Q0[2] + 0.6 * DEG]
+    assert not any(o.holding for o in _run_stuck(core, off, 0.01, 8.0))
+
+
+def test_park_rule_off_in_thesis_and_validated():
+    core = PositionControlCore.from_preset('thesis', load_mass_kg=16.0)
+    assert core.park_timeout_s == 0.0             # no self-locking actuators there
+    core.update(0.0, Q0, (0.0, 0.0, 0.0))
+    assert not any(o.holding for o in _run_stuck(core, list(Q0), 0.01, 8.0))
+    lab = make_core()
+    for name, bad in (('park_timeout_s', -1.0), ('park_timeout_s', float('inf')),
+                      ('park_band_rad', 0.0), ('park_band_rad', float('nan'))):
+        with pytest.raises(ValueError, match=name):
+            setattr(lab, name, bad)
+    assert lab.park_timeout_s == 5.0
+
+
 def test_absurd_references_are_rejected_and_the_law_never_commands_nan():
     """Input fuzzing found it: v = -1e308, a = 1e308 extrapolated to inf - inf = NaN currents."""
     core = make_core()

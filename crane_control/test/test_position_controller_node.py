@@ -396,6 +396,30 @@ def test_stall_guard_holds_a_stuck_arm_and_a_new_target_resumes(ros_graph):
     assert max(abs(c.current[2]) for c, _ in resumed) > 0.5
 
 
+def test_park_rule_parks_arms_in_position_and_a_new_target_resumes(ros_graph):
+    """Arms still in position under a resting reference: zero current, then control again."""
+    est = start(ros_graph, state_timeout=5.0)  # the test pauses the samples
+    results = ros_graph.set_parameters(NODE, {'park_timeout': 0.5})    # live parameter
+    assert all(r.successful for r in results), [r.reason for r in results]
+    bad = ros_graph.set_parameters(NODE, {'park_band': -0.01})
+    assert not bad[0].successful and 'park_band' in bad[0].reason
+    answers = [est.send() for _ in range(100)]  # 1 s of stamps at the held pose
+    first_held = next(k for k, (_, s) in enumerate(answers) if s.holding)
+    parked = answers[first_held][1]
+    assert parked.hold_reason.startswith('parked'), parked.hold_reason
+    assert 0.45 < first_held * 0.01 < 0.6
+    assert max(abs(v) for v in answers[first_held - 1][0].current) > 0.1  # held at > 0 A
+    assert all(max(abs(v) for v in c.current) == 0.0 for c, _ in answers[first_held:])
+    assert parked.gravity_estimate == pytest.approx(9.81, abs=0.01)
+    ref = ros_graph.publisher(JointReference, 'position_controller/reference', command_qos())
+    ros_graph.wait_for_subscribers(ref)
+    ref.publish(JointReference(name=['upper_arm_joint'], position=[Q0[1] + 5 * DEG]))
+    ros_graph.spin_for(0.2)
+    resumed = [est.send() for _ in range(50)]
+    assert not resumed[-1][1].holding
+    assert max(abs(c.current[2]) for c, _ in resumed) > 0.1
+
+
 def test_unknown_digital_channels_are_counted_and_known_ones_still_apply(ros_graph):
     est = start(ros_graph, state_timeout=5.0)  # the test pauses the samples
     est.send()

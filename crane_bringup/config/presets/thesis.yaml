@@ -15,6 +15,7 @@
       a2: [0.0, 0.0, 0.0]          # A2 from the Lyapunov equation [1/s]
       k_i: 400.0                   # integral gain K_i [(m/s^2) per unit xi]: Table 4.1
     stall_timeout: 0.0             # no stall guard: the thesis' actuators are not self-locking (zero current would let the arms fall)
+    park_timeout: 0.0              # no park rule, for the same reason
 
 # winch_controller (crane_winch): the appendix soft landing (ERRATA D decision table).
 /**/winch_controller:
