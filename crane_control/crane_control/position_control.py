@@ -572,14 +572,18 @@ class PositionControlCore:
                                                     self.controller.model.joint_lower_limits))
 
     # ------------------------------------------------------------------ the cycle
-    def _hold_output(self, t, reason, present=(False,) * NUM_JOINTS):
+    def _hold_output(self, t, reason, present=(False,) * NUM_JOINTS, q=None):
+        # the reported reference while holding: the last one; before any, the measured
+        # joints ``q`` where given (leaving the hold re-holds there), else the initial target
         controller = self.controller
         if self.last_output is not None:
-            reference = JointReference(self.last_output.reference.position,
-                                       (0.0,) * NUM_JOINTS, (0.0,) * NUM_JOINTS)
+            position = self.last_output.reference.position
         else:
-            reference = JointReference(tuple(self.generator.active_target),
-                                       (0.0,) * NUM_JOINTS, (0.0,) * NUM_JOINTS)
+            position = tuple(self.generator.active_target)
+            if q is not None:
+                position = tuple(q[i] if present[i] else position[i]
+                                 for i in range(NUM_JOINTS))
+        reference = JointReference(position, (0.0,) * NUM_JOINTS, (0.0,) * NUM_JOINTS)
         zero = (0.0,) * NUM_JOINTS
         return CycleOutput(
             stamp_s=t, currents_a=zero, forces=zero, saturated=(False,) * NUM_JOINTS,
@@ -634,7 +638,7 @@ class PositionControlCore:
             self.started = True
             self._rehold = True
         if self.estop:
-            out = self._hold_output(t, HOLD_ESTOP, present)
+            out = self._hold_output(t, HOLD_ESTOP, present, q)
             self.last_output = out
             return out
         if not present[0]:

@@ -270,6 +270,18 @@ def test_stall_guard_off_in_thesis_and_validated():
     assert lab.stall_timeout_s == 5.0
 
 
+def test_a_hold_before_any_control_reports_the_measured_joints_as_reference():
+    """Estop from the start: the status reference is q, not the initial (clamped) target."""
+    core = make_core()
+    core.set_estop(True)
+    q = (0.1, 45.0 * DEG, -45.0 * DEG)
+    held = [core.update(k * 0.01, q, (0.0,) * 3) for k in range(3)]
+    assert all(o.holding and o.reference.position == pytest.approx(q) for o in held)
+    core.set_estop(False)
+    first = core.update(0.03, q, (0.0,) * 3)
+    assert not first.holding and first.reference.position == pytest.approx(q)
+
+
 def test_park_rule_holds_arms_in_position_at_zero_and_resumes():
     """Lab park rule: a held reference, arms still within park_band -> 0 A, g_hat = g."""
     core = make_core()
