@@ -12,12 +12,13 @@ beside it.  Every variant is repeated, interleaved; min and median are printed, 
 figure is the best run (the least disturbed by other load on the shared host), with the
 median beside it.
 
-The position controller's stall guard is off in the measured runs (``NO_STALL_GUARD``):
-with 16 kg it holds the stalled arms at 0 A from 28 s on, the plant then integrates
-arms stuck in their stick band, and the RTF rose from ~50 to ~67 without any core
-getting faster.  Off, the arms push against friction for the whole 60 s, the workload
-of the tables before the guard (bench/README).  The RTF with the guard (the lab default)
-is printed beside it.
+The position controller's zero-current holds, the stall guard and the park rule, are off
+in the measured runs (``NO_ZERO_CURRENT_HOLDS``): with 16 kg the guard holds the stalled
+arms at 0 A from 28 s on, the plant then integrates arms stuck in their stick band, and
+the RTF rose from ~50 to ~67 without any core getting faster (the park rule holds arms in
+position the same way).  Off, the arms push against friction for the whole 60 s, the
+workload of the tables before the guard (bench/README).  The RTF with both (the lab
+defaults) is printed beside it.
 
 ``--profile`` prints the cProfile top functions of one full-lab run.
 
@@ -41,7 +42,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from benchlib import add_json_argument, describe, figure  # noqa: E402
 
 
-NO_STALL_GUARD = {'stall_timeout_s': 0.0}
+NO_ZERO_CURRENT_HOLDS = {'stall_timeout_s': 0.0, 'park_timeout_s': 0.0}
 """PositionControlCore settings of the measured runs (module docstring)."""
 
 
@@ -73,11 +74,11 @@ def full_lab(preset, seconds, load, with_setup=False, stall_guard=False):
 
     RTF of the closed loop (``log.wall_time_s``, as ``crane scenario`` prints it), or with
     ``with_setup`` of the whole ``run`` call (building the cores included).  The stall
-    guard is off unless ``stall_guard`` (module docstring).
+    guard and the park rule are off unless ``stall_guard`` (module docstring).
     """
     scenario = scenarios.build('lab_day', preset, load)
     start = time.perf_counter()
-    lab = InProcessLab(preset, position_control=None if stall_guard else NO_STALL_GUARD)
+    lab = InProcessLab(preset, position_control=None if stall_guard else NO_ZERO_CURRENT_HOLDS)
     log = lab.run(scenario, duration_s=seconds)
     total = time.perf_counter() - start
     return log.duration_s / (total if with_setup else log.wall_time_s)
@@ -86,7 +87,7 @@ def full_lab(preset, seconds, load, with_setup=False, stall_guard=False):
 def record_commands(preset, seconds, load):
     """Run the full lab once and return (scenario, the per-period plant commands)."""
     scenario = scenarios.build('lab_day', preset, load)
-    lab = RecordingLab(preset, position_control=NO_STALL_GUARD)
+    lab = RecordingLab(preset, position_control=NO_ZERO_CURRENT_HOLDS)
     lab.run(scenario, duration_s=seconds)
     return scenario, lab.commands
 
@@ -150,16 +151,16 @@ def main(argv=None):
         report('full in-process lab incl. building the cores', runs['full_setup'])
         report('bare physics: Plant.step, same commands', runs['bare'])
         report('bare physics + sample_io (sensor emulation)', runs['bare_io'])
-        report('full lab with the stall guard (lab default)', runs['full_guard'])
+        report('full lab with the stall guard and park rule (lab defaults)', runs['full_guard'])
         ratio = [b / f for b, f in zip(runs['bare'], runs['full'])]
         best = max(runs['full'])
         target = (50.0, '>=') if preset == args.preset else (None, None)
         figure('inprocess_rtf_%s' % preset,
                'in-process full lab, %g s lab_day (%s): RTF' % (args.seconds, preset),
                best, 'x', target[0], target[1],
-               'closed loop, stall guard off %s; incl. building the cores %s; bare physics '
-               '(same commands) %s; bare + sensor emulation %s; bare/full %s; closed loop '
-               'with the stall guard %s' % (
+               'closed loop, stall guard and park rule off %s; incl. building the cores %s; '
+               'bare physics (same commands) %s; bare + sensor emulation %s; bare/full %s; '
+               'closed loop with the stall guard and park rule %s' % (
                    describe(runs['full']), describe(runs['full_setup']),
                    describe(runs['bare']), describe(runs['bare_io']),
                    describe(ratio, '%.2f'), describe(runs['full_guard'])),

@@ -11,7 +11,8 @@ Also prints the CPU seconds each node process used during the run (its process g
 /proc), which shows the bottleneck.  Issue target: RTF >= 5.  A third variant hosts every
 node in one ``container`` process (``crane up --composed``; no target of its own: the
 issue's figure is for one process per node).  The position controller's
-stall guard is off (``NO_STALL_GUARD``): the same workload as the tables before it.
+stall guard and park rule are off (``NO_ZERO_CURRENT_HOLDS``): the same workload as the
+tables before them.
 
 Usage: python bench/bench_ros_lockstep.py [--seconds 60] [--repeat 2] [--json PATH]
 (after ``source env.sh``).
@@ -31,9 +32,9 @@ from benchlib import (add_json_argument, describe, figure, group_cpu_seconds,  #
                       process_cpu_seconds)
 
 
-NO_STALL_GUARD = {'position_controller': {'stall_timeout': 0.0}}
+NO_ZERO_CURRENT_HOLDS = {'position_controller': {'stall_timeout': 0.0, 'park_timeout': 0.0}}
 """The workload of the tables before the stall guard (bench_inprocess_lab's docstring): with
-16 kg the guard parks the stalled arms at 0 A from 28 s on."""
+16 kg the guard holds the stalled arms at 0 A from 28 s on, the park rule arms in position."""
 
 
 def run_once(seconds, record, preset='lab', load=16.0, composed=False):
@@ -55,7 +56,7 @@ def run_once(seconds, record, preset='lab', load=16.0, composed=False):
 
     with tempfile.TemporaryDirectory(prefix='bench_lockstep_') as folder:
         log = run_on_ros(scenario, folder, record=record, on_run_start=start, on_run_end=end,
-                         node_parameters=NO_STALL_GUARD, composed=composed)
+                         node_parameters=NO_ZERO_CURRENT_HOLDS, composed=composed)
     return log.real_time_factor, cpu, own['end'] - own['start'], log.run_wall_time_s
 
 
