@@ -9,43 +9,27 @@ import argparse
 import math
 
 
-def _number(text, convert):
-    try:
-        value = convert(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError('not a number: %r' % text) from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError('must be finite, got %r' % text)
-    return value
+def _bounded(convert, minimum, strict, doc):
+    """Return an argparse type: ``convert(text)``, finite, >= (``strict``: >) ``minimum``."""
+    relation = '>' if strict else '>='
+
+    def check(text):
+        try:
+            value = convert(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError('not a number: %r' % text) from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError('must be finite, got %r' % text)
+        if value < minimum or (strict and value == minimum):
+            message = 'must be %s %s, got %r' % (relation, minimum, text)
+            raise argparse.ArgumentTypeError(message)
+        return value
+
+    check.__doc__ = doc
+    return check
 
 
-def non_negative_float(text):
-    """Return ``text`` as a finite float >= 0 (a load mass [kg], a wait [s])."""
-    value = _number(text, float)
-    if value < 0.0:
-        raise argparse.ArgumentTypeError('must be >= 0, got %r' % text)
-    return value
-
-
-def positive_float(text):
-    """Return ``text`` as a finite float > 0 (a duration [s], a rate factor)."""
-    value = _number(text, float)
-    if value <= 0.0:
-        raise argparse.ArgumentTypeError('must be > 0, got %r' % text)
-    return value
-
-
-def non_negative_int(text):
-    """Return ``text`` as an int >= 0 (a seed, a job count where 0 = automatic)."""
-    value = _number(text, int)
-    if value < 0:
-        raise argparse.ArgumentTypeError('must be >= 0, got %r' % text)
-    return value
-
-
-def positive_int(text):
-    """Return ``text`` as an int >= 1 (a process count)."""
-    value = _number(text, int)
-    if value < 1:
-        raise argparse.ArgumentTypeError('must be >= 1, got %r' % text)
-    return value
+non_negative_float = _bounded(float, 0, False, 'A finite float >= 0 (a load [kg], a wait [s]).')
+positive_float = _bounded(float, 0, True, 'A finite float > 0 (a duration [s], a rate).')
+non_negative_int = _bounded(int, 0, False, 'An int >= 0 (a seed; a job count, 0 = automatic).')
+positive_int = _bounded(int, 1, False, 'An int >= 1 (a process count).')

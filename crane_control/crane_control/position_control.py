@@ -288,10 +288,7 @@ class PositionControlCore:
 
     @stall_timeout_s.setter
     def stall_timeout_s(self, value):
-        value = float(value)
-        if not (math.isfinite(value) and value >= 0.0):
-            raise ValueError('stall_timeout_s must be finite and >= 0, got %r' % value)
-        self._stall_timeout_s = value
+        self._stall_timeout_s = self._non_negative('stall_timeout_s', value)
 
     @property
     def stall_travel_rad(self):
@@ -318,10 +315,7 @@ class PositionControlCore:
 
     @park_timeout_s.setter
     def park_timeout_s(self, value):
-        value = float(value)
-        if not (math.isfinite(value) and value >= 0.0):
-            raise ValueError('park_timeout_s must be finite and >= 0, got %r' % value)
-        self._park_timeout_s = value
+        self._park_timeout_s = self._non_negative('park_timeout_s', value)
 
     @property
     def park_band_rad(self):
@@ -331,6 +325,13 @@ class PositionControlCore:
     @park_band_rad.setter
     def park_band_rad(self, value):
         self._park_band_rad = self._positive('park_band_rad', value)
+
+    @staticmethod
+    def _non_negative(name, value):
+        value = float(value)
+        if not (math.isfinite(value) and value >= 0.0):
+            raise ValueError('%s must be finite and >= 0, got %r' % (name, value))
+        return value
 
     @staticmethod
     def _positive(name, value):
