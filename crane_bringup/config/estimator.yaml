@@ -31,3 +31,4 @@
     warmup: 0.5                   # after start and estimator/reset the arm joints are withheld from joint_states (empty messages) this long while the filters converge [s]; 0 = off; design choice (a restarted estimator's first estimates jolted the controller)
     sync_tolerance: 0.05          # wait this long (node clock) for the partner sample of a stamp, then treat it as missing [s]; 5 PLC cycles, design choice
     min_sample_interval: 0.005    # a sample closer than this to its stream's newest one is rejected (too_frequent) [s]; half the 10 ms PLC cycle, design choice; 0 = off
+    future_stamp_tolerance: 0.1   # an imu sample stamped further ahead of the node clock is rejected [s]: an accepted one from the future stops joint_states until time passes it; the controller's state_timeout, design choice (was 1 s: a fuzzed stamp 0.5 s ahead silenced joint_states for 0.5 s)

@@ -100,11 +100,16 @@ class Replayer:
         """Wait (steady clock) until every publisher has ``count`` subscribers; return True.
 
         Messages published before a subscriber matched are lost (VOLATILE QoS), so wait
-        for the consumers before :meth:`play`.  Returns False on timeout.
+        for the consumers before :meth:`play`; with ``clock``, for a ``/clock`` reader too
+        (without it the first clock ticks went out before a use_sim_time node's reader
+        matched: a test saw the clock start one period late).  Returns False on timeout.
         """
         deadline = time.monotonic() + timeout_s
+        publishers = list(self.publishers.values())
+        if self.clock_publisher is not None:
+            publishers.append(self.clock_publisher)
         while True:
-            if all(pub.get_subscription_count() >= count for pub in self.publishers.values()):
+            if all(pub.get_subscription_count() >= count for pub in publishers):
                 return True
             if time.monotonic() >= deadline or not self.node.context.ok():
                 return False

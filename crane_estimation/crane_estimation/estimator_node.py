@@ -37,11 +37,6 @@ WATCHDOG_PERIOD_S = 0.05
 """Watchdog period [s] (node clock): flushes late pairs, detects stale input (20 Hz)."""
 
 
-#: An imu sample stamped further ahead of the node clock is rejected [s]: one from the
-#: future makes every real (older) sample late until time passes it.
-FUTURE_STAMP_TOLERANCE_S = 1.0
-
-
 def _finite(*values):
     return all(math.isfinite(v) for v in values)
 
@@ -126,7 +121,7 @@ class EstimatorNode(Node):
             gyro = IMU_PITCH_SIGN * raw_gyro if gyro_cov[0] != NOT_AVAILABLE else None
             accel = raw_accel if accel_cov[0] != NOT_AVAILABLE else None
         now = self._now_s()
-        if stamp_ns * 1e-9 > now + FUTURE_STAMP_TOLERANCE_S:
+        if stamp_ns * 1e-9 > now + self.params['future_stamp_tolerance']:
             # one sample from the future would make every real (older) sample "late"
             self.diagnostics.reject(topic, 'stamp %.3f s is %.3f s ahead of the node clock'
                                     % (stamp_ns * 1e-9, stamp_ns * 1e-9 - now))

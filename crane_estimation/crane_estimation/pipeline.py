@@ -416,6 +416,7 @@ ESTIMATOR_DEFAULTS = {
     'sensor_timeout': DEFAULT_SENSOR_TIMEOUT_S,
     'sync_tolerance': 0.05,
     'min_sample_interval': 0.005,
+    'future_stamp_tolerance': 0.1,
     'warmup': 0.5,
     'base.gyro_bias': 0.0,
     'base.initial_angle': 0.0,
@@ -557,6 +558,13 @@ def estimator_parameter_specs():
                       'stream (the streams of one ADC frame share its stamp), is rejected '
                       '(counted as too_frequent): a 100 Hz stream never has two samples 2 ms '
                       'apart, a flood of forged ones has; 0 = off [s]', 0.0, 1.0),
+        ParameterSpec('future_stamp_tolerance', d['future_stamp_tolerance'],
+                      'an imu sample stamped further ahead of the node clock is rejected: '
+                      'one accepted sample from the future makes every real (older) sample '
+                      'late, and joint_states stop, until time passes it; at most the '
+                      "controller's state_timeout, so such a sample cannot blind the loop "
+                      'for longer [s]', 0.0, 3600.0,
+                      check=_check_positive('future_stamp_tolerance')),
         ParameterSpec('base.gyro_bias', d['base.gyro_bias'],
                       'base gyro bias subtracted before integration (standstill '
                       'calibration) [rad/s]', -10.0, 10.0),

@@ -6,6 +6,7 @@ construction), and with the known signals.
 """
 
 import math
+import time
 
 from crane_msgs.msg import EstimatorState
 import pytest
@@ -275,6 +276,25 @@ def test_bad_imu_rejected_node_alive(ros_graph):
     assert_matches(h.state.last, expected)
     assert h.process.alive()
     assert 'rejected message on imu/lower_arm' in h.process.log_text()
+
+
+def test_sample_from_the_future_is_rejected_and_does_not_blind_the_node(ros_graph):
+    """A pair stamped 0.5 s ahead of the node clock (> future_stamp_tolerance, 0.1 s).
+
+    Accepted (the old 1 s constant), it made every real, older sample late, and
+    joint_states stopped until the clock passed it (input fuzzing: 0.505 s silent).
+    """
+    h = EstimatorHarness(ros_graph)
+    lower, upper = still()
+    h.send(lower, upper)
+    ahead_ns = time.time_ns() + 500_000_000
+    h.pub_lower.publish(imu(ahead_ns, *lower))
+    h.pub_upper.publish(imu(ahead_ns, *upper))
+    expected = h.send(lower, upper)      # the next real pair is processed normally
+    assert_matches(h.state.last, expected)
+    assert 'ahead of the node clock' in h.process.log_text()
+    results = ros_graph.set_parameters('estimator', {'future_stamp_tolerance': -1.0})
+    assert not results[0].successful
 
 
 def test_starts_with_bringup_defaults_in_namespace(ros_graph):
