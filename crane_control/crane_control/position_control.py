@@ -252,14 +252,12 @@ class PositionControlCore:
         self.stall_error_rad = stall_error_rad
         self.stalled = False
         self._stall_reason = ''
-        self._stall_since_s = None       # start of a stall candidate (None = none)
-        self._stall_from_q = None        # arm positions at its start
+        self._stall_candidate = _StillTimer()
         self._stall_reference = None     # reference position while stalled
         self.park_timeout_s = park_timeout_s
         self.park_band_rad = park_band_rad
         self.parked = False              # the stall hold entered by the park rule
-        self._park_since_s = None        # start of a park candidate (None = none)
-        self._park_from_q = None         # arm positions at its start
+        self._park_candidate = _StillTimer()
         self._parked_q = None            # arm positions when parked
         if self.max_step_s < self.control_period_s:
             raise ValueError('max_step_s (%g) must be >= control_period_s (%g)'
@@ -700,7 +698,7 @@ class PositionControlCore:
         if reason is not None:
             self.stalled = True
             self.parked = parked
-            self._parked_q = tuple(q)
+            self._parked_q = tuple(q) if parked else None
             self._stall_reason = reason
             self.generator.hold(t, list(ref.position))   # drop the rest of a shaped move
             self._stall_reference = tuple(ref.position)
@@ -771,17 +769,10 @@ class PositionControlCore:
     def _park_tripped(self, t, q, z1, ref):
         """Advance the park candidate; return the hold reason when it trips, else None."""
         at_rest = all(ref.velocity[i] == 0.0 and ref.acceleration[i] == 0.0 for i in (1, 2))
-        if not (at_rest and max(abs(z1[1]), abs(z1[2])) <= self._park_band_rad):
-            self._park_since_s = None
+        if not self._park_candidate.tripped(
+                t, q, at_rest and max(abs(z1[1]), abs(z1[2])) <= self._park_band_rad,
+                self._park_timeout_s, self._stall_travel_rad):
             return None
-        if self._park_since_s is None or max(
-                abs(q[i] - self._park_from_q[i]) for i in (1, 2)) > self._stall_travel_rad:
-            self._park_since_s = t
-            self._park_from_q = tuple(q)
-            return None
-        if t - self._park_since_s < self._park_timeout_s - 1e-9:
-            return None
-        self._park_since_s = None
         return ('%s: in position (within %.2f deg) and still for %.3g s; zero current '
                 '(self-locking) until the reference moves %.2f deg or an arm %.2f deg'
                 % (HOLD_PARKED, math.degrees(self._park_band_rad), self._park_timeout_s,
@@ -790,22 +781,41 @@ class PositionControlCore:
     def _stall_tripped(self, t, q, z1, saturated):
         """Advance the stall candidate; return the hold reason when it trips, else None."""
         off = max(abs(z1[1]), abs(z1[2])) > self._stall_error_rad
-        if not ((saturated[1] or saturated[2]) and off):
-            self._stall_since_s = None
+        if not self._stall_candidate.tripped(t, q, (saturated[1] or saturated[2]) and off,
+                                             self._stall_timeout_s, self._stall_travel_rad):
             return None
-        if self._stall_since_s is None or max(
-                abs(q[i] - self._stall_from_q[i]) for i in (1, 2)) > self._stall_travel_rad:
-            self._stall_since_s = t
-            self._stall_from_q = tuple(q)
-            return None
-        if t - self._stall_since_s < self._stall_timeout_s - 1e-9:
-            return None
-        self._stall_since_s = None
         worst = 1 if abs(z1[1]) >= abs(z1[2]) else 2
         return ('%s: at the current limit and still for %.3g s, %s %.2f deg off its '
                 'reference; zero current (self-locking) until the reference moves'
                 % (HOLD_STALLED, self._stall_timeout_s, JOINT_NAMES[worst],
                    math.degrees(abs(z1[worst]))))
+
+
+class _StillTimer:
+    """A condition that must hold, with both arms still, for a time (stall guard, park)."""
+
+    def __init__(self):
+        self._since_s = None             # start of the candidate (None = none)
+        self._from_q = None              # arm positions at its start
+
+    def tripped(self, t, q, condition, timeout_s, travel_rad):
+        """Advance on the sample at ``t``; return True (and start over) after ``timeout_s``.
+
+        The candidate breaks when ``condition`` is false, and starts again when an arm
+        moved more than ``travel_rad`` from where it stood at its start.
+        """
+        if not condition:
+            self._since_s = None
+            return False
+        if self._since_s is None or max(
+                abs(q[i] - self._from_q[i]) for i in (1, 2)) > travel_rad:
+            self._since_s = t
+            self._from_q = tuple(q)
+            return False
+        if t - self._since_s < timeout_s - 1e-9:
+            return False
+        self._since_s = None
+        return True
 
 
 def make_generator(model, limit_margin_rad, max_joint_speed_rad_s,
