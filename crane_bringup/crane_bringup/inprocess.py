@@ -547,18 +547,18 @@ def run(args):
         loads = [16.0, 6.0] if args.name == 'lab_day' else [None]
     logs, tables, scenario_list = [], [], []
     status = 0
+    show = sys.stderr.isatty() and not args.quiet     # a terminal only: quiet in CI logs
     for load in loads:
         scenario = scenario_defs.build(args.name, args.preset, load)
         lab = InProcessLab(args.preset, seed=args.seed, feedback=args.feedback)
 
         def progress(t, duration):
-            if not args.quiet:
-                sys.stderr.write('\r[crane] %s %g kg: %5.1f / %.1f s' % (
-                    scenario.name, scenario.load_mass_kg, t, duration))
-                sys.stderr.flush()
+            sys.stderr.write('\r[crane] %s %g kg: %5.1f / %.1f s' % (
+                scenario.name, scenario.load_mass_kg, t, duration))
+            sys.stderr.flush()
 
-        log = lab.run(scenario, progress=progress)
-        if not args.quiet:
+        log = lab.run(scenario, progress=progress if show else None)
+        if show:
             sys.stderr.write('\n')
         results = metrics.evaluate(scenario, log)
         print(metrics.table(results, '%s (%s, %g kg): %.1f s simulated in %.2f s (RTF %.1f)'

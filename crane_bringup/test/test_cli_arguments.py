@@ -50,3 +50,17 @@ def test_argument_types(convert, good, bad):
     for text in bad:
         with pytest.raises(argparse.ArgumentTypeError):
             convert(text)
+
+
+@pytest.mark.parametrize('terminal', [False, True])
+def test_inprocess_progress_on_a_terminal_only(capsys, monkeypatch, terminal):
+    """Issue 7 "Feel": progress on a terminal, nothing of it in a CI log (stderr a file)."""
+    import sys
+    monkeypatch.setattr(sys.stderr, 'isatty', lambda: terminal)
+    assert cli.main(['scenario', 'lift', '--load', '0', '--inprocess']) == 0
+    captured = capsys.readouterr()
+    assert 'final error by 10 s after the ramp' in captured.out
+    if terminal:
+        assert '\r[crane] lift 0 kg:  21.0 / 22.0 s' in captured.err
+    else:
+        assert '[crane] lift' not in captured.err and '\r' not in captured.err
