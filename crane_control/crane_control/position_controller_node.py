@@ -22,7 +22,7 @@ from crane_control.position_control import (DEFAULT_LIMIT_MARGIN_RAD,
                                             DEFAULT_MAX_JOINT_SPEED_RAD_S,
                                             DEFAULT_PARK_BAND_RAD, DEFAULT_STALL_ERROR_RAD,
                                             DEFAULT_STALL_TRAVEL_RAD, default_park_timeout_s,
-                                            default_stall_timeout_s, JOINT_NAMES,
+                                            default_stall_timeout_s, HOLD_PARKED, JOINT_NAMES,
                                             LOAD_HANG_CONFIRM_S, LOAD_TRANSITION_S,
                                             parse_joint_state, PositionControlCore)
 from crane_description.parameters import load_parameters
@@ -533,7 +533,10 @@ class PositionControllerNode(Node):
     def _update_status(self):
         reason = self.core.hold_reason
         if reason:
-            self.diagnostics.set_status(WARN, 'holding: %s' % reason)
+            # a park is normal operation (arms in position, the actuators self-lock): OK;
+            # every other hold (estop, no / stale joint_states, a stall) is a WARN
+            self.diagnostics.set_status(OK if reason.startswith(HOLD_PARKED) else WARN,
+                                        'holding: %s' % reason)
         else:
             self.diagnostics.set_status(OK, 'controlling')
 

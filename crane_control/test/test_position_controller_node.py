@@ -14,7 +14,7 @@ from crane_control.backstepping import BacksteppingGains, default_gains
 from crane_control.position_controller_node import parameter_specs
 from crane_description.ros_params import command_qos, latched_qos, sensor_qos
 from crane_msgs.msg import ActuatorCurrents, ControllerStatus, DigitalInputs, JointReference
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import pytest
 from rclpy.time import Time
 from sensor_msgs.msg import JointState
@@ -411,6 +411,14 @@ def test_park_rule_parks_arms_in_position_and_a_new_target_resumes(ros_graph):
     assert max(abs(v) for v in answers[first_held - 1][0].current) > 0.1  # held at > 0 A
     assert all(max(abs(v) for v in c.current) == 0.0 for c, _ in answers[first_held:])
     assert parked.gravity_estimate == pytest.approx(9.81, abs=0.01)
+    # a park is normal operation: /diagnostics says OK (a stall or an estop is a WARN)
+    statuses = []
+    ros_graph.node.create_subscription(
+        DiagnosticArray, '/diagnostics', lambda array: statuses.extend(
+            s for s in array.status if s.name.endswith('position_controller')), 50)
+    ros_graph.spin_until(lambda: statuses, 3.0, 'a position_controller status')
+    assert statuses[-1].message.startswith('holding: parked'), statuses[-1].message
+    assert statuses[-1].level == DiagnosticStatus.OK
     ref = ros_graph.publisher(JointReference, 'position_controller/reference', command_qos())
     ros_graph.wait_for_subscribers(ref)
     ref.publish(JointReference(name=['upper_arm_joint'], position=[Q0[1] + 5 * DEG]))
