@@ -39,23 +39,41 @@ def stop_process_group(popen, pgid, timeout=5.0):
     Waits ``timeout`` [s] after SIGINT and 2 s after SIGTERM for the leader; a final
     SIGKILL to the group takes children that outlived it.  Returns the exit code.
     """
+    return stop_process_groups([(popen, pgid)], timeout)[0]
+
+
+def stop_process_groups(groups, timeout=5.0):
+    """Stop several process groups at once; return their exit codes (in order).
+
+    ``groups``: ``(popen, pgid)`` pairs.  Every phase (SIGINT, then SIGTERM after
+    ``timeout`` [s], then SIGKILL after 2 s more) signals every group whose leader still
+    runs, and then waits for all of them, so the nodes of a lab stop together: one after
+    the other, a plant outliving its controllers logged a command timeout, and the
+    controllers outliving the plant would log stale joint_states.  A final SIGKILL to
+    each group takes children that outlived their leader.
+    """
     for signum, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 2.0),
                          (signal.SIGKILL, 2.0)):
-        if popen.poll() is not None:
+        running = [(popen, pgid) for popen, pgid in groups if popen.poll() is None]
+        if not running:
             break
+        for popen, pgid in running:
+            try:
+                os.killpg(pgid, signum)
+            except ProcessLookupError:
+                pass
+        deadline = time.monotonic() + wait
+        for popen, _ in running:
+            try:
+                popen.wait(max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
+    for _, pgid in groups:
         try:
-            os.killpg(pgid, signum)
-        except ProcessLookupError:
-            break
-        try:
-            popen.wait(wait)
-        except subprocess.TimeoutExpired:
-            continue
-    try:
-        os.killpg(pgid, signal.SIGKILL)
-    except (ProcessLookupError, PermissionError):
-        pass
-    return popen.returncode
+            os.killpg(pgid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+    return [popen.returncode for popen, _ in groups]
 
 
 class LabProcess:
@@ -100,13 +118,17 @@ class LabProcess:
         """Return True while the node process runs."""
         return self.popen.poll() is None
 
+    @property
+    def pgid(self):
+        """Process group id of the node (its own session: the node's pid)."""
+        try:
+            return os.getpgid(self.popen.pid)
+        except ProcessLookupError:
+            return self.popen.pid
+
     def stop(self, timeout=5.0):
         """Stop the node's process group."""
-        try:
-            pgid = os.getpgid(self.popen.pid)
-        except ProcessLookupError:
-            pgid = self.popen.pid
-        return stop_process_group(self.popen, pgid, timeout)
+        return stop_process_group(self.popen, self.pgid, timeout)
 
 
 class _ContainerEntry:
@@ -205,10 +227,10 @@ class Lab:
             self.log_file.flush()
 
     def stop(self):
-        """Stop every node (reverse start order); return {name: exit code}."""
-        codes = {}
-        for process in reversed(self.processes):
-            codes[process.node.name] = process.stop()
+        """Stop every node at once (:func:`stop_process_groups`); return {name: exit code}."""
+        processes = list(reversed(self.processes))
+        codes = dict(zip((process.node.name for process in processes), stop_process_groups(
+            [(process.popen, process.pgid) for process in processes])))
         if self.log_file is not None:
             self.log_file.close()
             self.log_file = None

@@ -28,7 +28,8 @@ import time
 
 from crane_bringup.domains import DomainLease, ros_environment  # noqa: F401 (re-export)
 from crane_bringup.domains import use_discovery_profile
-from crane_bringup.launcher import executable_path, stop_process_group  # noqa: F401
+from crane_bringup.launcher import (executable_path, stop_process_group,  # noqa: F401
+                                    stop_process_groups)
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -302,9 +303,11 @@ class RosTestGraph:
 
     # -- teardown ------------------------------------------------------------------
     def stop_all(self):
-        """Stop every process this graph started (by process group)."""
-        for process in reversed(self.processes):
-            process.stop()
+        """Stop every process this graph started (by process group), all at once."""
+        running = list(reversed(self.processes))
+        stop_process_groups([(process.popen, process.pgid) for process in running])
+        for process in running:
+            process.stop()              # stopped already: closes its log
 
     def close(self):
         """Stop the processes, shut the test node down and release the domain."""

@@ -67,6 +67,9 @@ def test_crane_up_starts_all_nodes_and_leaves_no_orphans():
     stopped = _stopped_line(text)
     for name in names:
         assert '%s (0)' % name in stopped or '%s (-2)' % name in stopped, stopped
+    # the nodes stop together: stopped one after the other (controllers first), the plant
+    # logged a command timeout on the way down
+    assert 'command timeout' not in text, text
 
 
 def test_crane_up_composed_hosts_every_node_in_one_process():

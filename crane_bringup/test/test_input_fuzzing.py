@@ -135,7 +135,10 @@ def test_fuzzed_inputs_are_rejected_and_counted(ros_graph, package):
 
     # outputs of the nodes under test, checked in every phase except where fuzzed
     checker = OutputChecker()
-    reliable = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+    # depth: this process takes its callbacks in bursts while it publishes (arrival gaps
+    # of 0.28 s measured); depth 50 holds 0.23 s of a 220 Hz output, and what the reader
+    # history drops looks like a silence of the node under test
+    reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
     fuzzed_now = set()
     meters = {}
     output_types = {}
