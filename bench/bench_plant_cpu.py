@@ -112,4 +112,6 @@ def main(argv=None):
 
 
 if __name__ == '__main__':
+    from crane_bringup.launcher import exit_on_sigterm
+    exit_on_sigterm()      # a SIGTERM stops the node processes this bench started
     sys.exit(main())

@@ -106,6 +106,8 @@ def _load_worker(args, output, load, index, sim_times, results):
 
     def progress(t_s, _duration_s):
         sim_times[index] = t_s
+    from crane_bringup.launcher import exit_on_sigterm
+    exit_on_sigterm()                # the parent terminates this run: stop its nodes
     try:
         scenario = _scenario_for(args, load)
         results.put((index, _run_one_load(args, output, scenario, progress), None))
@@ -157,6 +159,11 @@ def _run_loads_in_parallel(args, output, loads, durations):
                     for load, t, d in zip(loads, done, durations)),
                     '--' if eta != eta else '%.0f s' % eta))
                 sys.stderr.flush()
+    except BaseException:            # Ctrl-C, SIGTERM: every run stops its own nodes
+        for worker in workers:
+            if worker.is_alive():
+                worker.terminate()
+        raise
     finally:
         if show:
             sys.stderr.write('\n')
@@ -289,6 +296,9 @@ def build_parser():
 def main(argv=None):
     """Entry point of the ``crane`` console script."""
     args = build_parser().parse_args(argv)
+    if argv is None:                 # the console script (not a test calling main)
+        from crane_bringup.launcher import exit_on_sigterm
+        exit_on_sigterm()            # node processes are stopped on SIGTERM too
     try:
         return args.func(args)
     except FileNotFoundError as error:

@@ -33,6 +33,25 @@ def executable_path(package, executable):
     return path
 
 
+def exit_on_sigterm(exception=SystemExit):
+    """Make SIGTERM raise ``exception`` in the main thread, so ``finally`` blocks run.
+
+    Python's default SIGTERM action ends the process at once: a ``crane scenario``, a
+    bench or a test run stopped by ``timeout``, a CI job limit or ``kill`` left its node
+    processes running (they are in their own process groups, so no signal reaches them
+    but the one their owner sends).  Raised instead, the owner stops them on its way
+    out.  Later SIGTERMs are ignored: the clean-up must run to its end (a supervisor
+    that cannot wait sends SIGKILL).  ``exception``: ``SystemExit`` (exit code
+    128 + 15) or ``KeyboardInterrupt`` (pytest then tears its fixtures down).
+    """
+    def handler(signum, _frame):
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        if exception is SystemExit:
+            raise SystemExit(128 + signum)
+        raise exception()
+    signal.signal(signal.SIGTERM, handler)
+
+
 def stop_process_group(popen, pgid, timeout=5.0):
     """Stop the process group ``pgid`` led by ``popen``: SIGINT, SIGTERM, then SIGKILL.
 

@@ -421,7 +421,8 @@ def _ramp(name, preset, load_mass_kg, settle_s=None, after_s=None):
         metrics = [
             MetricSpec('final error by 10 s after the ramp', 'abs_error_at',
                        dict(joints=ARMS, t_at=t_end + 10.0), (None, 1.0 * DEG), 'deg',
-                       source='issue (lab with friction): within 1 deg by 10 s'),
+                       source='issue 5 (lab, friction on): within 1 deg by 10 s, the '
+                              'Sec. 6.2.1 bar (no load)'),
             MetricSpec('overshoot', 'overshoot', dict(joints=ARMS, t_from=settle,
                                                       direction=1 if name == 'lift' else -1),
                        (None, 2.5 * DEG), 'deg', source='issue; Sec. 6.2.1 saw 2.5 deg'),
@@ -511,10 +512,10 @@ def sine(preset='lab', load_mass_kg=None, settle_s=None, periods=None):
         metrics = [
             MetricSpec('RMS error, last 10 s', 'rms_error', dict(joints=ARMS, t_from=last),
                        (None, 0.5 * DEG), 'deg', known_miss=STICK_SLIP,
-                       source='issue (lab, estimator + noise)'),
+                       source='issue 5: lab, estimator + noise, friction off'),
             MetricSpec('max error, last 10 s', 'max_abs_error', dict(joints=ARMS, t_from=last),
                        (None, 1.5 * DEG), 'deg', known_miss=STICK_SLIP,
-                       source='issue (lab, estimator + noise)'),
+                       source='issue 5: lab, estimator + noise, friction off'),
             MetricSpec('peak |current| lower', 'peak_abs_current', dict(joint=1, t_from=settle),
                        (None, 7.0), 'A', source='current limit (Sec. 6.2.2)'),
             MetricSpec('RMS estimator error', 'estimator_rms_error',

@@ -322,6 +322,18 @@ class RosTestGraph:
             self._lease.release()
 
 
+def pytest_configure(config):
+    """SIGTERM (a CI time limit, ``timeout``) stops pytest as Ctrl-C does.
+
+    pytest then tears the fixtures down, and every ``ros_graph`` stops the process groups
+    it started; by Python's default a SIGTERM ended pytest at once and left them running.
+    """
+    import threading
+    if threading.current_thread() is threading.main_thread():
+        from crane_bringup.launcher import exit_on_sigterm
+        exit_on_sigterm(KeyboardInterrupt)
+
+
 @pytest.fixture
 def ros_graph(tmp_path):
     """Yield a :class:`RosTestGraph` in a private domain; stop its processes afterwards."""

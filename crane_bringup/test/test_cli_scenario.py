@@ -77,3 +77,67 @@ def test_scenario_over_ros_in_the_composed_lab(tmp_path):
     assert 'sine (thesis, 16 kg)' in proc.stdout
     log = (output / 'runs' / 'sine_thesis_16kg' / 'nodes.log').read_text()
     assert '[container] ' in log and '[plant] ' not in log    # one process hosted them
+
+
+def _marked_processes(marker):
+    """Return the PIDs of the processes whose environment holds ``marker`` (ours only)."""
+    needle = marker.encode()
+    found = []
+    for entry in os.listdir('/proc'):
+        if not entry.isdigit() or int(entry) == os.getpid():
+            continue
+        try:
+            with open('/proc/%s/environ' % entry, 'rb') as stream:
+                if needle in stream.read().split(b'\0'):
+                    found.append(int(entry))
+        except OSError:
+            continue
+    return found
+
+
+@pytest.mark.parametrize('loads', [['6'], ['6', '16']])
+def test_sigterm_stops_every_node_of_the_run(tmp_path, loads):
+    """``kill PID`` of ``crane scenario`` (a CI time limit, ``timeout``) leaves no node behind.
+
+    The node processes are in their own process groups, so only the command can stop
+    them; by Python's default the SIGTERM ended it at once and left all of them running.
+    """
+    import time
+    import uuid
+    marker = 'CRANE_SIGTERM_TEST=%s' % uuid.uuid4().hex
+    env = dict(os.environ)
+    env.pop('ROS_DOMAIN_ID', None)
+    env[marker.split('=')[0]] = marker.split('=')[1]
+    argv = [sys.executable, '-m', 'crane_bringup.cli', 'scenario', 'lab_day', '--quiet',
+            '--output', str(tmp_path)]
+    for load in loads:
+        argv += ['--load', load]
+    proc = subprocess.Popen(argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True, start_new_session=True)
+    try:
+        # every run's five node processes are up (the command has more: workers, forkserver)
+        nodes = 5 * len(loads)
+        deadline = time.monotonic() + 60.0
+        while time.monotonic() < deadline and proc.poll() is None:
+            running = [pid for pid in _marked_processes(marker) if pid != proc.pid]
+            if len(running) >= nodes + (2 * len(loads) if len(loads) > 1 else 0):
+                break
+            time.sleep(0.2)
+        assert proc.poll() is None, 'crane scenario ended early:\n%s' % proc.stdout.read()
+        time.sleep(3.0)                       # the runs are under way
+        proc.send_signal(signal.SIGTERM)      # the command's process only, as `kill PID`
+        stdout, _ = proc.communicate(timeout=60)
+        assert proc.returncode != 0, stdout[-3000:]
+        deadline = time.monotonic() + 5.0
+        while time.monotonic() < deadline and _marked_processes(marker):
+            time.sleep(0.2)
+        assert _marked_processes(marker) == [], 'processes left behind:\n%s' % stdout[-3000:]
+    finally:
+        for pid in _marked_processes(marker):     # only what this test started
+            try:
+                os.killpg(os.getpgid(pid), signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
