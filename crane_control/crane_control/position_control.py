@@ -272,6 +272,7 @@ class PositionControlCore:
         self.last_output = None
         self._rehold = True
         self._pending_target = {}
+        self._resume_target = {}         # a move in flight when the data went stale
         self._base_position = None
         self.assumed_load_mass_kg = float(controller.load_mass_kg)
         self.load_resting = False
@@ -454,6 +455,7 @@ class PositionControlCore:
         active = bool(active)
         if active:
             self._rehold = True
+            self._resume_target = {}     # an estop drops a move in flight
         self.estop = active
 
     def set_stop_sensors(self, lower_active, upper_active):
@@ -468,12 +470,18 @@ class PositionControlCore:
         """Check the sample age at clock time ``now_s``; return the hold reason ('' if none).
 
         Enters the ``'joint_states stale'`` hold (:attr:`stale`) when the last valid
-        sample is older than ``state_timeout_s``; the next valid sample ends it.
+        sample is older than ``state_timeout_s``; the next valid sample ends it.  A shaped
+        move in flight is not dropped: after the re-hold at the measured position it is
+        planned again from there, from rest, to its target (a data gap of a few periods
+        in the middle of a move left the arm where the gap caught it).  An estop, a stall
+        or a park does drop it.
         """
         if (self.started and not self.stale and self.last_valid_now_s is not None
                 and float(now_s) - self.last_valid_now_s > self.state_timeout_s):
             self.stale = True
             self._rehold = True
+            if not (self.estop or self.stalled):
+                self._resume_target = self.generator.move_targets()
         return self.hold_reason
 
     # ------------------------------------------------------------------ references
@@ -646,11 +654,14 @@ class PositionControlCore:
             dq[0] = 0.0
         if self._rehold:
             self.generator.hold(t, q)
-            if self._pending_target:
+            # the move a data gap interrupted, and targets sent while holding (these win)
+            moves = dict(self._resume_target)
+            moves.update(self._pending_target)
+            self._resume_target, self._pending_target = {}, {}
+            if moves:
                 target = list(self.generator.active_target)
-                for i, p in self._pending_target.items():
+                for i, p in moves.items():
                     target[i] = p
-                self._pending_target = {}
                 self.generator.set_target(t, target)
             self._rehold = False
         if previous_t is None or was_holding:

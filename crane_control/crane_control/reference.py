@@ -267,6 +267,11 @@ class ReferenceGenerator:
             return _Hold(target)
         return TrapezoidProfile(t, p0, v0, target, vmax, self.max_acceleration_rad_s2[i])
 
+    def move_targets(self):
+        """Return ``{joint index: target}`` of the shaped moves (trapezoids) in the plans."""
+        return {i: plan.target for i, plan in enumerate(self._plans)
+                if isinstance(plan, TrapezoidProfile)}
+
     @property
     def active_target(self):
         """Return the final positions (3,) of the plans (streams: last sample position)."""

@@ -75,6 +75,57 @@ def test_holds_before_data_estop_and_stale_and_recovers_without_reference_jump()
     assert not out.holding and out.z1 == pytest.approx((0.0,) * 3)
 
 
+def _move_with_a_hold(hold):
+    """Start a 10 deg move of the lower arm, interrupt it at 0.5 s; return the core."""
+    core = make_core(state_timeout_s=0.1)
+    core.update(0.0, Q0, (0.0,) * 3, now_s=0.0)
+    target = Q0[1] + 10 * DEG
+    core.set_target({1: target})
+    q = Q0
+    for k in range(1, 51):                      # 0.5 s of the move: the arm follows
+        out = core.update(0.01 * k, q, (0.0,) * 3, now_s=0.01 * k)
+        q = (0.0, out.reference.position[1], Q0[2])
+    reached = out.reference.position[1]
+    assert Q0[1] < reached < target - 5 * DEG
+    if hold == 'stale':
+        assert core.watchdog(0.65) == HOLD_STALE          # a data gap of 0.15 s
+    else:
+        core.set_estop(True)
+        assert core.update(0.51, (0.0, reached, Q0[2]), (0.0,) * 3, now_s=0.51).holding
+        core.set_estop(False)
+    return core, reached, target
+
+
+def test_a_data_gap_in_a_move_resumes_it_from_the_measured_position():
+    """Stale joint_states mid-move: re-held at the measured pose, then on to the target."""
+    core, reached, target = _move_with_a_hold('stale')
+    out = core.update(0.7, (0.0, reached, Q0[2]), (0.0,) * 3, now_s=0.7)
+    assert not out.holding
+    assert out.reference.position[1] == pytest.approx(reached, abs=1e-3 * DEG)  # no jump
+    positions = []
+    for k in range(71, 400):
+        out = core.update(0.01 * k, (0.0, out.reference.position[1], Q0[2]), (0.0,) * 3,
+                          now_s=0.01 * k)
+        positions.append(out.reference.position[1])
+    assert positions[-1] == pytest.approx(target)          # the move went on to its target
+    assert all(b >= a for a, b in zip(positions, positions[1:]))   # from rest, no jump back
+
+
+def test_an_estop_in_a_move_drops_it():
+    """Estop mid-move: released, the arm holds where it stopped (no motion of its own)."""
+    core, reached, target = _move_with_a_hold('estop')
+    for k in range(52, 300):
+        out = core.update(0.01 * k, (0.0, reached, Q0[2]), (0.0,) * 3, now_s=0.01 * k)
+    assert not out.holding and out.reference.position[1] == pytest.approx(reached)
+    # and a gap during the estop does not bring the dropped move back
+    core, reached, target = _move_with_a_hold('stale')
+    core.set_estop(True)
+    core.set_estop(False)
+    for k in range(70, 300):
+        out = core.update(0.01 * k, (0.0, reached, Q0[2]), (0.0,) * 3, now_s=0.01 * k)
+    assert out.reference.position[1] == pytest.approx(reached)
+
+
 def test_unmeasured_base_gets_zero_current_and_pending_target_applies():
     core = make_core()
     core.set_target({1: Q0[1] + 5 * DEG})
