@@ -738,6 +738,7 @@ def lab_day(preset='lab', load_mass_kg=None):
              heave(preset, load, settle_s=0.0, duration_s=10.0),
              lower(preset, load, settle_s=0.0, after_s=12.0),
              lift(preset, load, settle_s=0.0, after_s=12.0)]
+    names = [part.name.replace('_', ' ') for part in parts]
     segments, actions, metrics, phases = [], [], [], {}
     t = 0.0
     pose = parts[0].initial_positions
@@ -770,8 +771,8 @@ def lab_day(preset='lab', load_mass_kg=None):
                      settle=parts[0].estop_until_s,
                      winch_actions=actions, metrics=metrics, phases=phases,
                      figure='Ch. 6',
-                     description='filters, sine, heave, lift, lower and soft landing in one '
-                                 'continuous run with %g kg' % load)
+                     description='%s and %s in one continuous run with %g kg, in this order'
+                                 % (', '.join(names[:-1]), names[-1], load))
 
 
 WINDOWED = ('max_abs_error', 'rms_error', 'peak_abs_current', 'mean_abs_current',
