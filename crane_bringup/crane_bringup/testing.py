@@ -322,6 +322,35 @@ class RosTestGraph:
             self._lease.release()
 
 
+def processes_with_environment(name, value):
+    """Return the PIDs (other than this process) whose environment holds ``name=value``.
+
+    For tests that check for orphans: give the processes a test starts a marker in their
+    environment (inherited by every child), and only those are found.
+    """
+    needle = ('%s=%s' % (name, value)).encode()
+    found = []
+    for entry in os.listdir('/proc'):
+        if not entry.isdigit() or int(entry) == os.getpid():
+            continue
+        try:
+            with open('/proc/%s/environ' % entry, 'rb') as stream:
+                if needle in stream.read().split(b'\0'):
+                    found.append(int(entry))
+        except OSError:
+            continue
+    return found
+
+
+def kill_process_groups_of(pids):
+    """SIGKILL the process group of every PID in ``pids`` (a test's clean-up of orphans)."""
+    for pid in pids:
+        try:
+            os.killpg(os.getpgid(pid), signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+
+
 def pytest_configure(config):
     """SIGTERM (a CI time limit, ``timeout``) stops pytest as Ctrl-C does.
 

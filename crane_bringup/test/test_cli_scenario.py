@@ -12,6 +12,7 @@ import signal
 import subprocess
 import sys
 
+from crane_bringup.testing import kill_process_groups_of, processes_with_environment
 import pytest
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -79,22 +80,6 @@ def test_scenario_over_ros_in_the_composed_lab(tmp_path):
     assert '[container] ' in log and '[plant] ' not in log    # one process hosted them
 
 
-def _marked_processes(marker):
-    """Return the PIDs of the processes whose environment holds ``marker`` (ours only)."""
-    needle = marker.encode()
-    found = []
-    for entry in os.listdir('/proc'):
-        if not entry.isdigit() or int(entry) == os.getpid():
-            continue
-        try:
-            with open('/proc/%s/environ' % entry, 'rb') as stream:
-                if needle in stream.read().split(b'\0'):
-                    found.append(int(entry))
-        except OSError:
-            continue
-    return found
-
-
 @pytest.mark.parametrize('loads', [['6'], ['6', '16']])
 def test_sigterm_stops_every_node_of_the_run(tmp_path, loads):
     """``kill PID`` of ``crane scenario`` (a CI time limit, ``timeout``) leaves no node behind.
@@ -104,10 +89,9 @@ def test_sigterm_stops_every_node_of_the_run(tmp_path, loads):
     """
     import time
     import uuid
-    marker = 'CRANE_SIGTERM_TEST=%s' % uuid.uuid4().hex
-    env = dict(os.environ)
+    name, value = 'CRANE_SIGTERM_TEST', uuid.uuid4().hex
+    env = dict(os.environ, **{name: value})
     env.pop('ROS_DOMAIN_ID', None)
-    env[marker.split('=')[0]] = marker.split('=')[1]
     argv = [sys.executable, '-m', 'crane_bringup.cli', 'scenario', 'lab_day', '--quiet',
             '--output', str(tmp_path)]
     for load in loads:
@@ -119,7 +103,7 @@ def test_sigterm_stops_every_node_of_the_run(tmp_path, loads):
         nodes = 5 * len(loads)
         deadline = time.monotonic() + 60.0
         while time.monotonic() < deadline and proc.poll() is None:
-            running = [pid for pid in _marked_processes(marker) if pid != proc.pid]
+            running = [pid for pid in processes_with_environment(name, value) if pid != proc.pid]
             if len(running) >= nodes + (2 * len(loads) if len(loads) > 1 else 0):
                 break
             time.sleep(0.2)
@@ -129,15 +113,12 @@ def test_sigterm_stops_every_node_of_the_run(tmp_path, loads):
         stdout, _ = proc.communicate(timeout=60)
         assert proc.returncode != 0, stdout[-3000:]
         deadline = time.monotonic() + 5.0
-        while time.monotonic() < deadline and _marked_processes(marker):
+        while time.monotonic() < deadline and processes_with_environment(name, value):
             time.sleep(0.2)
-        assert _marked_processes(marker) == [], 'processes left behind:\n%s' % stdout[-3000:]
+        assert processes_with_environment(name, value) == [], \
+            'processes left behind:\n%s' % stdout[-3000:]
     finally:
-        for pid in _marked_processes(marker):     # only what this test started
-            try:
-                os.killpg(os.getpgid(pid), signal.SIGKILL)
-            except (ProcessLookupError, PermissionError):
-                pass
+        kill_process_groups_of(processes_with_environment(name, value))   # ours only
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()

@@ -6,25 +6,10 @@ import sys
 
 from crane_bringup.domains import DomainLease, ros_environment
 from crane_bringup.graph import load_graph
+from crane_bringup.testing import processes_with_environment
 import pytest
 
 pytestmark = pytest.mark.ros
-
-
-def _processes_in_domain(domain_id):
-    """Return the PIDs whose environment has ROS_DOMAIN_ID=<domain_id> (ours only)."""
-    needle = ('ROS_DOMAIN_ID=%d' % domain_id).encode()
-    found = []
-    for entry in os.listdir('/proc'):
-        if not entry.isdigit() or int(entry) == os.getpid():
-            continue
-        try:
-            with open('/proc/%s/environ' % entry, 'rb') as stream:
-                if needle in stream.read().split(b'\0'):
-                    found.append(int(entry))
-        except OSError:
-            continue
-    return found
 
 
 def _run_crane_up(*arguments):
@@ -47,7 +32,8 @@ def _run_crane_up(*arguments):
         text = output.decode('utf-8', 'replace')
         assert process.returncode == 0, text
         assert 'exited with code' not in text, text
-        assert _processes_in_domain(lease.domain_id) == [], 'orphan node processes'
+        assert processes_with_environment('ROS_DOMAIN_ID', lease.domain_id) == [], \
+            'orphan node processes'
         return text
     finally:
         lease.release()

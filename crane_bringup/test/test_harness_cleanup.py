@@ -16,6 +16,7 @@ import textwrap
 import time
 import uuid
 
+from crane_bringup.testing import kill_process_groups_of, processes_with_environment
 import pytest
 
 pytestmark = pytest.mark.ros
@@ -32,25 +33,9 @@ INNER_TEST = textwrap.dedent('''
 ''')
 
 
-def _marked_processes(marker):
-    needle = marker.encode()
-    found = []
-    for entry in os.listdir('/proc'):
-        if not entry.isdigit() or int(entry) == os.getpid():
-            continue
-        try:
-            with open('/proc/%s/environ' % entry, 'rb') as stream:
-                if needle in stream.read().split(b'\0'):
-                    found.append(int(entry))
-        except OSError:
-            continue
-    return found
-
-
 def test_sigterm_to_pytest_stops_the_nodes_of_its_ros_graph(tmp_path):
     (tmp_path / 'test_inner.py').write_text(INNER_TEST)
     name, value = 'CRANE_HARNESS_TEST', uuid.uuid4().hex
-    marker = '%s=%s' % (name, value)
     env = dict(os.environ, **{name: value})
     env.pop('ROS_DOMAIN_ID', None)
     proc = subprocess.Popen(
@@ -65,21 +50,17 @@ def test_sigterm_to_pytest_stops_the_nodes_of_its_ros_graph(tmp_path):
             lines.append(line)
             if 'NODE STARTED' in line or time.monotonic() > deadline:
                 break
-        nodes = [pid for pid in _marked_processes(marker) if pid != proc.pid]
+        nodes = [pid for pid in processes_with_environment(name, value) if pid != proc.pid]
         assert nodes, 'the inner test started no node:\n%s' % ''.join(lines)
         proc.send_signal(signal.SIGTERM)     # pytest's process only, as `kill PID`
         rest, _ = proc.communicate(timeout=60)
         text = ''.join(lines) + rest
         assert proc.returncode != 0, text
         assert 'KeyboardInterrupt' in text, text
-        assert [pid for pid in _marked_processes(marker) if pid != proc.pid] == [], \
+        assert [pid for pid in processes_with_environment(name, value) if pid != proc.pid] == [], \
             'node processes left behind:\n%s' % text
     finally:
-        for pid in _marked_processes(marker):     # only what this test started
-            try:
-                os.killpg(os.getpgid(pid), signal.SIGKILL)
-            except (ProcessLookupError, PermissionError):
-                pass
+        kill_process_groups_of(processes_with_environment(name, value))   # ours only
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
