@@ -125,6 +125,7 @@ class RosTestGraph:
         self.env = ros_environment(self.domain_id)
         self.log_dir = log_dir or tempfile.mkdtemp(prefix='crane_test_')
         self.processes = []
+        self._collectors = []          # every collect(), for the timeout messages
         self.context = rclpy.Context()
         use_discovery_profile()          # the test node's participant too
         rclpy.init(context=self.context, domain_id=self.domain_id)
@@ -197,8 +198,9 @@ class RosTestGraph:
             if predicate():
                 return
             if time.monotonic() > deadline:
-                raise AssertionError('timed out after %.1f s waiting for %s\n%s' % (
-                    timeout, what, self.logs()))
+                raise AssertionError('timed out after %.1f s waiting for %s\n'
+                                     "the test node's subscriptions:\n%s\n%s" % (
+                                         timeout, what, self.collectors_state(), self.logs()))
             for process in self.processes:
                 if not process.alive() and not getattr(process, 'expected_exit', False):
                     raise AssertionError('%s exited (code %s) while waiting for %s\n%s' % (
@@ -216,7 +218,25 @@ class RosTestGraph:
         collector = Collector()
         collector.subscription = self.node.create_subscription(
             msg_type, topic, collector, qos, raw=raw)
+        self._collectors.append(collector)
         return collector
+
+    def collectors_state(self):
+        """Return one line per collector: topic, messages received, publishers matched.
+
+        Part of every timeout message: it tells "nothing was published" (a matched
+        publisher, no message) from "this reader never matched the writer" (0 matched).
+        """
+        lines = []
+        for collector in self._collectors:
+            sub = collector.subscription
+            try:
+                matched = sub.get_publisher_count()
+            except Exception:  # destroyed or the context is down
+                matched = '?'
+            lines.append('  %s: %d message(s), %s publisher(s) matched' % (
+                sub.topic_name, len(collector), matched))
+        return '\n'.join(lines)
 
     def wait_for_messages(self, collector, count=1, timeout=10.0, what=None):
         """Spin until ``collector`` holds ``count`` messages; return the last."""
