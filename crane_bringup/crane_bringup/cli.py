@@ -293,9 +293,24 @@ def build_parser():
     return parser
 
 
+def parse_arguments(argv=None):
+    """Parse the command line (``sys.argv[1:]`` if None); exit 2 on a usage error."""
+    parser = build_parser()
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        if getattr(args, 'specs', None) is not None and not any(
+                text.startswith('-') for text in extra):
+            # `crane plot REC SPEC -o OUT SPEC`: argparse ends a '*' positional at the
+            # first option and leaves what follows unparsed
+            args.specs += extra
+        else:
+            parser.parse_args(argv)      # argparse's own error (exit code 2)
+    return args
+
+
 def main(argv=None):
     """Entry point of the ``crane`` console script."""
-    args = build_parser().parse_args(argv)
+    args = parse_arguments(argv)
     if argv is None:                 # the console script (not a test calling main)
         from crane_bringup.launcher import exit_on_sigterm
         exit_on_sigterm()            # node processes are stopped on SIGTERM too

@@ -9,10 +9,12 @@ Field spec syntax (one command-line argument = one subplot)::
 * ``FIELD`` is a field path with indices: ``position[1]``, ``position[lower_arm_joint]``
   (a name is looked up in the message's ``name`` / ``joints`` / ``channels`` array),
   ``wire_on_reel``, ``angular_velocity.z``, ``counts[gyro_lower_arm]``.
-* ``+`` joins specs that share one axis (e.g. estimate vs. ground truth)::
+* ``+`` joins specs that share one axis (e.g. estimate vs. ground truth; index joints by
+  name: the estimator's ``joint_states`` leaves out a joint without a valid estimate, so
+  positions differ between the two topics)::
 
-      crane plot run1 /crane/joint_states:position[1]+/crane/sim/joint_states:position[1] \\
-          sim/load:point.z -o run1.png
+      crane plot run1 -o run1.png sim/load:point.z \\
+          /crane/joint_states:position[lower_arm_joint]+sim/joint_states:position[lower_arm_joint]
 
 Time axis: seconds from the start of the recording (first message, log time) unless
 ``--stamp`` (header stamps).  Rendering uses matplotlib's Agg backend (no display).

@@ -64,3 +64,15 @@ def test_inprocess_progress_on_a_terminal_only(capsys, monkeypatch, terminal):
         assert '\r[crane] lift 0 kg:  21.0 / 22.0 s' in captured.err
     else:
         assert '[crane] lift' not in captured.err and '\r' not in captured.err
+
+
+def test_plot_specs_after_an_option_are_specs():
+    """``crane plot REC A -o OUT B``: B was an 'unrecognized argument' (argparse's '*')."""
+    args = cli.parse_arguments(['plot', 'run1', 'io/winch:wire_on_reel', '-o', 'out.png',
+                                '/crane/joint_states:position[lower_arm_joint]'])
+    assert args.specs == ['io/winch:wire_on_reel',
+                          '/crane/joint_states:position[lower_arm_joint]']
+    assert args.output == 'out.png'
+    with pytest.raises(SystemExit) as exit_info:      # an unknown option is still an error
+        cli.parse_arguments(['plot', 'run1', 'a:b', '--bogus'])
+    assert exit_info.value.code == 2
