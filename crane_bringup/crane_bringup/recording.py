@@ -933,6 +933,11 @@ def run(args):
                 print('[crane record] %6d  %s' % (count, topic), flush=True)
             print('[crane record] %d messages in %s' % (recorder.writer.message_count,
                                                         recorder.path), flush=True)
+            if not recorder.subscribed_topics:
+                print('[crane record] no topic matched: is the lab running, in this '
+                      'ROS_DOMAIN_ID (%s) and with the lab\'s Fast DDS profile?  '
+                      '(`crane up` in a shell with the same env.sh)'
+                      % os.environ.get('ROS_DOMAIN_ID', '0'), flush=True)
         rclpy.try_shutdown()
     return 0
 

@@ -379,3 +379,18 @@ def test_record_command_finishes_the_file_on_ctrl_c(ros_graph, tmp_path):
     assert '10  /crane/io/winch' in process.log_text()
     _, wire = series(path, '/crane/io/winch', 'wire_on_reel')
     np.testing.assert_allclose(wire, [3.0 - 0.01 * k for k in range(10)])
+    assert 'no topic matched' not in process.log_text()
+
+
+@pytest.mark.ros
+def test_record_command_with_nothing_to_record_says_why(ros_graph, tmp_path):
+    """No lab in the domain: an empty recording, and a hint instead of silence."""
+    process = ros_graph.start_process(
+        [sys.executable, '-m', 'crane_bringup.recording', '-o', str(tmp_path / 'empty'),
+         '--namespace', '/crane', '--duration', '1'], label='record')
+    process.expected_exit = True
+    ros_graph.spin_until(lambda: not process.alive(), 20.0, 'crane record to end')
+    assert process.returncode == 0, process.log_text()
+    assert '0 messages in' in process.log_text()
+    assert 'no topic matched: is the lab running, in this ROS_DOMAIN_ID (%d)' % (
+        ros_graph.domain_id) in process.log_text()
