@@ -9,6 +9,14 @@
 # `ros2 run crane_bringup container` host the nodes in one process with it, as a
 # component container does (crane_bringup.container).
 namespace: /crane
+# What the position controller closes its loop on in simulation, per preset (crane up,
+# the launch files' default, `--feedback` / `feedback:=` to override; the hardware always
+# uses the estimator).  thesis: the plant's true state (sim/joint_states), as the thesis'
+# ch. 4 simulations: Table 4.1's gains (A = -50) with the estimator in the loop are
+# unstable (thesis sine with estimator feedback: 2 rad error, currents at 7 A).
+feedback:
+  lab: estimator
+  thesis: true_state
 nodes:
   - name: plant              # simulated lab hardware (left out on the real lab)
     package: crane_sim

@@ -19,5 +19,6 @@
     lockstep_required_commands: ['']  # lockstep: command topics that must be matched before sample 0 and are always waited for ('' = none) [-]
     lockstep_driver: false        # lockstep: also wait for a scenario driver's 'lockstep/driver_time' to reach the next sample (crane scenario sets it) [bool]; read-only
     lockstep_timeout: 1.0         # lockstep: longest wall wait for the commands of one sample [s]; design choice
+    hold_until_commanded: false  # real time: hold the start state (no physics) until the first valid io/actuator_currents [bool]; read-only; the thesis preset sets true (no self-locking)
     winch_speed_kp: 40.0          # winch speed mode (DEC 50/5 speed loop, §5.1.2): P gain [V/(m/s)]; tuned here, thesis silent
     winch_speed_ki: 800.0         # winch speed mode: I gain [V/m]; tuned here, thesis silent

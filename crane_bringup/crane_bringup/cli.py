@@ -33,12 +33,34 @@ def _add_common(parser):
                              'thesis = reproduces the appendix code); default lab')
 
 
+def _add_feedback(parser):
+    from crane_bringup.graph import FEEDBACKS
+    parser.add_argument('--feedback', choices=FEEDBACKS, default=None,
+                        help="what the position controller closes its loop on: the "
+                             "estimator's joint_states or the plant's sim/joint_states "
+                             "(default: the preset's, nodes.yaml: lab estimator, thesis "
+                             "true_state; the hardware: estimator)")
+
+
+def _feedback_remaps(args, graph):
+    """Return the node remaps of ``args.feedback``, or None after printing the error."""
+    try:
+        _, remaps = graph.feedback_remaps(args.preset, not args.hardware, args.feedback)
+    except ValueError as error:
+        print('crane: %s' % error, file=sys.stderr)
+        return None
+    return remaps
+
+
 def cmd_up(args):
     """Start the lab and block until Ctrl-C (or --duration)."""
     from crane_bringup.launcher import Lab, print_line
     graph = load_graph(args.graph)
+    remaps = _feedback_remaps(args, graph)
+    if remaps is None:
+        return 2
     lab = Lab(graph, preset=args.preset, simulation=not args.hardware, lockstep=args.lockstep,
-              output=print_line, log_path=args.log, composed=args.composed)
+              output=print_line, log_path=args.log, composed=args.composed, remaps=remaps)
     stopping = []
 
     def on_signal(signum, _frame):
@@ -51,6 +73,10 @@ def cmd_up(args):
         len(lab.nodes), graph.namespace, args.preset,
         ', lockstep' if args.lockstep else '',
         ', composed in one process' if args.composed else '', names))
+    if remaps:
+        print_line("[crane] feedback: the position controller closes its loop on the plant's "
+                   'true state (joint_states:=sim/joint_states; --feedback estimator for the '
+                   'estimator)')
     try:
         lab.start()
         lab.watch(restart=args.restart, duration=args.duration)
@@ -67,9 +93,13 @@ def cmd_nodes(args):
     """Print the node graph."""
     from crane_bringup.graph import ros_arguments
     graph = load_graph(args.graph)
+    remaps = _feedback_remaps(args, graph)
+    if remaps is None:
+        return 2
     for node in graph.select(simulation=not args.hardware):
         print('%s: ros2 run %s %s %s' % (node.name, node.package, node.executable, ' '.join(
-            ros_arguments(node, graph.namespace, args.preset, args.lockstep))))
+            ros_arguments(node, graph.namespace, args.preset, args.lockstep,
+                          remaps=remaps.get(node.name)))))
     return 0
 
 
@@ -256,12 +286,14 @@ def build_parser():
     up.add_argument('--duration', type=arguments.positive_float,
                     help='stop after this many seconds')
     up.add_argument('--log', help='also append all node output to this file')
+    _add_feedback(up)
     up.set_defaults(func=cmd_up)
 
     nodes = sub.add_parser('nodes', help='print the nodes and their command lines')
     _add_common(nodes)
     nodes.add_argument('--hardware', action='store_true')
     nodes.add_argument('--lockstep', action='store_true')
+    _add_feedback(nodes)
     nodes.set_defaults(func=cmd_nodes)
 
     from crane_bringup import inprocess, plotting, recording, replay

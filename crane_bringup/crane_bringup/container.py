@@ -29,7 +29,7 @@ import importlib
 import json
 import sys
 
-from crane_bringup.graph import load_graph, PRESETS, ros_arguments
+from crane_bringup.graph import FEEDBACKS, load_graph, PRESETS, ros_arguments
 
 
 def load_plugin(plugin):
@@ -119,6 +119,9 @@ def _parser():
     parser.add_argument('--skip', nargs='*', default=[], metavar='NAME',
                         help='nodes of nodes.yaml to leave out')
     parser.add_argument('--graph', default=None, help='another nodes.yaml')
+    parser.add_argument('--feedback', choices=FEEDBACKS, default=None,
+                        help="the position controller's feedback (default: the preset's, "
+                             'nodes.yaml)')
     parser.add_argument('--spec', default=None,
                         help='JSON [[name, plugin, [ros args]], ...] instead of the graph')
     return parser
@@ -144,9 +147,12 @@ def main(argv=None):
             return 2
     else:
         try:
-            specs = graph_specs(load_graph(options.graph), options.preset,
+            graph = load_graph(options.graph)
+            _, remaps = graph.feedback_remaps(options.preset, not options.hardware,
+                                              options.feedback)
+            specs = graph_specs(graph, options.preset,
                                 simulation=not options.hardware, lockstep=options.lockstep,
-                                skip=options.skip)
+                                skip=options.skip, remaps=remaps)
         except ValueError as exc:
             print('container: %s' % exc, file=sys.stderr)
             return 2

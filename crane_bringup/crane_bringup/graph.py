@@ -62,13 +62,45 @@ class NodeEntry:
         return 'NodeEntry(%s/%s as %s)' % (self.package, self.executable, self.name)
 
 
-class Graph:
-    """The node list and namespace of the lab."""
+FEEDBACKS = ('estimator', 'true_state')
+"""What the position controller closes its loop on: the estimator's joint_states, or the
+plant's ground truth sim/joint_states (simulation only)."""
 
-    def __init__(self, namespace, nodes, config_dir):
+TRUE_STATE_REMAPS = {'position_controller': {'joint_states': 'sim/joint_states'}}
+"""The remapping that gives the position controller the plant's true state."""
+
+
+class Graph:
+    """The node list and namespace of the lab, and each preset's default feedback."""
+
+    def __init__(self, namespace, nodes, config_dir, feedback=None):
         self.namespace = namespace
         self.nodes = nodes
         self.config_dir = config_dir
+        self.feedback = dict(feedback or {})
+        for preset, value in self.feedback.items():
+            if value not in FEEDBACKS:
+                raise ValueError('nodes.yaml feedback of %s must be one of %s, got %r'
+                                 % (preset, FEEDBACKS, value))
+
+    def feedback_remaps(self, preset, simulation=True, feedback=None):
+        """Return ``(feedback, remaps)`` for a lab started with ``preset``.
+
+        ``feedback`` None: the preset's default from nodes.yaml (estimator if it names
+        none); without the plant (the hardware) always the estimator.  ``remaps``:
+        ``{node: {from: to}}`` for :func:`ros_arguments`.
+        :raises ValueError: true-state feedback without the plant, or an unknown value.
+        """
+        if feedback is None:
+            feedback = self.feedback.get(preset, 'estimator') if simulation else 'estimator'
+        if feedback not in FEEDBACKS:
+            raise ValueError('feedback must be one of %s, got %r' % (FEEDBACKS, feedback))
+        if feedback == 'true_state' and not simulation:
+            raise ValueError('true-state feedback needs the simulated plant (sim/joint_states)'
+                             '; on the hardware the position controller uses the estimator')
+        remaps = {name: dict(m) for name, m in TRUE_STATE_REMAPS.items()} \
+            if feedback == 'true_state' else {}
+        return feedback, remaps
 
     def select(self, simulation=True, skip=()):
         """Return the nodes to start: all, or all but the plant (``simulation=False``)."""
@@ -84,7 +116,7 @@ def load_graph(path=None):
         data = yaml.safe_load(stream)
     nodes = [NodeEntry(entry, os.path.dirname(os.path.abspath(path)))
              for entry in data['nodes']]
-    return Graph(data.get('namespace', '/crane'), nodes, config_dir)
+    return Graph(data.get('namespace', '/crane'), nodes, config_dir, data.get('feedback'))
 
 
 def format_parameter(value):

@@ -195,7 +195,8 @@ class Lab:
 
         from crane_bringup.container import graph_specs
         from crane_bringup.graph import Graph
-        graph = Graph(self.graph.namespace, self.nodes, self.graph.config_dir)
+        graph = Graph(self.graph.namespace, self.nodes, self.graph.config_dir,
+                      self.graph.feedback)
         specs = graph_specs(graph, self.preset, lockstep=self.lockstep,
                             extra_parameters=self.extra_parameters, remaps=self.remaps)
         return [executable_path('crane_bringup', 'container'), '--spec', json.dumps(specs)]

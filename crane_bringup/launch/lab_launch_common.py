@@ -18,10 +18,14 @@ def _nodes(context, simulation):
         raise RuntimeError('preset must be one of %s, got %r' % (PRESETS, preset))
     lockstep = LaunchConfiguration('lockstep').perform(context).lower() in ('true', '1')
     composed = LaunchConfiguration('composed').perform(context).lower() in ('true', '1')
+    feedback = LaunchConfiguration('feedback').perform(context) or None
+    # the preset's default feedback (nodes.yaml), or the argument; raises on a bad value
+    feedback, remaps = graph.feedback_remaps(preset, simulation, feedback)
     if composed:
         # one process hosts every node with the arguments below (crane_bringup.container);
         # no name / namespace here: those would remap every node of the process
-        arguments = ['--preset', preset] + (['--lockstep'] if lockstep and simulation else []) \
+        arguments = ['--preset', preset, '--feedback', feedback] \
+            + (['--lockstep'] if lockstep and simulation else []) \
             + ([] if simulation else ['--hardware'])
         return [Node(package='crane_bringup', executable='container', arguments=arguments,
                      output='screen', emulate_tty=True)]
@@ -31,7 +35,9 @@ def _nodes(context, simulation):
         parameters.append(entry.parameter_overrides(preset, lockstep and simulation))
         actions.append(Node(package=entry.package, executable=entry.executable,
                             name=entry.name, namespace=graph.namespace,
-                            parameters=parameters, output='screen', emulate_tty=True))
+                            parameters=parameters,
+                            remappings=list(remaps.get(entry.name, {}).items()),
+                            output='screen', emulate_tty=True))
     return actions
 
 
@@ -44,5 +50,9 @@ def generate(simulation):
                               description='simulation only: lockstep sim time (/clock)'),
         DeclareLaunchArgument('composed', default_value='false',
                               description='host every node in one process (container)'),
+        DeclareLaunchArgument('feedback', default_value='',
+                              description="the position controller's feedback: estimator | "
+                                          "true_state (simulation only); default: the "
+                                          "preset's (nodes.yaml)"),
         OpaqueFunction(function=_nodes, args=[simulation]),
     ])

@@ -117,7 +117,8 @@ def test_launch_files_start_the_graph_nodes(fake_launch, launch_file, simulation
     description = module['generate_launch_description']()
     opaque = [a for a in description.args[0] if 'function' in a.kwargs][0]
     nodes = opaque.kwargs['function']({'preset': 'thesis', 'lockstep': 'true',
-                                       'composed': 'false'}, *opaque.kwargs['args'])
+                                       'composed': 'false', 'feedback': ''},
+                                      *opaque.kwargs['args'])
     expected = load_graph().select(simulation=simulation)
     assert [n.kwargs['name'] for n in nodes] == [e.name for e in expected]
     for node, entry in zip(nodes, expected):
@@ -127,6 +128,10 @@ def test_launch_files_start_the_graph_nodes(fake_launch, launch_file, simulation
         overrides = node.kwargs['parameters'][-1]
         if entry.model:
             assert overrides['preset'] == 'thesis'
+        # the thesis preset's feedback is the true state, in simulation only
+        truth = simulation and entry.name == 'position_controller'
+        assert node.kwargs['remappings'] == (
+            [('joint_states', 'sim/joint_states')] if truth else [])
 
 
 @pytest.mark.parametrize('launch_file, simulation', [
@@ -140,7 +145,8 @@ def test_launch_files_composed_start_one_container(fake_launch, launch_file, sim
     assert 'composed' in declared
     opaque = [a for a in description.args[0] if 'function' in a.kwargs][0]
     actions = opaque.kwargs['function']({'preset': 'thesis', 'lockstep': 'true',
-                                         'composed': 'true'}, *opaque.kwargs['args'])
+                                         'composed': 'true', 'feedback': ''},
+                                        *opaque.kwargs['args'])
     assert len(actions) == 1
     container = actions[0].kwargs
     assert (container['package'], container['executable']) == ('crane_bringup', 'container')
@@ -148,6 +154,35 @@ def test_launch_files_composed_start_one_container(fake_launch, launch_file, sim
     options = _parser().parse_args(container['arguments'])
     assert options.preset == 'thesis'
     assert options.lockstep is simulation and options.hardware is not simulation
+    assert options.feedback == ('true_state' if simulation else 'estimator')
+
+
+def test_each_preset_has_its_feedback_and_the_hardware_the_estimator():
+    """nodes.yaml: lab on the estimator, thesis on the plant's true state (its gains)."""
+    graph = load_graph()
+    assert graph.feedback_remaps('lab') == ('estimator', {})
+    truth = {'position_controller': {'joint_states': 'sim/joint_states'}}
+    assert graph.feedback_remaps('thesis') == ('true_state', truth)
+    assert graph.feedback_remaps('thesis', simulation=False) == ('estimator', {})
+    assert graph.feedback_remaps('lab', feedback='true_state') == ('true_state', truth)
+    assert graph.feedback_remaps('thesis', feedback='estimator') == ('estimator', {})
+    with pytest.raises(ValueError, match='needs the simulated plant'):
+        graph.feedback_remaps('lab', simulation=False, feedback='true_state')
+    with pytest.raises(ValueError, match='must be one of'):
+        graph.feedback_remaps('lab', feedback='kalman')
+
+
+def test_crane_nodes_shows_the_feedback_remap(capsys):
+    from crane_bringup import cli
+    assert cli.main(['nodes', '--preset', 'thesis']) == 0
+    lines = capsys.readouterr().out.splitlines()
+    controller = [line for line in lines if line.startswith('position_controller:')][0]
+    assert '-r joint_states:=sim/joint_states' in controller
+    assert not any('sim/joint_states' in line for line in lines if line != controller)
+    assert cli.main(['nodes', '--preset', 'thesis', '--hardware']) == 0
+    assert 'sim/joint_states' not in capsys.readouterr().out
+    assert cli.main(['nodes', '--hardware', '--feedback', 'true_state']) == 2
+    assert 'needs the simulated plant' in capsys.readouterr().err
 
 
 @pytest.mark.parametrize('spec, code, message', [

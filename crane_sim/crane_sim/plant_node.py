@@ -102,6 +102,11 @@ def parameter_specs():
                       check=_check_expected_readers),
         ParameterSpec('lockstep_timeout', 1.0, 'lockstep: longest wall-clock wait for the '
                       'commands of one sample [s]', 0.001, 3600.0),
+        ParameterSpec('hold_until_commanded', False, 'real time: keep the simulation at its '
+                      'start state (no physics; samples go on, of the still crane) until the '
+                      'first valid io/actuator_currents, as brakes would; the thesis preset '
+                      'sets it: its crane has no self-locking and slumped onto its end stops '
+                      'before the controllers were up [bool]', read_only=True),
         ParameterSpec('winch_speed_kp', 40.0, 'winch speed mode: proportional gain '
                       '[V/(m/s)]', 0.0, 1.0e4),
         ParameterSpec('winch_speed_ki', 800.0, 'winch speed mode: integral gain [V/m]',
@@ -234,6 +239,9 @@ class PlantNode(Node):
         self.diagnostics = NodeDiagnostics(self)
         self.diagnostics.set_status(OK, 'lockstep' if self.lockstep else 'real time')
         self._touchdowns_published = self.plant.touchdown_count
+        # real time: the start state is held until a controller drives (lockstep runs start
+        # paused until every node is up, and the commands of sample 0 act at once)
+        self._held = bool(p['hold_until_commanded']) and not self.lockstep
         self._sim_ns = 0
         self._published_ns = None
         self._readers_matched_since = None   # monotonic time all sample readers matched
@@ -312,6 +320,11 @@ class PlantNode(Node):
             currents[JOINT_NAMES.index(name)] = float(value)
         self._currents = currents
         self._currents_time_ns = self._sim_ns
+        if self._held:
+            # the first command (the thesis law's first output is 0 A: at rest, xi(0) = 0)
+            self._held = False
+            self.get_logger().info('first actuator command: the simulation starts (held at '
+                                   'its start state until now, hold_until_commanded)')
 
     def _on_winch(self, msg):
         self._answer_ns['winch'] = _stamp_ns(msg.header.stamp)
@@ -376,7 +389,8 @@ class PlantNode(Node):
     # ------------------------------------------------------------------ time
     def _advance(self, publish=True):
         self._apply_commands()
-        self.plant.step(self._period_s)
+        if not self._held:
+            self.plant.step(self._period_s)
         self._sim_ns += self._period_ns
         if publish:
             self._publish_sample()

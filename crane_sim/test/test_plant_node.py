@@ -81,6 +81,26 @@ def test_real_time_samples_share_stamps_and_period(ros_graph):
     assert abs(stamps[-1] * 1e-9 - time.time()) < 5.0
 
 
+def test_hold_until_commanded_keeps_the_start_state_until_the_first_command(ros_graph):
+    """Thesis preset in real time: its crane has no self-locking; held until commanded."""
+    joints = ros_graph.collect(JointState, 'sim/joint_states', sensor_qos())
+    ros_graph.start('crane_sim', 'plant', parameters={
+        'preset': 'thesis', 'load_mass': 16.0, 'hold_until_commanded': True})
+    ros_graph.wait_for_messages(joints, 50, timeout=20.0)     # 0.5 s of samples ...
+    stamps = [ns(m.header.stamp) for m in joints.messages]
+    assert stamps[-1] - stamps[0] >= 40 * PERIOD_NS           # ... that go on
+    for msg in joints.messages:                                # of the crane standing still
+        assert msg.position[1] == pytest.approx(math.pi / 4, abs=1e-12)
+        assert msg.position[2] == pytest.approx(-math.pi / 4, abs=1e-12)
+        assert msg.velocity[1] == 0.0 and msg.velocity[2] == 0.0
+    pub = ros_graph.publisher(ActuatorCurrents, 'io/actuator_currents', command_qos())
+    ros_graph.wait_for_subscribers(pub)
+    pub.publish(currents_msg([0.0, 0.0, 0.0]))   # the first command: 0 A, and it falls
+    ros_graph.spin_until(lambda: joints.last.position[1] < math.pi / 4 - 2 * DEG, 10.0,
+                         'the unpowered frictionless lower arm to fall')
+    assert 'first actuator command: the simulation starts' in ros_graph.logs()
+
+
 def test_lockstep_advances_exactly_one_period_per_command(ros_graph):
     adc = ros_graph.collect(AdcFrame, 'io/adc', sensor_qos())
     clock = ros_graph.collect(Clock, '/clock', sensor_qos())

@@ -2,6 +2,12 @@
 # config/<node>.yaml by bringup (crane_bringup.graph). One `/**/<node>:` block per node;
 # each node's owner edits only its own block.
 
+# plant (crane_sim): the thesis' crane has no self-locking (Sec. 3.1: no friction); in real
+# time it is held at its start pose until a controller drives it.
+/**/plant:
+  ros__parameters:
+    hold_until_commanded: true    # else the arms fell onto their end stops in the ~1 s before the controllers were up
+
 # position_controller (crane_control): Table 4.1 gains and no reference feed-forward.
 /**/position_controller:
   ros__parameters:
