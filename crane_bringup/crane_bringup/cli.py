@@ -52,6 +52,20 @@ def _feedback_remaps(args, graph):
     return remaps
 
 
+def feedback_lines(preset, remaps):
+    """Return the ``crane up`` lines that say what the position controller runs on."""
+    if remaps:
+        return ["[crane] feedback: the position controller closes its loop on the plant's "
+                'true state (joint_states:=sim/joint_states; --feedback estimator for the '
+                'estimator)']
+    if preset == 'thesis':
+        return ['[crane] WARNING: preset thesis with the estimator in the loop: Table '
+                "4.1's gains (A = -50) are unstable so in simulation (crane_bringup "
+                'README, "Feedback per preset"); the thesis ran the lab with Table 6.3, '
+                'preset lab']
+    return []
+
+
 def cmd_up(args):
     """Start the lab and block until Ctrl-C (or --duration)."""
     from crane_bringup.launcher import Lab, print_line
@@ -73,10 +87,8 @@ def cmd_up(args):
         len(lab.nodes), graph.namespace, args.preset,
         ', lockstep' if args.lockstep else '',
         ', composed in one process' if args.composed else '', names))
-    if remaps:
-        print_line("[crane] feedback: the position controller closes its loop on the plant's "
-                   'true state (joint_states:=sim/joint_states; --feedback estimator for the '
-                   'estimator)')
+    for line in feedback_lines(args.preset, remaps):
+        print_line(line)
     try:
         lab.start()
         lab.watch(restart=args.restart, duration=args.duration)

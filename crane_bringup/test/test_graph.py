@@ -206,3 +206,13 @@ def test_container_names_the_node_that_cannot_start(spec, code, message):
         lease.release()
     assert result.returncode == code, result.stdout + result.stderr
     assert message in result.stderr, result.stderr
+
+
+def test_crane_up_says_what_the_controller_runs_on_and_warns_for_thesis_on_the_estimator():
+    from crane_bringup import cli
+    graph = load_graph()
+    _, truth = graph.feedback_remaps('thesis')
+    assert 'true state' in cli.feedback_lines('thesis', truth)[0]
+    _, hardware = graph.feedback_remaps('thesis', simulation=False)
+    assert 'WARNING' in cli.feedback_lines('thesis', hardware)[0]
+    assert cli.feedback_lines('lab', graph.feedback_remaps('lab')[1]) == []
