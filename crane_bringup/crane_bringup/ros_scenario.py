@@ -369,9 +369,7 @@ def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, outpu
     lease = DomainLease() if isolated else None
     env = ros_environment(lease.domain_id) if lease else dict(os.environ)
     domain_id = lease.domain_id if lease else int(os.environ.get('ROS_DOMAIN_ID', '0'))
-    remaps = {}
-    if scenario.feedback == 'true_state':
-        remaps['position_controller'] = {'joint_states': 'sim/joint_states'}
+    _, remaps = graph.feedback_remaps(scenario.preset, True, scenario.feedback)
     parameters = _node_parameters(scenario, seed)
     for node, values in (node_parameters or {}).items():
         parameters[node] = dict(parameters.get(node, {}), **values)

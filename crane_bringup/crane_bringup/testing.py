@@ -70,8 +70,12 @@ class NodeProcess:
     def stop(self, timeout=5.0):
         """Stop the process group: SIGINT, then SIGTERM, then SIGKILL; return the exit code."""
         code = stop_process_group(self.popen, self.pgid, timeout)
-        self._log.close()
+        self.close_log()
         return code
+
+    def close_log(self):
+        """Close the log file the process writes to (once it has stopped)."""
+        self._log.close()
 
     def kill(self):
         """Kill the process group at once (fault injection)."""
@@ -324,10 +328,10 @@ class RosTestGraph:
     # -- teardown ------------------------------------------------------------------
     def stop_all(self):
         """Stop every process this graph started (by process group), all at once."""
-        running = list(reversed(self.processes))
-        stop_process_groups([(process.popen, process.pgid) for process in running])
-        for process in running:
-            process.stop()              # stopped already: closes its log
+        stop_process_groups([(process.popen, process.pgid)
+                             for process in reversed(self.processes)])
+        for process in self.processes:
+            process.close_log()
 
     def close(self):
         """Stop the processes, shut the test node down and release the domain."""
