@@ -82,6 +82,9 @@ def cmd_up(args):
         raise KeyboardInterrupt
 
     signal.signal(signal.SIGTERM, on_signal)
+    # also when started with SIGINT ignored (a shell script's `crane up &`), so that
+    # `kill -INT` stops the lab as Ctrl-C does
+    signal.signal(signal.SIGINT, on_signal)
     names = ', '.join(node.name for node in lab.nodes)
     print_line('[crane] starting %d nodes in %s (preset %s%s%s): %s' % (
         len(lab.nodes), graph.namespace, args.preset,

@@ -1,19 +1,25 @@
 """`crane up` starts every node of the graph and stops them all cleanly (issue 7)."""
 
 import os
+import signal
 import subprocess
 import sys
+import time
 
 from crane_bringup.domains import DomainLease, ros_environment
 from crane_bringup.graph import load_graph
-from crane_bringup.testing import processes_with_environment
+from crane_bringup.testing import kill_process_groups_of, processes_with_environment
 import pytest
 
 pytestmark = pytest.mark.ros
 
 
-def _run_crane_up(*arguments):
-    """Run ``crane up ARGUMENTS`` in a leased domain; return its output (rc 0, no orphans)."""
+def _run_crane_up(*arguments, interrupt_after_s=None):
+    """Run ``crane up ARGUMENTS`` in a leased domain; return its output (rc 0, no orphans).
+
+    With ``interrupt_after_s`` it starts with SIGINT ignored, as a shell script's
+    ``crane up &`` does, and gets a SIGINT (``kill -INT``) after that many seconds.
+    """
     lease = DomainLease()
     try:
         env = ros_environment(lease.domain_id)
@@ -21,19 +27,27 @@ def _run_crane_up(*arguments):
         if not os.access(crane, os.X_OK):
             from crane_bringup.launcher import executable_path
             crane = executable_path('crane_bringup', 'crane')
+        ignore = None if interrupt_after_s is None else (
+            lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
         process = subprocess.Popen([crane, 'up'] + list(arguments), env=env,
                                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                   start_new_session=True)
+                                   start_new_session=True, preexec_fn=ignore)
         try:
+            if interrupt_after_s is not None:
+                try:
+                    process.wait(timeout=interrupt_after_s)
+                except subprocess.TimeoutExpired:
+                    process.send_signal(signal.SIGINT)
             output, _ = process.communicate(timeout=90)
         finally:
             if process.poll() is None:
                 os.killpg(process.pid, 9)
+            orphans = processes_with_environment('ROS_DOMAIN_ID', lease.domain_id)
+            kill_process_groups_of(orphans)
         text = output.decode('utf-8', 'replace')
         assert process.returncode == 0, text
         assert 'exited with code' not in text, text
-        assert processes_with_environment('ROS_DOMAIN_ID', lease.domain_id) == [], \
-            'orphan node processes'
+        assert orphans == [], 'orphan node processes'
         return text
     finally:
         lease.release()
@@ -56,6 +70,16 @@ def test_crane_up_starts_all_nodes_and_leaves_no_orphans():
     # the nodes stop together: stopped one after the other (controllers first), the plant
     # logged a command timeout on the way down
     assert 'command timeout' not in text, text
+
+
+def test_crane_up_stops_on_sigint_even_when_started_with_sigint_ignored():
+    """``crane up &`` in a script starts it with SIGINT ignored; ``kill -INT`` still stops it."""
+    started = time.monotonic()
+    text = _run_crane_up('--duration', '300', interrupt_after_s=12)
+    assert time.monotonic() - started < 45, 'SIGINT did not stop crane up:\n' + text
+    stopped = _stopped_line(text)
+    for node in load_graph().select(simulation=True):
+        assert '%s (0)' % node.name in stopped, stopped
 
 
 def test_crane_up_composed_hosts_every_node_in_one_process():
