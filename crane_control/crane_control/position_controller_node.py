@@ -25,6 +25,7 @@ from crane_control.position_control import (DEFAULT_LIMIT_MARGIN_RAD,
                                             default_stall_timeout_s, HOLD_PARKED, JOINT_NAMES,
                                             LOAD_HANG_CONFIRM_S, LOAD_TRANSITION_S,
                                             parse_joint_state, PositionControlCore)
+from crane_description.cdr_views import create_view_subscription
 from crane_description.parameters import load_parameters
 from crane_description.ros_diagnostics import NodeDiagnostics, OK, WARN
 from crane_description.ros_params import (command_publisher_qos, declare_parameters, latched_qos,
@@ -245,13 +246,16 @@ class PositionControllerNode(Node):
                                                   command_publisher_qos())
         self.pub_status = self.create_publisher(ControllerStatus, 'position_controller/status',
                                                 publisher_qos())
-        self.create_subscription(JointState, 'joint_states', self._on_joint_states,
-                                 sensor_qos())
-        self.create_subscription(JointReference, 'position_controller/reference',
-                                 self._on_reference, sensor_qos())
-        self.create_subscription(DigitalInputs, 'io/digital', self._on_digital, sensor_qos())
+        reject = self.diagnostics.reject
+        create_view_subscription(self, JointState, 'joint_states', self._on_joint_states,
+                                 sensor_qos(), on_undecodable=reject)
+        create_view_subscription(self, JointReference, 'position_controller/reference',
+                                 self._on_reference, sensor_qos(), on_undecodable=reject)
+        create_view_subscription(self, DigitalInputs, 'io/digital', self._on_digital,
+                                 sensor_qos(), on_undecodable=reject)
         self.create_subscription(Bool, 'estop', self._on_estop, latched_qos())
-        self.create_subscription(WinchFeedback, 'io/winch', self._on_winch, sensor_qos())
+        create_view_subscription(self, WinchFeedback, 'io/winch', self._on_winch,
+                                 sensor_qos(), on_undecodable=reject)
         self._last_winch_s = None
         self._last_winch_stamp_s = None
         self._watchdog = None

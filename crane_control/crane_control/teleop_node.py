@@ -19,6 +19,7 @@ import math
 from crane_control.position_control import parse_joint_state
 from crane_control.teleop_control import TeleopCore
 from crane_control.teleop_mapping import JointRateIntegrator, TeleopMapping
+from crane_description.cdr_views import create_view_subscription
 from crane_description.parameters import load_parameters
 from crane_description.ros_diagnostics import NodeDiagnostics, OK, WARN
 from crane_description.ros_params import (command_publisher_qos, declare_parameters, latched_qos,
@@ -127,8 +128,8 @@ class TeleopNode(Node):
                                                command_publisher_qos())
         self.pub_estop = self.create_publisher(Bool, 'estop', latched_qos())
         self.create_subscription(Joy, 'joy', self._on_joy, sensor_qos())
-        self.create_subscription(JointState, 'joint_states', self._on_joint_states,
-                                 sensor_qos())
+        create_view_subscription(self, JointState, 'joint_states', self._on_joint_states,
+                                 sensor_qos(), on_undecodable=self.diagnostics.reject)
         self.create_subscription(Bool, 'estop', self._on_estop, latched_qos())
         self.soft_land = ActionClient(self, SoftLand, 'winch/soft_land')
         self._timer = self.create_timer(1.0 / p['frequency'], self._on_timer)

@@ -20,6 +20,7 @@ from array import array
 import math
 
 from builtin_interfaces.msg import Time
+from crane_description.cdr_views import create_view_subscription
 from crane_description.parameters import load_parameters
 from crane_description.ros_diagnostics import ERROR, NodeDiagnostics, OK, WARN
 from crane_description.ros_params import declare_parameters, publisher_qos, sensor_qos
@@ -58,8 +59,9 @@ class EstimatorNode(Node):
         self.pub_state = self.create_publisher(EstimatorState, 'estimator/state',
                                                publisher_qos())
         self.subs = [
-            self.create_subscription(Imu, 'imu/' + part,
-                                     lambda msg, part=part: self._on_imu(part, msg), qos)
+            create_view_subscription(self, Imu, 'imu/' + part,
+                                     lambda msg, part=part: self._on_imu(part, msg), qos,
+                                     on_undecodable=self.diagnostics.reject)
             for part in ('lower_arm', 'upper_arm', 'base')]
         self.srv_reset = self.create_service(Trigger, 'estimator/reset', self._on_reset)
         self.watchdog = self.create_timer(WATCHDOG_PERIOD_S, self._on_watchdog)

@@ -16,6 +16,7 @@ of the last ``calibration.samples`` frames, if they show a standstill, as the ne
 """
 
 
+from crane_description.cdr_views import create_view_subscription
 from crane_description.parameters import load_parameters
 from crane_description.ros_diagnostics import NodeDiagnostics, OK, WARN
 from crane_description.ros_params import (declare_parameters, ParameterSpec, publisher_qos,
@@ -83,7 +84,8 @@ class SensorDriverNode(Node):
         }
         self.pub_base = None
         self._ensure_base_publisher()
-        self.sub_adc = self.create_subscription(AdcFrame, 'io/adc', self._on_adc, qos)
+        self.sub_adc = create_view_subscription(self, AdcFrame, 'io/adc', self._on_adc, qos,
+                                                on_undecodable=self.diagnostics.reject)
         self.srv_calibrate = self.create_service(Trigger, 'sensor_driver/calibrate',
                                                  self._on_calibrate)
         self._last_stamp_ns = None

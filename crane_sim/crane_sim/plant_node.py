@@ -33,6 +33,7 @@ import time
 
 from builtin_interfaces.msg import Time as TimeMsg
 
+from crane_description.cdr_views import create_view_subscription
 from crane_description.ros_diagnostics import NodeDiagnostics, OK, WARN
 from crane_description.ros_params import (command_qos, declare_parameters, init_rclpy,
                                           latched_qos, make_executor, NodeProfiler,
@@ -223,18 +224,21 @@ class PlantNode(Node):
         self.pub_touchdown = self.create_publisher(Float64, 'sim/touchdown', latched_qos())
         self.pub_clock = (self.create_publisher(Clock, '/clock', qos)
                           if self.lockstep else None)
-        self.sub_currents = self.create_subscription(
-            ActuatorCurrents, 'io/actuator_currents', self._on_currents, command_qos())
-        self.sub_winch = self.create_subscription(
-            WinchCommand, 'io/winch_command', self._on_winch, command_qos())
+        self.sub_currents = create_view_subscription(
+            self, ActuatorCurrents, 'io/actuator_currents', self._on_currents, command_qos(),
+            on_undecodable=self._reject)
+        self.sub_winch = create_view_subscription(
+            self, WinchCommand, 'io/winch_command', self._on_winch, command_qos(),
+            on_undecodable=self._reject)
         self.sub_estop = self.create_subscription(Bool, 'estop', self._on_estop, latched_qos())
         # (answer key, topic, subscription) of the command topics lockstep waits for
         self._command_streams = (('currents', COMMAND_TOPICS[0], self.sub_currents),
                                  ('winch', COMMAND_TOPICS[1], self.sub_winch))
         self._driver_ns = None
         if self.lockstep and p['lockstep_driver']:
-            self.create_subscription(Clock, 'lockstep/driver_time', self._on_driver_time,
-                                     sensor_qos())
+            create_view_subscription(self, Clock, 'lockstep/driver_time',
+                                     self._on_driver_time, sensor_qos(),
+                                     on_undecodable=self._reject)
 
         self.diagnostics = NodeDiagnostics(self)
         self.diagnostics.set_status(OK, 'lockstep' if self.lockstep else 'real time')

@@ -21,6 +21,7 @@ Parameters, topics and behaviour: README.md.
 
 import math
 
+from crane_description.cdr_views import create_view_subscription
 from crane_description.ros_diagnostics import ERROR, NodeDiagnostics, OK, WARN
 from crane_description.ros_params import (command_publisher_qos, command_qos, declare_parameters,
                                           latched_qos, ParameterSpec, run_node, sensor_qos,
@@ -85,8 +86,9 @@ class WinchControllerNode(Node):
         self.pub_command = self.create_publisher(WinchCommand, 'io/winch_command',
                                                  command_publisher_qos())
         self.pub_status = self.create_publisher(WinchStatus, 'winch/status', publisher_qos())
-        self.sub_feedback = self.create_subscription(WinchFeedback, 'io/winch',
-                                                     self._on_feedback, sensor_qos())
+        self.sub_feedback = create_view_subscription(
+            self, WinchFeedback, 'io/winch', self._on_feedback, sensor_qos(),
+            on_undecodable=self.diagnostics.reject)
         self.sub_reference = self.create_subscription(Float64, 'winch/speed_reference',
                                                       self._on_reference, command_qos())
         self.sub_estop = self.create_subscription(Bool, 'estop', self._on_estop, latched_qos())
