@@ -68,6 +68,7 @@ class _Runner:
 
     def __init__(self, scenario, context, namespace, recording_path, progress):
         import rclpy
+        from crane_description.cdr_views import create_view_subscription
         from crane_description.ros_params import command_qos, latched_qos, sensor_qos
         from crane_msgs.action import SoftLand
         from crane_msgs.msg import JointReference
@@ -92,7 +93,9 @@ class _Runner:
                                                           sensor_qos())
         self._clock = Clock
         self.soft_land = ActionClient(self.node, SoftLand, 'winch/soft_land')
-        self.node.create_subscription(Clock, '/clock', self._on_clock, sensor_qos())
+        # a view of every /clock message (crane_description.cdr_views), as the nodes take
+        # their per-period topics
+        create_view_subscription(self.node, Clock, '/clock', self._on_clock, sensor_qos())
         self._msg = JointReference
         self._goal_type = SoftLand.Goal
         self._float = Float64
