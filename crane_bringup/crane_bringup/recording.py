@@ -438,6 +438,12 @@ class Recorder:
     :param use_sim_time: record ``log_time`` in sim time (``/clock``).  Sets the
         ``use_sim_time`` parameter of the node.
     :param discovery_period_s: how often to look for new topics (steady clock) [s].
+    :param sample_clock_topics: topics (resolved names) whose header stamps are sample
+        times: no ``log_time`` is earlier than the newest stamp seen on them.  For a
+        lockstep run whose plant sends ``/clock`` with every N-th sample only
+        (``lockstep_clock_period``), the node clock lags the samples by up to N-1
+        periods; with the plant's sample topics here, a message gets the time of the
+        newest sample out, as with a ``/clock`` per sample.
 
     Units: all times in ns.  Subscriptions take the publishers' reliability (RELIABLE if
     every publisher is, else BEST_EFFORT) and durability (TRANSIENT_LOCAL if every
@@ -447,7 +453,7 @@ class Recorder:
 
     def __init__(self, path, topics=None, node=None, context=None, namespace=None,
                  exclude=DEFAULT_EXCLUDE, use_sim_time=False, discovery_period_s=0.5,
-                 compression='zstd', logger=None):
+                 compression='zstd', logger=None, sample_clock_topics=()):
         from rclpy.clock import Clock, ClockType
         from rclpy.parameter import Parameter
         if discovery_period_s <= 0:
@@ -462,6 +468,8 @@ class Recorder:
             node.set_parameters([Parameter('use_sim_time', value=True)])
         self.node = node
         self.use_sim_time = bool(use_sim_time)
+        self._sample_clock_topics = frozenset(sample_clock_topics)
+        self._sample_clock_ns = 0
         self._log = logger or (lambda text: node.get_logger().info(text))
         self.namespace = None
         if namespace:
@@ -561,6 +569,10 @@ class Recorder:
             stamp_ns = None
         if stamp_ns is not None and stamp_ns > self.last_stamp_ns.get(topic, -1):
             self.last_stamp_ns[topic] = stamp_ns
+            if topic in self._sample_clock_topics and stamp_ns > self._sample_clock_ns:
+                self._sample_clock_ns = stamp_ns
+        if receive_ns < self._sample_clock_ns:
+            receive_ns = self._sample_clock_ns
         if receive_ns <= 0:
             # Sim time before the first /clock: fall back to the stamp (else 0).
             receive_ns = stamp_ns if stamp_ns is not None else 0

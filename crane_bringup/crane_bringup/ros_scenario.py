@@ -13,7 +13,7 @@ talks over DDS:
    feedback the position controller's ``joint_states`` is remapped to
    ``sim/joint_states``.
 2. The runner node waits until every node is up (its topics are matched), then
-   un-pauses the plant.  For every ``/clock`` ``t_k`` it publishes the reference
+   un-pauses the plant.  For every ``io/adc`` sample ``t_k`` it publishes the reference
    sample for ``t_k+4`` (the controller queues future-stamped samples and applies
    each with the ``joint_states`` of its instant, so it has the exact sample even
    when this process is slow) and the events due by then (shaped targets, SoftLand
@@ -37,6 +37,11 @@ from crane_bringup import scenarios as scenario_defs
 from crane_bringup.inprocess import ScenarioLog, signal_arrays, SIGNALS
 
 NS = 1000000000
+PLANT_CLOCK_PERIOD = 5
+"""The lockstep plant sends /clock with every 5th sample (``lockstep_clock_period``): each
+node takes a fifth of the /clock messages, about a fifth of its CPU in these runs
+(bench/README.md).  Every node is timed by the sample stamps; its clock, 0-40 ms behind
+the newest sample, only times its timeouts (0.1 s and longer) and watchdogs."""
 LOOKAHEAD_PERIODS = 4
 """Reference samples go out this many periods before their control instant (the
 position controller queues future-stamped samples and applies each at its instant)."""
@@ -53,6 +58,7 @@ def _node_parameters(scenario, seed):
         'lockstep_timeout': 2.0,
         'lockstep_required_commands': ['io/actuator_currents', 'io/winch_command'],
         'lockstep_driver': True,
+        'lockstep_clock_period': PLANT_CLOCK_PERIOD,
     }
     if scenario.initial_wire_on_reel is not None:
         plant['initial_wire_on_reel'] = float(scenario.initial_wire_on_reel)
@@ -71,7 +77,7 @@ class _Runner:
         from crane_description.cdr_views import create_view_subscription
         from crane_description.ros_params import command_qos, latched_qos, sensor_qos
         from crane_msgs.action import SoftLand
-        from crane_msgs.msg import JointReference
+        from crane_msgs.msg import AdcFrame, JointReference
         from rclpy.action import ActionClient
         from rosgraph_msgs.msg import Clock
         from std_msgs.msg import Bool, Float64
@@ -93,9 +99,10 @@ class _Runner:
                                                           sensor_qos())
         self._clock = Clock
         self.soft_land = ActionClient(self.node, SoftLand, 'winch/soft_land')
-        # a view of every /clock message (crane_description.cdr_views), as the nodes take
-        # their per-period topics
-        create_view_subscription(self.node, Clock, '/clock', self._on_clock, sensor_qos())
+        # The runner's ticks: io/adc, one per sample (/clock goes out with every
+        # PLANT_CLOCK_PERIOD-th sample only); a view (crane_description.cdr_views), as the
+        # nodes take their per-period topics
+        create_view_subscription(self.node, AdcFrame, 'io/adc', self._on_sample, sensor_qos())
         self._msg = JointReference
         self._goal_type = SoftLand.Goal
         self._float = Float64
@@ -114,9 +121,11 @@ class _Runner:
         self.sim_ns = None
         self.goal_futures = []
         self.rejections = []
+        prefix = namespace.rstrip('/') + '/'
         self.recorder = None if recording_path is None else Recorder(
             recording_path, node=self.node, namespace=namespace, use_sim_time=True,
-            logger=lambda text: None)
+            logger=lambda text: None, sample_clock_topics=[
+                prefix + topic for topic in ('io/adc', 'io/digital', 'io/winch')])
         if scenario.estop_until_s > 0.0:
             self.pub_estop.publish(Bool(data=True))
         self._last_progress = -1
@@ -136,7 +145,7 @@ class _Runner:
         """Return True once the plant waits at the sample before ``t_event``, answered.
 
         Answered: both controllers' commands for that sample are in (seen by the
-        recorder; without one, the plant's /clock alone).
+        recorder; without one, the io/adc sample alone).
         """
         before_ns = int(round((t_event - scenario_defs.CONTROL_PERIOD_S) * NS))
         if before_ns < 0:
@@ -220,8 +229,8 @@ class _Runner:
         self.pub_driver_time.publish(self._clock(clock=self._stamp(t_s)))
         return True
 
-    def _on_clock(self, msg):
-        ns = msg.clock.sec * NS + msg.clock.nanosec
+    def _on_sample(self, msg):
+        ns = msg.header.stamp.sec * NS + msg.header.stamp.nanosec
         if self.sim_ns is not None and ns <= self.sim_ns:
             return
         self.sim_ns = ns

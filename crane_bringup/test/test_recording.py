@@ -361,6 +361,56 @@ def test_recorder_logs_sim_time(ros_graph, tmp_path):
 
 
 @pytest.mark.ros
+def test_recorder_log_time_keeps_up_with_the_sample_stamps(ros_graph, tmp_path):
+    """``sample_clock_topics``: no log time before the newest sample out.
+
+    For a plant that sends /clock with every N-th sample only (``lockstep_clock_period``).
+    """
+    path = str(tmp_path / 'samples.mcap')
+    clock_pub = ros_graph.publisher(Clock, '/clock', 10)
+    adc_pub = ros_graph.publisher(AdcFrame, '/crane/io/adc', 10)
+    float_pub = ros_graph.publisher(Float64, '/crane/winch/speed_reference', 10)
+    topics = ['/crane/io/adc', '/crane/winch/speed_reference']
+    recorder = Recorder(path, topics=topics, context=ros_graph.context, use_sim_time=True,
+                        discovery_period_s=0.1, sample_clock_topics=['/crane/io/adc'])
+    ros_graph.executor.add_node(recorder.node)
+    ms = 1_000_000
+    try:
+        ros_graph.spin_until(lambda: sorted(recorder.subscribed_topics) == topics, 10.0,
+                             'the recorder subscriptions')
+        for pub in (clock_pub, adc_pub, float_pub):
+            ros_graph.wait_for_subscribers(pub)
+        recorded = 0
+        # /clock 10 ms; samples 10, 20, 30 ms, each followed by a reference; /clock 50 ms
+        # and a reference; a sample stamped 40 ms (older than the clock) and a reference
+        steps = [('clock', 10), ('adc', 10), ('float', 0), ('adc', 20), ('float', 1),
+                 ('adc', 30), ('float', 2), ('clock', 50), ('float', 3), ('adc', 40),
+                 ('float', 4)]
+        for kind, value in steps:
+            if kind == 'clock':
+                clock_pub.publish(Clock(clock=stamp(value * ms)))
+                ros_graph.spin_until(
+                    lambda: recorder.node.get_clock().now().nanoseconds == value * ms,
+                    10.0, 'the recorder clock at %d ms' % value)
+                continue
+            if kind == 'adc':
+                adc_pub.publish(AdcFrame(header=Header(stamp=stamp(value * ms))))
+            else:
+                float_pub.publish(Float64(data=float(value)))
+            recorded += 1
+            ros_graph.spin_until(lambda: sum(recorder.counts.values()) == recorded, 10.0,
+                                 'message %d recorded' % recorded)
+    finally:
+        ros_graph.executor.remove_node(recorder.node)
+        recorder.close()
+    log_ms = [(r.topic, r.log_time_ns // ms) for r in read_raw(path)]
+    adc, ref = topics
+    assert sorted(log_ms, key=lambda entry: entry[1]) == [
+        (adc, 10), (ref, 10), (adc, 20), (ref, 20), (adc, 30), (ref, 30), (ref, 50),
+        (adc, 50), (ref, 50)], log_ms
+
+
+@pytest.mark.ros
 def test_record_command_finishes_the_file_on_ctrl_c(ros_graph, tmp_path):
     path = str(tmp_path / 'cli_run')
     publisher = ros_graph.publisher(WinchFeedback, '/crane/io/winch', 10)

@@ -101,6 +101,11 @@ def parameter_specs():
                       "whole graph sets it before un-pausing (the plant's own graph view can "
                       "lag the driver's); [''] = the readers the plant's view shows [-]",
                       check=_check_expected_readers),
+        ParameterSpec('lockstep_clock_period', 1, 'lockstep: /clock goes out with every '
+                      'N-th sample only (sample 0 always); the nodes then see sim time in '
+                      'steps of N periods, and each takes N times fewer /clock messages; '
+                      'their stamps, not their clocks, time the lab [samples]', 1, 1000,
+                      read_only=True),
         ParameterSpec('lockstep_timeout', 1.0, 'lockstep: longest wall-clock wait for the '
                       'commands of one sample [s]', 0.001, 3600.0),
         ParameterSpec('hold_until_commanded', False, 'real time: keep the simulation at its '
@@ -559,7 +564,8 @@ class PlantNode(Node):
         self._published_ns = self._sim_ns
         stamp_ns = self._stamp_base_ns + self._sim_ns
         stamp = TimeMsg(sec=stamp_ns // NANOSECONDS, nanosec=stamp_ns % NANOSECONDS)
-        if self.pub_clock is not None:
+        if self.pub_clock is not None and (
+                self._sim_ns // self._period_ns) % self.params['lockstep_clock_period'] == 0:
             self.pub_clock.publish(Clock(clock=stamp))
         channels, counts = plant.sample_io()
         adc = self._msg_adc

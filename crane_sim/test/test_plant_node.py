@@ -134,6 +134,33 @@ def test_lockstep_advances_exactly_one_period_per_command(ros_graph):
     assert joints.last.velocity[1] > 0.0
 
 
+def test_lockstep_clock_period_sends_clock_with_every_nth_sample(ros_graph):
+    """``lockstep_clock_period: 3``: /clock for samples 0, 3, 6, ... and io/adc for all."""
+    deep = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
+    adc = ros_graph.collect(AdcFrame, 'io/adc', deep)
+    clock = ros_graph.collect(Clock, '/clock', deep)
+    pub = ros_graph.publisher(ActuatorCurrents, 'io/actuator_currents', command_qos())
+    ros_graph.start('crane_sim', 'plant', parameters={
+        'lockstep': True, 'lockstep_timeout': 60.0, 'lockstep_clock_period': 3,
+        'paused': True, 'lockstep_required_commands': ['io/actuator_currents']})
+    ros_graph.wait_for_subscribers(pub)
+    ros_graph.spin_until(lambda: adc.subscription.get_publisher_count() > 0
+                         and clock.subscription.get_publisher_count() > 0, 10.0,
+                         'the plant publishers')
+    assert ros_graph.set_parameters('/plant', {'paused': False})[0].successful
+    ros_graph.wait_for_messages(adc, 1, timeout=20.0)
+    for _ in range(12):
+        count = len(adc)
+        pub.publish(currents_msg([0.0, 0.0, 0.0], stamp=adc.last.header.stamp))
+        ros_graph.spin_until(lambda: len(adc) > count, 10.0, 'the next lockstep sample')
+    ros_graph.spin_for(0.3)
+    samples = [ns(m.header.stamp) for m in adc.messages]
+    assert samples == [k * PERIOD_NS for k in range(len(samples))], samples
+    assert len(samples) >= 13
+    clocks = [ns(m.clock) for m in clock.messages]
+    assert clocks == [k * PERIOD_NS for k in range(0, len(samples), 3)], clocks
+
+
 def test_lockstep_timeout_advances_without_commands(ros_graph):
     adc = ros_graph.collect(AdcFrame, 'io/adc', sensor_qos())
     pub = ros_graph.publisher(ActuatorCurrents, 'io/actuator_currents', command_qos())
