@@ -335,14 +335,9 @@ class ArmEstimator:
                 measurement = None             # not quasi-static: eq. 5.2 invalid
             if gyro is None and self._missing_rate_std > 0.0:
                 # the held rate is wrong by an unknown amount: inflate the angle variance
-                nominal = kalman.process_noise_rad2
-                inflated = nominal.copy()
-                inflated[0, 0] += self._missing_rate_std ** 2 * dt_s
-                kalman.process_noise_rad2 = inflated
-                try:
-                    innovation = kalman.step(u, measurement, dt_s)
-                finally:
-                    kalman.process_noise_rad2 = nominal
+                # of this step (Q[0, 0] + std^2 dt, then scaled by dt as Q is)
+                innovation = kalman.step(u, measurement, dt_s,
+                                         self._missing_rate_std ** 2 * dt_s)
             else:
                 innovation = kalman.step(u, measurement, dt_s)
             if abs(kalman.bias_rad_s) > self._max_bias:

@@ -215,18 +215,24 @@ class GyroBiasKalman:
         self._kf.B = np.array([[dt_s], [0.0]])
         self._kf.Q = self._q * dt_s
 
-    def predict(self, gyro_rate_rad_s, dt_s):
+    def predict(self, gyro_rate_rad_s, dt_s, extra_angle_noise_rad2_s=0.0):
         """Run the a priori step (5.6, 5.10) with the gyro reading as input.
 
         :param gyro_rate_rad_s: measured rate (true rate + bias) [rad/s], finite.
         :param dt_s: time step [s], > 0.
+        :param extra_angle_noise_rad2_s: added to Q[0, 0] for this step only
+            [rad^2/s], >= 0 (a held gyro rate of unknown error); Q itself is unchanged.
         """
         if not (math.isfinite(dt_s) and dt_s > 0.0):
             raise ValueError('Kalman dt_s must be finite and > 0 [s], got %r' % (dt_s,))
         if not math.isfinite(gyro_rate_rad_s):
             raise ValueError('gyro rate must be finite, got %r' % (gyro_rate_rad_s,))
+        if not (extra_angle_noise_rad2_s >= 0.0 and math.isfinite(extra_angle_noise_rad2_s)):
+            raise ValueError('extra angle noise must be finite and >= 0 [rad^2/s], got %r'
+                             % (extra_angle_noise_rad2_s,))
         if self._kf is None:
             q00, q01, q11 = self._q_scalars
+            q00 += extra_angle_noise_rad2_s
             p01, p11 = self._p01, self._p11
             self._x0 += dt_s * (gyro_rate_rad_s - self._x1)         # (5.6), F12 = -dt
             self._p00 += dt_s * (dt_s * p11 - 2.0 * p01 + q00)      # (5.10)
@@ -235,6 +241,15 @@ class GyroBiasKalman:
             return
         self._set_dt(dt_s)
         self._u[0, 0] = gyro_rate_rad_s
+        if extra_angle_noise_rad2_s:
+            inflated = self._q.copy()
+            inflated[0, 0] += extra_angle_noise_rad2_s
+            self._kf.Q = inflated * self._dt
+            try:
+                self._kf.predict(u=self._u)
+            finally:
+                self._kf.Q = self._q * self._dt
+            return
         self._kf.predict(u=self._u)
 
     def update(self, angle_measurement_rad):
@@ -263,14 +278,15 @@ class GyroBiasKalman:
         self.innovation_variance_rad2 = float(self._kf.S[0, 0])
         return self.innovation_rad
 
-    def step(self, gyro_rate_rad_s, angle_measurement_rad, dt_s):
+    def step(self, gyro_rate_rad_s, angle_measurement_rad, dt_s, extra_angle_noise_rad2_s=0.0):
         """Predict, then update if a measurement is given.
 
         :param angle_measurement_rad: tilt [rad], or None (missing / saturated
             accelerometer): predict only, the innovation is then None.
+        :param extra_angle_noise_rad2_s: see :meth:`predict`.
         :returns: the innovation [rad] or None.
         """
-        self.predict(gyro_rate_rad_s, dt_s)
+        self.predict(gyro_rate_rad_s, dt_s, extra_angle_noise_rad2_s)
         if angle_measurement_rad is None:
             self.innovation_rad = None
             self.innovation_variance_rad2 = None

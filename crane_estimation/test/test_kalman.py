@@ -47,6 +47,40 @@ def test_matches_hand_written_equations_5_6_to_5_15(backend):
 
 
 @pytest.mark.parametrize('backend', ['filterpy', 'scalar'])
+def test_extra_angle_noise_acts_on_one_step_as_a_larger_q00(backend):
+    """``extra_angle_noise_rad2_s``: that step's (5.10) with Q[0, 0] + extra; Q unchanged."""
+    rng = np.random.default_rng(1)
+    q = np.array([[3e-6, 1e-6], [1e-6, 7e-6]])
+    with_extra = GyroBiasKalman(2e-3, q, backend=backend)
+    inflated = GyroBiasKalman(2e-3, q, backend=backend)
+    for k in range(40):
+        dt = 0.01 if k % 3 else 0.012
+        u, z = rng.normal(0.0, 0.1), (rng.normal(0.1, 0.05) if k % 4 else None)
+        extra = 0.0 if k % 2 else 4e-4 * dt
+        with_extra.step(u, z, dt, extra)
+        # the same step by hand: Q with the larger Q[0, 0] for this step only
+        bigger = q.copy()
+        bigger[0, 0] += extra
+        inflated.process_noise_rad2 = bigger
+        inflated.step(u, z, dt)
+        inflated.process_noise_rad2 = q
+        np.testing.assert_allclose(with_extra.covariance, inflated.covariance, rtol=1e-12,
+                                   atol=1e-18)
+        np.testing.assert_allclose([with_extra.angle_rad, with_extra.bias_rad_s],
+                                   [inflated.angle_rad, inflated.bias_rad_s], rtol=1e-12,
+                                   atol=1e-15)
+        np.testing.assert_array_equal(with_extra.process_noise_rad2, q)
+    # a larger step-only noise makes that step's angle variance larger, by extra * dt
+    a = GyroBiasKalman(2e-3, q, backend=backend)
+    b = GyroBiasKalman(2e-3, q, backend=backend)
+    a.predict(0.0, 0.01)
+    b.predict(0.0, 0.01, 1e-3)
+    assert b.covariance[0, 0] - a.covariance[0, 0] == pytest.approx(1e-3 * 0.01, rel=1e-9)
+    with pytest.raises(ValueError, match='extra angle noise'):
+        a.predict(0.0, 0.01, -1e-6)
+
+
+@pytest.mark.parametrize('backend', ['filterpy', 'scalar'])
 @pytest.mark.parametrize('bias_deg_s', [0.5, -0.8, 2.0])
 def test_converges_to_a_known_bias(bias_deg_s, backend):
     # Synthetic signal: theta = 0.5 + 0.2 sin(0.5 t) rad; gyro = theta_dot + b + noise.
