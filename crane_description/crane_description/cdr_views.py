@@ -136,28 +136,33 @@ def decode_imu(data):
         linear_acceleration_covariance=values[28:37])
 
 
-def decode_joint_state(data):
-    """Return a view of a serialized ``sensor_msgs/JointState``."""
+_FLOAT64 = ('d', 8)
+
+
+def _names_then_sequences(data, names_field, sequences):
+    """Return a view of a Header, a ``string[]`` and sequences, in that order.
+
+    :param sequences: ``(field, (struct code, element size))`` per sequence.
+    """
     order = _byte_order(data)
     header, offset = _header(data, order)
-    name, offset = _strings(data, offset, order)
-    position, offset = _sequence(data, offset, order, 'd', 8)
-    velocity, offset = _sequence(data, offset, order, 'd', 8)
-    effort, _ = _sequence(data, offset, order, 'd', 8)
-    return SimpleNamespace(header=header, name=name, position=position, velocity=velocity,
-                           effort=effort)
+    fields = {}
+    fields[names_field], offset = _strings(data, offset, order)
+    for field, (code, size) in sequences:
+        fields[field], offset = _sequence(data, offset, order, code, size)
+    return SimpleNamespace(header=header, **fields)
+
+
+def decode_joint_state(data):
+    """Return a view of a serialized ``sensor_msgs/JointState``."""
+    return _names_then_sequences(data, 'name', (
+        ('position', _FLOAT64), ('velocity', _FLOAT64), ('effort', _FLOAT64)))
 
 
 def decode_joint_reference(data):
     """Return a view of a serialized ``crane_msgs/JointReference``."""
-    order = _byte_order(data)
-    header, offset = _header(data, order)
-    name, offset = _strings(data, offset, order)
-    position, offset = _sequence(data, offset, order, 'd', 8)
-    velocity, offset = _sequence(data, offset, order, 'd', 8)
-    acceleration, _ = _sequence(data, offset, order, 'd', 8)
-    return SimpleNamespace(header=header, name=name, position=position, velocity=velocity,
-                           acceleration=acceleration)
+    return _names_then_sequences(data, 'name', (
+        ('position', _FLOAT64), ('velocity', _FLOAT64), ('acceleration', _FLOAT64)))
 
 
 def decode_clock(data):
@@ -169,29 +174,17 @@ def decode_clock(data):
 
 def decode_adc_frame(data):
     """Return a view of a serialized ``crane_msgs/AdcFrame``."""
-    order = _byte_order(data)
-    header, offset = _header(data, order)
-    channels, offset = _strings(data, offset, order)
-    counts, _ = _sequence(data, offset, order, 'h', 2)
-    return SimpleNamespace(header=header, channels=channels, counts=counts)
+    return _names_then_sequences(data, 'channels', (('counts', ('h', 2)),))
 
 
 def decode_digital_inputs(data):
     """Return a view of a serialized ``crane_msgs/DigitalInputs``."""
-    order = _byte_order(data)
-    header, offset = _header(data, order)
-    channels, offset = _strings(data, offset, order)
-    state, _ = _sequence(data, offset, order, '?', 1)
-    return SimpleNamespace(header=header, channels=channels, state=state)
+    return _names_then_sequences(data, 'channels', (('state', ('?', 1)),))
 
 
 def decode_actuator_currents(data):
     """Return a view of a serialized ``crane_msgs/ActuatorCurrents``."""
-    order = _byte_order(data)
-    header, offset = _header(data, order)
-    joints, offset = _strings(data, offset, order)
-    current, _ = _sequence(data, offset, order, 'd', 8)
-    return SimpleNamespace(header=header, joints=joints, current=current)
+    return _names_then_sequences(data, 'joints', (('current', _FLOAT64),))
 
 
 def decode_winch_feedback(data):

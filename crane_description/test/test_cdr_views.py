@@ -49,24 +49,17 @@ def imus(draw):
     return msg
 
 
-@st.composite
-def joint_states(draw):
-    msg = JointState()
-    _header(draw, msg)
-    msg.name = draw(st.lists(TEXT, max_size=5))
-    for name in ('position', 'velocity', 'effort'):
-        setattr(msg, name, draw(st.lists(DOUBLES, max_size=5)))
-    return msg
-
-
-@st.composite
-def joint_references(draw):
-    msg = JointReference()
-    _header(draw, msg)
-    msg.name = draw(st.lists(TEXT, max_size=5))
-    for name in ('position', 'velocity', 'acceleration'):
-        setattr(msg, name, draw(st.lists(DOUBLES, max_size=5)))
-    return msg
+def names_then_doubles(message_type, names_field, sequence_fields):
+    """Return a strategy of ``message_type``: random header, names and double sequences."""
+    @st.composite
+    def messages(draw):
+        msg = message_type()
+        _header(draw, msg)
+        setattr(msg, names_field, draw(st.lists(TEXT, max_size=5)))
+        for name in sequence_fields:
+            setattr(msg, name, draw(st.lists(DOUBLES, max_size=5)))
+        return msg
+    return messages()
 
 
 @st.composite
@@ -89,15 +82,6 @@ def digital_inputs(draw):
     _header(draw, msg)
     msg.channels = draw(st.lists(TEXT, max_size=8))
     msg.state = draw(st.lists(st.booleans(), max_size=8))
-    return msg
-
-
-@st.composite
-def actuator_currents(draw):
-    msg = ActuatorCurrents()
-    _header(draw, msg)
-    msg.joints = draw(st.lists(TEXT, max_size=5))
-    msg.current = draw(st.lists(DOUBLES, max_size=5))
     return msg
 
 
@@ -125,12 +109,15 @@ def winch_commands(draw):
 
 STRATEGIES = {
     'sensor_msgs/msg/Imu': imus(),
-    'sensor_msgs/msg/JointState': joint_states(),
-    'crane_msgs/msg/JointReference': joint_references(),
+    'sensor_msgs/msg/JointState': names_then_doubles(
+        JointState, 'name', ('position', 'velocity', 'effort')),
+    'crane_msgs/msg/JointReference': names_then_doubles(
+        JointReference, 'name', ('position', 'velocity', 'acceleration')),
     'rosgraph_msgs/msg/Clock': clocks(),
     'crane_msgs/msg/AdcFrame': adc_frames(),
     'crane_msgs/msg/DigitalInputs': digital_inputs(),
-    'crane_msgs/msg/ActuatorCurrents': actuator_currents(),
+    'crane_msgs/msg/ActuatorCurrents': names_then_doubles(
+        ActuatorCurrents, 'joints', ('current',)),
     'crane_msgs/msg/WinchFeedback': winch_feedbacks(),
     'crane_msgs/msg/WinchCommand': winch_commands(),
 }
@@ -188,11 +175,23 @@ def test_views_equal_the_messages_rclpy_serialized(name, data):
 def test_truncated_or_corrupt_bytes_raise_value_errors_only(name, data):
     msg = data.draw(STRATEGIES[name])
     serialized = bytearray(serialize_message(msg))
-    # rmw pads the payload to a multiple of 4 bytes: cutting 4 always cuts data
-    cut = data.draw(st.integers(0, len(serialized) - 4))
     decoder = cdr_views.DECODERS[name]
-    with pytest.raises((ValueError, struct.error)):
-        decoder(bytes(serialized[:cut]))
+    # rmw's buffer can end in a few bytes past the data (seen: 8), so the shortest
+    # prefix that decodes is found from the end: every shorter one must raise a
+    # ValueError (or struct.error), anything else fails here, and the view of the
+    # shortest one is the whole message (the decoder read nothing past it)
+    shortest = len(serialized)
+    for cut in range(len(serialized), -1, -1):
+        try:
+            decoder(bytes(serialized[:cut]))
+        except (ValueError, struct.error):
+            break
+        shortest = cut
+    assert shortest > 4
+    assert_view_equals(decoder(bytes(serialized[:shortest])), msg)
+    for cut in range(shortest):
+        with pytest.raises((ValueError, struct.error)):
+            decoder(bytes(serialized[:cut]))
     # a length or count field overwritten with garbage: decoded or a ValueError
     position = data.draw(st.integers(4, len(serialized) - 4))
     serialized[position:position + 4] = struct.pack('<I', data.draw(
