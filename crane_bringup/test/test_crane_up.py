@@ -60,26 +60,23 @@ def _stopped_line(text):
 
 
 def test_crane_up_starts_all_nodes_and_leaves_no_orphans():
-    text = _run_crane_up('--duration', '10')
+    """Every node starts; ``kill -INT`` stops them all (also with SIGINT ignored at start).
+
+    A shell script's ``crane up &`` starts it with SIGINT ignored; it installs its own
+    handler, so the SIGINT still stops the lab (``--duration 300`` would end it later).
+    """
+    started = time.monotonic()
+    text = _run_crane_up('--duration', '300', interrupt_after_s=12)
+    assert time.monotonic() - started < 45, 'SIGINT did not stop crane up:\n' + text
     names = [node.name for node in load_graph().select(simulation=True)]
     for name in names:
         assert ('[%s] ' % name) in text, 'no output of node %s:\n%s' % (name, text)
     stopped = _stopped_line(text)
     for name in names:
-        assert '%s (0)' % name in stopped or '%s (-2)' % name in stopped, stopped
+        assert '%s (0)' % name in stopped, stopped
     # the nodes stop together: stopped one after the other (controllers first), the plant
     # logged a command timeout on the way down
     assert 'command timeout' not in text, text
-
-
-def test_crane_up_stops_on_sigint_even_when_started_with_sigint_ignored():
-    """``crane up &`` in a script starts it with SIGINT ignored; ``kill -INT`` still stops it."""
-    started = time.monotonic()
-    text = _run_crane_up('--duration', '300', interrupt_after_s=12)
-    assert time.monotonic() - started < 45, 'SIGINT did not stop crane up:\n' + text
-    stopped = _stopped_line(text)
-    for node in load_graph().select(simulation=True):
-        assert '%s (0)' % node.name in stopped, stopped
 
 
 def test_crane_up_composed_hosts_every_node_in_one_process():
