@@ -42,7 +42,7 @@ _BYTE_ORDER = {b'\x00\x01': '<', b'\x00\x00': '>'}
 _ORIGIN = 4
 
 _U32 = {'<': struct.Struct('<I'), '>': struct.Struct('>I')}
-_STAMP = {'<': struct.Struct('<iII'), '>': struct.Struct('>iII')}
+_STAMP = {'<': struct.Struct('<iI'), '>': struct.Struct('>iI')}
 
 
 class UnsupportedEncoding(ValueError):
@@ -108,12 +108,8 @@ def _doubles(data, offset, order, count):
 
 def _header(data, order):
     """Return (header view, next offset) of the std_msgs/Header every type starts with."""
-    sec, nanosec, length = _STAMP[order].unpack_from(data, _ORIGIN)
-    offset = _ORIGIN + 12
-    end = offset + length
-    if end > len(data):
-        raise ValueError('frame_id of %d bytes runs past the end of the data' % length)
-    frame_id = bytes(data[offset:end - 1]).decode('utf-8') if length > 1 else ''
+    sec, nanosec = _STAMP[order].unpack_from(data, _ORIGIN)
+    frame_id, end = _string(data, _ORIGIN + 8, order)
     return SimpleNamespace(stamp=Time(sec=sec, nanosec=nanosec), frame_id=frame_id), end
 
 
@@ -168,7 +164,7 @@ def decode_joint_reference(data):
 def decode_clock(data):
     """Return a view of a serialized ``rosgraph_msgs/Clock``."""
     order = _byte_order(data)
-    sec, nanosec = struct.unpack_from(order + 'iI', data, _ORIGIN)
+    sec, nanosec = _STAMP[order].unpack_from(data, _ORIGIN)
     return SimpleNamespace(clock=Time(sec=sec, nanosec=nanosec))
 
 
@@ -248,6 +244,10 @@ def create_view_subscription(node, msg_type, topic, callback, qos, on_undecodabl
         return node.create_subscription(msg_type, topic, callback, qos)
     from rclpy.serialization import deserialize_message
 
+    def drop(error):
+        if on_undecodable is not None:
+            on_undecodable(topic, 'undecodable message: %s' % error)
+
     def on_serialized(data):
         try:
             view = decoder(data)
@@ -255,13 +255,9 @@ def create_view_subscription(node, msg_type, topic, callback, qos, on_undecodabl
             try:
                 view = deserialize_message(data, msg_type)
             except Exception as error:  # noqa: BLE001 - malformed bytes: dropped
-                if on_undecodable is not None:
-                    on_undecodable(topic, 'undecodable message: %s' % error)
-                return
+                return drop(error)
         except (struct.error, ValueError) as error:
-            if on_undecodable is not None:
-                on_undecodable(topic, 'undecodable message: %s' % error)
-            return
+            return drop(error)
         callback(view)
 
     return node.create_subscription(msg_type, topic, on_serialized, qos, raw=True)
