@@ -304,7 +304,7 @@ def _reference_triples(ref):
                 raise ValueError('ref.position is required')
             out.append([0.0, 0.0, 0.0])
             continue
-        values = [float(v) for v in part]
+        values = list(map(float, part))
         if len(values) != NUM_JOINTS:
             raise ValueError('ref.%s must have 3 entries, got %d' % (name, len(values)))
         out.append(values)
@@ -603,16 +603,24 @@ class BacksteppingController:
         dt = float(dt)
         if not dt > 0.0 or math.isinf(dt):
             raise ValueError('dt must be finite and > 0, got %r' % dt)
-        q = [float(v) for v in q]
-        dq = [float(v) for v in dq]
+        q = list(map(float, q))
+        dq = list(map(float, dq))
         if len(q) != NUM_JOINTS or len(dq) != NUM_JOINTS:
             raise ValueError('q and dq must have 3 entries, got %d and %d' % (len(q), len(dq)))
         xd, xd_dot, xd_ddot = _reference_triples(ref)
-        for name, vec in (('q', q), ('dq', dq), ('ref.position', xd),
-                          ('ref.velocity', xd_dot), ('ref.acceleration', xd_ddot)):
-            for v in vec:
-                if not math.isfinite(v):
-                    raise ValueError('%s must be finite, got %s' % (name, vec))
+        q0, q1, q2 = q
+        v0, v1, v2 = dq
+        r0, r1, r2 = xd
+        rv0, rv1, rv2 = xd_dot
+        ra0, ra1, ra2 = xd_ddot
+        # one sum of all inputs: finite unless one is not (or it overflows: then look)
+        if not math.isfinite(q0 + q1 + q2 + v0 + v1 + v2 + r0 + r1 + r2 + rv0 + rv1 + rv2
+                             + ra0 + ra1 + ra2):
+            for name, vec in (('q', q), ('dq', dq), ('ref.position', xd),
+                              ('ref.velocity', xd_dot), ('ref.acceleration', xd_ddot)):
+                for v in vec:
+                    if not math.isfinite(v):
+                        raise ValueError('%s must be finite, got %s' % (name, vec))
         # Gain blending (set_gains): advance the active gains.
         if self._target_gains is not None:
             self._blend_elapsed += dt
@@ -625,38 +633,58 @@ class BacksteppingController:
         gains = self._gains
         p1, p2, a1, a2, k_i = gains.p1, gains.p2, gains.a1, gains.a2, gains.k_i
 
+        # D (3x3), C q', G, tau_L and Q (3x3) of eq. 3.19, entry by entry: the law below
+        # is written out per joint (no per-step lists), in the order of eqs. 4.x so that
+        # it gives the same floats as the vector form.
         if self._terms_scalar is not None:
-            t = self._terms_scalar(q[0], q[1], q[2], dq[0], dq[1], dq[2], self.load_mass_kg)
-            dmat = ((t[0], 0.0, 0.0), (0.0, t[1], t[2]), (0.0, t[2], t[3]))
-            cdq, grav, tau_l = t[4:7], t[7:10], t[10:13]
-            qmat = ((1.0, 0.0, 0.0), (0.0, t[13], 0.0), (0.0, 0.0, t[14]))
+            (m00, m11, m12, m22, c0, c1, c2, gr0, gr1, gr2, tl0, tl1, tl2, qq11, qq22) = \
+                self._terms_scalar(q0, q1, q2, v0, v1, v2, self.load_mass_kg)
+            m01 = m02 = m10 = m20 = 0.0
+            m21 = m12
+            qq00 = 1.0
+            qq01 = qq02 = qq10 = qq12 = qq20 = qq21 = 0.0
         else:
             dyn = self.model.dynamics_terms(q, dq, self.load_mass_kg)
-            dmat = dyn[0].tolist()
-            cdq = dyn[1].tolist()
-            grav = dyn[2].tolist()
-            tau_l = dyn[3].tolist()
-            qmat = dyn[4].tolist()
+            (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = dyn[0].tolist()
+            c0, c1, c2 = dyn[1].tolist()
+            gr0, gr1, gr2 = dyn[2].tolist()
+            tl0, tl1, tl2 = dyn[3].tolist()
+            (qq00, qq01, qq02), (qq10, qq11, qq12), (qq20, qq21, qq22) = dyn[4].tolist()
         inv_g = 1.0 / self.g
+        pa0, pa1, pa2 = p1
+        pb0, pb1, pb2 = p2
+        aa0, aa1, aa2 = a1
+        ab0, ab1, ab2 = a2
 
-        z1 = [q[i] - xd[i] for i in range(3)]
+        z10, z11, z12 = q0 - r0, q1 - r1, q2 - r2
         if self.feedforward:
-            alpha1 = [xd_dot[i] + a1[i] * z1[i] for i in range(3)]
-            alpha1_dot = [xd_ddot[i] + a1[i] * (dq[i] - xd_dot[i]) for i in range(3)]
+            al0, al1, al2 = rv0 + aa0 * z10, rv1 + aa1 * z11, rv2 + aa2 * z12
+            ald0 = ra0 + aa0 * (v0 - rv0)
+            ald1 = ra1 + aa1 * (v1 - rv1)
+            ald2 = ra2 + aa2 * (v2 - rv2)
         else:
-            alpha1 = [a1[i] * z1[i] for i in range(3)]
-            alpha1_dot = [a1[i] * dq[i] for i in range(3)]
-        z2 = [dq[i] - alpha1[i] for i in range(3)]
+            al0, al1, al2 = aa0 * z10, aa1 * z11, aa2 * z12
+            ald0, ald1, ald2 = aa0 * v0, aa1 * v1, aa2 * v2
+        z20, z21, z22 = v0 - al0, v1 - al1, v2 - al2
         # Commanded acceleration of u0 without the D^-1 C q' part.
-        acc = [alpha1_dot[i] - p1[i] / p2[i] * z1[i] + a2[i] * z2[i] for i in range(3)]
-        phi = [(tau_l[i] - grav[i]) * inv_g for i in range(3)]
-        d_u0 = [cdq[i] + dmat[i][0] * acc[0] + dmat[i][1] * acc[1] + dmat[i][2] * acc[2]
-                for i in range(3)]
-        qinv = _inverse3(qmat)
-        nominal = [qinv[i][0] * d_u0[0] + qinv[i][1] * d_u0[1] + qinv[i][2] * d_u0[2]
-                   for i in range(3)]
-        per_g = [qinv[i][0] * phi[0] + qinv[i][1] * phi[1] + qinv[i][2] * phi[2]
-                 for i in range(3)]
+        acc0 = ald0 - pa0 / pb0 * z10 + ab0 * z20
+        acc1 = ald1 - pa1 / pb1 * z11 + ab1 * z21
+        acc2 = ald2 - pa2 / pb2 * z12 + ab2 * z22
+        phi0 = (tl0 - gr0) * inv_g
+        phi1 = (tl1 - gr1) * inv_g
+        phi2 = (tl2 - gr2) * inv_g
+        du0 = c0 + m00 * acc0 + m01 * acc1 + m02 * acc2
+        du1 = c1 + m10 * acc0 + m11 * acc1 + m12 * acc2
+        du2 = c2 + m20 * acc0 + m21 * acc1 + m22 * acc2
+        (i00, i01, i02), (i10, i11, i12), (i20, i21, i22) = _inverse3(
+            ((qq00, qq01, qq02), (qq10, qq11, qq12), (qq20, qq21, qq22)))
+        nominal0 = i00 * du0 + i01 * du1 + i02 * du2
+        nominal1 = i10 * du0 + i11 * du1 + i12 * du2
+        nominal2 = i20 * du0 + i21 * du1 + i22 * du2
+        per_g = (i00 * phi0 + i01 * phi1 + i02 * phi2,
+                 i10 * phi0 + i11 * phi1 + i12 * phi2,
+                 i20 * phi0 + i21 * phi1 + i22 * phi2)
+        z1 = (z10, z11, z12)
 
         # Optional integral reset when a watched joint crosses its reference (Sec. 6.2).
         reset_fired = False
@@ -670,8 +698,10 @@ class BacksteppingController:
         self._previous_z1 = z1
 
         g_hat = self.gravity_estimate_m_s2
-        forces_req = [nominal[i] - per_g[i] * g_hat for i in range(3)]
-        if not (math.isfinite(forces_req[0]) and math.isfinite(forces_req[1])
+        forces_req = [nominal0 - per_g[0] * g_hat, nominal1 - per_g[1] * g_hat,
+                      nominal2 - per_g[2] * g_hat]
+        if not math.isfinite(forces_req[0] + forces_req[1] + forces_req[2]) and not (
+                math.isfinite(forces_req[0]) and math.isfinite(forces_req[1])
                 and math.isfinite(forces_req[2])):
             # e.g. a finite but absurd reference (1e308 rad/s): inf - inf; never a NaN command
             raise ValueError('the law gave non-finite forces %s for q %s, dq %s, reference '
@@ -684,15 +714,16 @@ class BacksteppingController:
             currents = [float(v) for v in self.actuators.force_to_current(np.array(forces_req))]
         limit = self.current_limit_a
         saturated = [False, False, False]
+        any_saturated = False
         if self.saturate:
             for i in range(3):
                 if currents[i] > limit:
                     currents[i] = limit
-                    saturated[i] = True
+                    saturated[i] = any_saturated = True
                 elif currents[i] < -limit:
                     currents[i] = -limit
-                    saturated[i] = True
-        if any(saturated):
+                    saturated[i] = any_saturated = True
+        if any_saturated:
             if self._linear_actuators:
                 k = self._amps_per_force_signed
                 forces = [currents[0] / k[0], currents[1] / k[1], currents[2] / k[2]]
@@ -706,18 +737,22 @@ class BacksteppingController:
             forces = forces_req
 
         # Integral law xi' = (D^-1 Phi)^T P2 z2 (ERRATA 18), as g_hat' = K_i xi'.
-        dinv = _inverse3(dmat)
-        d_phi = [dinv[i][0] * phi[0] + dinv[i][1] * phi[1] + dinv[i][2] * phi[2]
-                 for i in range(3)]
+        (n00, n01, n02), (n10, n11, n12), (n20, n21, n22) = _inverse3(
+            ((m00, m01, m02), (m10, m11, m12), (m20, m21, m22)))
+        d_phi0 = n00 * phi0 + n01 * phi1 + n02 * phi2
+        d_phi1 = n10 * phi0 + n11 * phi1 + n12 * phi2
+        d_phi2 = n20 * phi0 + n21 * phi1 + n22 * phi2
         # Dead zone (set_integral_deadband): a joint at rest within its band adds nothing.
-        band = self.integral_deadband_rad
-        xi_terms = [0.0 if (abs(z1[i]) <= band[i] and band[i] > 0.0 and xd_dot[i] == 0.0
-                            and xd_ddot[i] == 0.0)
-                    else d_phi[i] * p2[i] * z2[i] for i in range(3)]
-        xi_dot = xi_terms[0] + xi_terms[1] + xi_terms[2]
+        b0, b1, b2 = self.integral_deadband_rad
+        xi_dot = ((0.0 if (abs(z10) <= b0 and b0 > 0.0 and rv0 == 0.0 and ra0 == 0.0)
+                   else d_phi0 * pb0 * z20)
+                  + (0.0 if (abs(z11) <= b1 and b1 > 0.0 and rv1 == 0.0 and ra1 == 0.0)
+                     else d_phi1 * pb1 * z21)
+                  + (0.0 if (abs(z12) <= b2 and b2 > 0.0 and rv2 == 0.0 and ra2 == 0.0)
+                     else d_phi2 * pb2 * z22))
         g_hat_dot = k_i * xi_dot
         frozen = False
-        if self.anti_windup and any(saturated):
+        if self.anti_windup and any_saturated:
             for i in range(3):
                 # d(force_i)/d(g_hat) = -per_g[i]; stop if integrating pushes further out.
                 if saturated[i] and (-per_g[i] * g_hat_dot) * forces_req[i] > 0.0:
@@ -735,19 +770,20 @@ class BacksteppingController:
                 frozen = True
         if self.anti_windup:
             # The integral term alone may not demand more than the current limit.
+            amps_per_force = self._amps_per_force
             for i in range(3):
-                amps = abs(per_g[i]) * self._amps_per_force[i]
+                amps = abs(per_g[i]) * amps_per_force[i]
                 if amps > 0.0 and abs(new_g_hat) * amps > limit:
                     new_g_hat = math.copysign(limit / amps, new_g_hat)
                     frozen = True
         self.gravity_estimate_m_s2 = new_g_hat
 
-        value = 0.5 * (p1[0] * z1[0] ** 2 + p1[1] * z1[1] ** 2 + p1[2] * z1[2] ** 2
-                       + p2[0] * z2[0] ** 2 + p2[1] * z2[1] ** 2 + p2[2] * z2[2] ** 2)
+        value = 0.5 * (pa0 * z10 ** 2 + pa1 * z11 ** 2 + pa2 * z12 ** 2
+                       + pb0 * z20 ** 2 + pb1 * z21 ** 2 + pb2 * z22 ** 2)
         if k_i > 0.0:
             value += (self.g - g_hat) ** 2 / (2.0 * k_i)
         return ControlResult(
             currents_a=tuple(currents), forces=tuple(forces), forces_requested=tuple(forces_req),
-            saturated=tuple(saturated), z1=tuple(z1), z2=tuple(z2),
+            saturated=tuple(saturated), z1=z1, z2=(z20, z21, z22),
             xi=g_hat / k_i if k_i > 0.0 else float('nan'), gravity_estimate_m_s2=g_hat,
             lyapunov=value, integral_frozen=frozen, integral_reset=reset_fired)

@@ -542,7 +542,7 @@ class PositionControlCore:
     def _check_joint_dict(name, values, bound):
         """Return {joint index: float}; ValueError for a bad index or |value| > bound."""
         out = {}
-        for key, value in dict(values).items():
+        for key, value in (values.items() if type(values) is dict else dict(values).items()):
             i = int(key)
             if i < 0 or i >= NUM_JOINTS:
                 raise ValueError('%s: joint index %r out of range' % (name, key))
@@ -615,16 +615,19 @@ class PositionControlCore:
             after the previous sample's (nothing changes).
         """
         t = float(t)
-        q = [float(v) for v in q]
-        dq = [float(v) for v in dq]
-        present = tuple(bool(v) for v in present)
+        q = list(map(float, q))
+        dq = list(map(float, dq))
+        present = tuple(map(bool, present))
         if len(q) != NUM_JOINTS or len(dq) != NUM_JOINTS or len(present) != NUM_JOINTS:
             raise ValueError('q, dq and present need 3 entries each')
         if not (present[1] and present[2]):
             raise ValueError('the lower and upper arm joint states are required')
-        for i in range(NUM_JOINTS):
-            if present[i] and not (math.isfinite(q[i]) and math.isfinite(dq[i])):
-                raise ValueError('joint %d: q %r / dq %r not finite' % (i, q[i], dq[i]))
+        if not (present[0] and math.isfinite(q[0] + q[1] + q[2] + dq[0] + dq[1] + dq[2])):
+            # a joint not finite, the base not measured (its entries are ignored) or an
+            # overflow of the sum: look at each joint
+            for i in range(NUM_JOINTS):
+                if present[i] and not (math.isfinite(q[i]) and math.isfinite(dq[i])):
+                    raise ValueError('joint %d: q %r / dq %r not finite' % (i, q[i], dq[i]))
         if not math.isfinite(t):
             raise ValueError('sample time must be finite, got %r' % t)
         if self.last_sample_s is not None and not t > self.last_sample_s:

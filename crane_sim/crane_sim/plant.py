@@ -97,15 +97,16 @@ def _finite(name, value):
 
 def _vector3(name, values):
     try:
-        values = [float(v) for v in values]
+        values = list(map(float, values))
     except (TypeError, ValueError):
         raise ValueError('%s must be 3 numbers, got %r' % (name, values)) from None
     if len(values) != 3:
         raise ValueError('%s must have 3 elements (%s), got %d'
                          % (name, ', '.join(JOINT_NAMES), len(values)))
-    for joint, value in zip(JOINT_NAMES, values):
-        if not math.isfinite(value):
-            raise ValueError('%s[%s] must be finite, got %r' % (name, joint, value))
+    if not math.isfinite(values[0] + values[1] + values[2]):   # one of them, or overflow
+        for joint, value in zip(JOINT_NAMES, values):
+            if not math.isfinite(value):
+                raise ValueError('%s[%s] must be finite, got %r' % (name, joint, value))
     return values
 
 
@@ -219,6 +220,7 @@ class Plant:
         self._tip_geometry = (geometry['h'], geometry['L1'], geometry['L2'])
         self._com_geometry = (geometry['L1'], geometry['k'], geometry['n'])
         self.current_limit_a = float(self.actuators.current_limit_a)
+        self._force_per_ampere = tuple(map(float, self.actuators.force_per_ampere))
         self._terms = crane.dynamics_terms_scalar
         self._friction = self.actuators.friction_force_scalar
         self._friction_enabled = bool(self.actuators.friction_enabled)
@@ -279,7 +281,7 @@ class Plant:
         self.touchdown_count = 0
         self._landed_position = [0.0, 0.0, 0.0]
         self._last_sample_time = None
-        self._frozen = None           # (force, mass, q) of a state found at rest and held
+        self._frozen = None           # (force, mass, q, tip) of a state found at rest, held
         self._update_load(initial=True)
 
     # ------------------------------------------------------------------ set-up helpers
@@ -331,12 +333,14 @@ class Plant:
 
         :raises ValueError: not 3 finite numbers (the previous setpoints stay).
         """
-        values = _vector3('actuator currents', currents_a)
+        c0, c1, c2 = _vector3('actuator currents', currents_a)
         limit = self.current_limit_a
-        clamped = [min(max(v, -limit), limit) for v in values]
-        forces = [float(f) for f in self.actuators.current_to_force(clamped)]
-        self.currents_cmd = clamped
-        self.actuator_force = forces
+        c0 = min(max(c0, -limit), limit)
+        c1 = min(max(c1, -limit), limit)
+        c2 = min(max(c2, -limit), limit)
+        k0, k1, k2 = self._force_per_ampere     # ActuatorModel.current_to_force, in floats
+        self.currents_cmd = [c0, c1, c2]
+        self.actuator_force = [k0 * c0, k1 * c1, k2 * c2]
 
     def set_winch_command(self, mode, voltage=0.0, speed=0.0):
         """Set the winch command (crane_msgs/WinchCommand semantics).
@@ -485,7 +489,7 @@ class Plant:
             # the last step found this very state at rest and held: it still is
             self._winch_step(dt)
             self.step_count += 1
-            self._update_load()
+            self._update_load(tip=frozen[3])     # the tip has not moved either
             return
         self._frozen = None
         acc = self._accelerations
@@ -500,7 +504,8 @@ class Plant:
             # at rest and held (self-locking / balanced): nothing moves this step
             self.dq = [0.0, 0.0, 0.0]
             self.ddq = [0.0, 0.0, 0.0]
-            self._frozen = (list(self.actuator_force), mass, list(self.q))
+            self._frozen = (list(self.actuator_force), mass, list(self.q),
+                            (self._tip_height()[0], 0.0))
         else:
             # ---- classical RK4 on the crane, u held over the step
             h = 0.5 * dt
@@ -588,13 +593,14 @@ class Plant:
         return (h + arm1 * math.sin(q2) + arm2 * math.sin(q23),
                 arm1 * math.cos(q2) * dq2 + arm2 * math.cos(q23) * (dq2 + self.dq[2]))
 
-    def _update_load(self, initial=False):
+    def _update_load(self, initial=False, tip=None):
         """Update the load after a step: hanging, touchdown, resting on the ground, lift-off.
 
         Per physics step only the height is checked (cheap); positions are computed on
-        demand by :attr:`load_position`.
+        demand by :attr:`load_position`.  ``tip``: (z, z rate) of the tip if known (a
+        frozen step: the crane at rest where the last step left it), else computed.
         """
-        tip_z, tip_vz = self._tip_height()
+        tip_z, tip_vz = self._tip_height() if tip is None else tip
         z = tip_z - self.hanging_length()
         if self.landed:
             if z > self.ground_height:

@@ -219,6 +219,16 @@ def test_bad_currents_rejected_and_previous_kept(bad):
     assert plant.currents_cmd == [0.0, 1.0, 0.5]
 
 
+def test_huge_finite_currents_are_clamped_not_rejected():
+    """Finite values whose sum overflows to inf are still finite (the check is per value)."""
+    plant = make('lab')
+    plant.set_actuator_currents([1e308, 1e308, -1e308])
+    assert plant.currents_cmd == [7.0, 7.0, -7.0]
+    with pytest.raises(ValueError, match=r'actuator currents\[upper_arm_joint\] must be finite'):
+        plant.set_actuator_currents([1e308, 1e308, float('-inf')])
+    assert plant.currents_cmd == [7.0, 7.0, -7.0]
+
+
 @pytest.mark.parametrize('mode, voltage, speed, match', [
     (3, 0.0, 0.0, 'winch mode'), (-1, 0.0, 0.0, 'winch mode'), (1.5, 0.0, 0.0, 'winch mode'),
     (1, float('nan'), 0.0, 'voltage'), (2, 0.0, float('inf'), 'speed')])
