@@ -264,9 +264,16 @@ class InProcessLab:
         if scenario.estop_until_s > 0.0:
             position.set_estop(True)
             winch.set_estop(True, 0.0)
+        period_ns = int(round(period * 1e9))
         wall0 = time.perf_counter()
         for k in range(steps):
             t = k * period
+            # the sample time as the nodes read it from the sample's stamp (integer ns):
+            # stamp_to_seconds (sec + nanosec * 1e-9) in the controllers, stamp_ns * 1e-9
+            # in the estimator; with these the run over ROS gives the same floats
+            ns = k * period_ns
+            t_stamp = ns // 1000000000 + (ns % 1000000000) * 1e-9
+            t_est = ns * 1e-9
             # ---- events due at this period (delivered after the update of k-1)
             while next_event < len(events) and events[next_event][0] <= t + 1e-9:
                 _, kind, payload = events[next_event]
@@ -295,8 +302,9 @@ class InProcessLab:
             ref = None
             if segment.kind == 'stream':
                 ref = segment.source.sample(t)
-                position.set_stream(t, {0: ref.position[0], 1: ref.position[1],
-                                        2: ref.position[2]},
+                position.set_stream(t_stamp,
+                                    {0: ref.position[0], 1: ref.position[1],
+                                     2: ref.position[2]},
                                     {0: ref.velocity[0], 1: ref.velocity[1],
                                      2: ref.velocity[2]},
                                     {0: ref.acceleration[0], 1: ref.acceleration[1],
@@ -308,7 +316,7 @@ class InProcessLab:
             q_true = plant.q
             dq_true = plant.dq
             # ---- sensor driver + estimator
-            readings, est = run_chain(driver, estimator, t, names, counts)
+            readings, est = run_chain(driver, estimator, t_est, names, counts)
             joint = est.estimate
             # what the estimator node publishes: its warm-up withholds valid arm joints
             published = est.names
@@ -320,19 +328,19 @@ class InProcessLab:
                 dq_est[0] = 0.0
             # ---- position controller (joint_states -> io/actuator_currents)
             if self.load_follows_slack_wire:      # the node's io/winch subscription
-                position.set_load_resting(fb['slack_wire'], t)
+                position.set_load_resting(fb['slack_wire'], t_stamp)
             state = dict(zip(channels, states))
             position.set_stop_sensors([state.get(n, False) for n in lower_stop_names],
                                       [state.get(n, False) for n in upper_stop_names])
             if feedback == 'true_state':
-                out = position.update(t, q_true, dq_true, (True, True, True))
+                out = position.update(t_stamp, q_true, dq_true, (True, True, True))
             elif valid[1] and valid[2]:
-                out = position.update(t, q_est, dq_est, tuple(valid))
+                out = position.update(t_stamp, q_est, dq_est, tuple(valid))
             else:
-                position.watchdog(t)
-                out = position.hold_output(t)
+                position.watchdog(t_stamp)
+                out = position.hold_output(t_stamp)
             # ---- winch controller (io/winch -> io/winch_command)
-            command = winch.update(t, t, fb['wire_on_reel'], fb['wire_speed'],
+            command = winch.update(t_stamp, t_stamp, fb['wire_on_reel'], fb['wire_speed'],
                                    fb['motor_current'], fb['wire_tension'], fb['slack_wire'],
                                    fb['brake_engaged'])
             result = winch.pop_landing_result()

@@ -234,8 +234,12 @@ class _Runner:
         if self.sim_ns is not None and ns <= self.sim_ns:
             return
         self.sim_ns = ns
+        # the sample's index, and the time of the sample LOOKAHEAD_PERIODS ahead as the
+        # in-process lab computes it (k * period): the stream is sampled at the same floats
         period = scenario_defs.CONTROL_PERIOD_S
-        self.publish_for(ns / NS + LOOKAHEAD_PERIODS * period)
+        period_ns = int(round(period * NS))
+        k = (ns + period_ns // 2) // period_ns
+        self.publish_for((k + LOOKAHEAD_PERIODS) * period)
         second = int(ns // NS)
         if self.progress is not None and second != self._last_progress:
             self._last_progress = second

@@ -819,9 +819,12 @@ _HEAVY_UPPER_STUCK = (
     'holds the arm after its first move up: it stays at -50.5..-51 deg, 4 deg above the '
     'heave mean, while the law\'s -1.4..-2.5 A cannot break it loose downwards (seed 0)')
 _HEAVY_LOWER_STUCK = (
-    'with 16 kg both self-locking actuators stick short of the lower limits: lower arm '
-    '1.06 deg above, upper 0.57 deg below at -5.4 / -1.6 A, and the scalar xi cannot remove '
-    'both offsets (it drives both arms the same way, crane_control README)')
+    'with 16 kg both self-locking actuators stick short of their references: 10 s after '
+    'the ramp the lower arm 0.91 deg above, the upper 0.57 deg below (seed 0), and the '
+    'scalar xi cannot remove both offsets (it drives both arms the same way, crane_control '
+    'README).  The lower arm\'s offset is at the 1 deg bar: where a self-locking arm sticks '
+    'depends on the last bits of the model (1.06 deg, a miss, with the rounding before '
+    '2026-12-23)')
 
 _HEAVE_AFTER_STUCK_SINE = (
     'lab_day without a load: the sine\'s stick-slip (STICK_SLIP) leaves the lower arm stuck '

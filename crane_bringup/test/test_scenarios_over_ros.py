@@ -76,19 +76,22 @@ def test_scenarios_complete_over_ros_with_their_metrics(tmp_path, preset, name):
     assert results, 'the scenario defines metrics'
     assert metrics.all_ok(results), metrics.table(results)
     if name == 'lab_day':
-        # and it is the in-process run: every event at its sample (estop release, goal,
-        # winch speed and brake wait for the answers before their time); what is left is
-        # rounding of the stream's sample times, grown by stick-slip (measured 4.6e-5 rad,
-        # 16 kg 2.3e-4 rad; before the winch actions waited: 1e-2 rad, wire 1e-3 m)
+        # and it is the in-process run, float for float: every event at its sample
+        # (estop release, goal, winch speed and brake wait for the answers before their
+        # time), the stream sampled at k * period by both, and the in-process lab reads
+        # the sample times as the nodes do from the stamps.  Before the last two: 4.6e-5
+        # to 4.2e-3 rad apart (rounding of the sample times grown by stick-slip); before
+        # the winch actions waited: 1e-2 rad, wire 1e-3 m
         local = InProcessLab(preset, seed=0).run(scenario)
         assert len(local.t) == len(log.t)
-        assert np.abs(log.wire_on_reel - local.wire_on_reel).max() < 1e-6
-        dq = np.abs(log.q_true - local.q_true).max(axis=1)
-        dc = np.abs(log.currents - local.currents).max(axis=1)
-        first = [float(log.t[np.argmax(d > thr)]) if (d > thr).any() else None
-                 for d, thr in ((dq, 1e-9), (dc, 1e-6))]
-        assert dq.max() < 1e-3, 'q %.3g rad apart; first q / current differences at %s s' % (
-            dq.max(), first)
+        for signal in ('q_true', 'dq_true', 'currents', 'saturated', 'holding',
+                       'wire_on_reel', 'wire_speed', 'motor_current', 'voltage',
+                       'winch_mode', 'bias_est'):
+            ros, here = getattr(log, signal), getattr(local, signal)
+            apart = np.abs(ros.astype(float) - here.astype(float))
+            apart = apart.reshape(len(apart), -1).max(axis=1)
+            assert np.array_equal(ros, here), '%s %.3g apart, first at %s s' % (
+                signal, apart.max(), float(log.t[np.argmax(apart > 0.0)]))
 
 
 def test_winch_actions_over_ros_follow_the_in_process_run(tmp_path):
@@ -112,15 +115,22 @@ def test_winch_actions_over_ros_follow_the_in_process_run(tmp_path):
     assert reeled > 1.0, reeled
     # the landing starts at the event's sample over ROS as in-process (the runner holds
     # the plant until the goal is accepted; before, it started 30 ms early and the wire
-    # differed by 15 mm); the +-24 V chattering of the thesis law (ERRATA 44) amplifies
-    # 1e-6 m differences from 5 s on to a few 0.1 mm
+    # differed by 15 mm), and the landing gives the same floats in both runs (sample times
+    # read from the stamps in-process too; before that the +-24 V chattering of the thesis
+    # law, ERRATA 44, grew 1e-6 m differences from 5 s on to a few 0.1 mm)
     first = [log.t[np.argmax(log.winch_mode == 1)] for log in (local, remote)]
     assert first[0] == pytest.approx(scenario.winch_actions[0].time_s)
     assert first[1] == pytest.approx(first[0]), first
     landing = remote.t < start
-    landing_diff = np.max(np.abs(remote.wire_on_reel[landing] - local.wire_on_reel[landing]))
-    print('landing: max |wire_on_reel ROS - in-process| = %.3g m' % landing_diff)
-    assert landing_diff < 2e-3
+    for signal in ('wire_on_reel', 'wire_speed', 'motor_current', 'voltage', 'winch_mode'):
+        assert np.array_equal(getattr(remote, signal)[landing],
+                              getattr(local, signal)[landing]), signal
+    for signal in ('q_true', 'currents'):       # the arms hold still, in both runs
+        assert np.array_equal(getattr(remote, signal), getattr(local, signal)), signal
+    # Not float for float after the landing ends (~28 s, inside the reel-in stream): seen
+    # once in 3 runs, the winch took up the stream one sample apart (3 mm of wire).  The
+    # winch controller times the speed reference by its node clock, /clock, which comes
+    # with every 5th sample in scenario runs and in DDS's order with the samples.
     diff = np.max(np.abs(remote.wire_on_reel - local.wire_on_reel))
     print("max |wire_on_reel ROS - in-process| = %.3g m" % diff)
     assert diff < 0.02

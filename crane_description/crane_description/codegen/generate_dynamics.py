@@ -25,6 +25,12 @@ Derivation (thesis Sec. 3.1.4-3.1.7, App. A.1, with the ERRATA A readings):
   lengths (virtual work of an axial force, ERRATA 13): Q = diag(1, dL1/dq2, dL2/dq3)
   (L1 depends on q2 only, L2 on q3 only).
 
+Common subexpressions are shared with ``sympy.cse(..., optimizations='basic')`` (it
+also pulls out negations and repeated factors): the exact forward dynamics take 1395
+bytecode instructions instead of 1648, 8.3 against 12.4 us per call on the 2026-12-23
+host (bench/README.md).  Numbers print as float literals (``2.0*x``: CPython's mixed
+int * float path is slower).
+
 Parameters stay symbolic; ``build(p)`` in the generated module evaluates the
 parameter-only subexpressions once and returns closures over them, so one
 generated file serves every preset and parameter file.
@@ -182,6 +188,10 @@ class _Printer(PythonCodePrinter):
             return '(1/(%s*sqrt(%s)))' % (b, self._print(base))
         return super()._print_Pow(expr, rational)
 
+    def _print_Integer(self, expr):
+        # float literals: int * float takes CPython's slower mixed-type path
+        return repr(float(expr))
+
     def _print_Rational(self, expr):
         return repr(float(expr))
 
@@ -198,7 +208,8 @@ def _code(expr):
 
 def _split_cse(names, exprs, prefix):
     """CSE ``exprs``; split replacements into parameter-only and q-dependent ones."""
-    replacements, reduced = sp.cse(exprs, symbols=sp.numbered_symbols(prefix), order='canonical')
+    replacements, reduced = sp.cse(exprs, symbols=sp.numbered_symbols(prefix), order='canonical',
+                                   optimizations='basic')
     q_symbols = {C2, S2, C3, S3}
     depends = {}
     hoisted, local = [], []
