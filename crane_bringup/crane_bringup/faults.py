@@ -553,8 +553,17 @@ def scenario_estimator_kill_and_restart(lab):
     q = lab.joint('lower_arm_joint')
     lab.send_reference({'lower_arm_joint': q + math.radians(8.0)})
     time.sleep(0.6)                                    # lifting (ramp at <= 8 deg/s)
-    lifting = [max(abs(c) for c in m.current)
-               for _, m in lab.rec['io/actuator_currents'].since(now() - 0.2)]
+
+    def recent_currents():
+        return [max(abs(c) for c in m.current)
+                for _, m in lab.rec['io/actuator_currents'].since(now() - 0.2)]
+    # the lift is the precondition, not what is measured: a parked arm resumes once the
+    # reference has moved park_band and fades in over resume_ramp, in the lab's time,
+    # which on a loaded host runs behind the wall clock (seen in a CI clone: 0 A after
+    # 0.6 s).  Kill once the currents are non-zero (at most 3 s more); else the result
+    # fails with 'lifting at up to 0.00 A'.
+    lab.wait_for(lambda: max(recent_currents() or [0.0]) > 0.0, 3.0)
+    lifting = recent_currents()
     q_true_before = lab.joint('lower_arm_joint', truth=True)
     t_kill = lab.kill('estimator')
     deadline = state_timeout + watchdog + TRANSPORT_MARGIN_S

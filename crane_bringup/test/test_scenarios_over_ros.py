@@ -128,9 +128,10 @@ def test_winch_actions_over_ros_follow_the_in_process_run(tmp_path):
     for signal in ('q_true', 'currents'):       # the arms hold still, in both runs
         assert np.array_equal(getattr(remote, signal), getattr(local, signal)), signal
     # Not float for float after the landing ends (~28 s, inside the reel-in stream): seen
-    # once in 3 runs, the winch took up the stream one sample apart (3 mm of wire).  The
-    # winch controller times the speed reference by its node clock, /clock, which comes
-    # with every 5th sample in scenario runs and in DDS's order with the samples.
+    # once in 3 runs, the winch took up the stream one sample apart (3 mm of wire).  While
+    # the landing runs, speed references are ignored; the first one after its end switches
+    # to manual mode, and a winch/speed_reference (std_msgs/Float64, DESIGN.md) has no
+    # stamp: whether it arrives before or after that io/winch sample is up to DDS.
     diff = np.max(np.abs(remote.wire_on_reel - local.wire_on_reel))
     print("max |wire_on_reel ROS - in-process| = %.3g m" % diff)
     assert diff < 0.02
