@@ -229,7 +229,8 @@ class InProcessLab:
             once per simulated second.
         :param duration_s: run only the first ``duration_s`` seconds (None = all).
         """
-        from crane_estimation.pipeline import run_chain
+        from crane_description.ros_params import stamp_ns_to_seconds
+        from crane_estimation.pipeline import EstimatorCore, run_chain
 
         if isinstance(scenario, str):
             scenario = scenario_defs.build(scenario, self.preset)
@@ -265,15 +266,16 @@ class InProcessLab:
             position.set_estop(True)
             winch.set_estop(True, 0.0)
         period_ns = int(round(period * 1e9))
+        sample_time_s = EstimatorCore.sample_time_s
         wall0 = time.perf_counter()
         for k in range(steps):
             t = k * period
             # the sample time as the nodes read it from the sample's stamp (integer ns):
-            # stamp_to_seconds (sec + nanosec * 1e-9) in the controllers, stamp_ns * 1e-9
-            # in the estimator; with these the run over ROS gives the same floats
+            # stamp_to_seconds in the controllers, EstimatorCore.add in the estimator;
+            # with these the run over ROS gives the same floats
             ns = k * period_ns
-            t_stamp = ns // 1000000000 + (ns % 1000000000) * 1e-9
-            t_est = ns * 1e-9
+            t_stamp = stamp_ns_to_seconds(ns)
+            t_est = sample_time_s(ns)
             # ---- events due at this period (delivered after the update of k-1)
             while next_event < len(events) and events[next_event][0] <= t + 1e-9:
                 _, kind, payload = events[next_event]

@@ -42,6 +42,7 @@ PLANT_CLOCK_PERIOD = 5
 node takes a fifth of the /clock messages, about a fifth of its CPU in these runs
 (bench/README.md).  Every node is timed by the sample stamps; its clock, 0-40 ms behind
 the newest sample, only times its timeouts (0.1 s and longer) and watchdogs."""
+PERIOD_NS = int(round(scenario_defs.CONTROL_PERIOD_S * NS))
 LOOKAHEAD_PERIODS = 4
 """Reference samples go out this many periods before their control instant (the
 position controller queues future-stamped samples and applies each at its instant)."""
@@ -236,10 +237,8 @@ class _Runner:
         self.sim_ns = ns
         # the sample's index, and the time of the sample LOOKAHEAD_PERIODS ahead as the
         # in-process lab computes it (k * period): the stream is sampled at the same floats
-        period = scenario_defs.CONTROL_PERIOD_S
-        period_ns = int(round(period * NS))
-        k = (ns + period_ns // 2) // period_ns
-        self.publish_for((k + LOOKAHEAD_PERIODS) * period)
+        k = (ns + PERIOD_NS // 2) // PERIOD_NS
+        self.publish_for((k + LOOKAHEAD_PERIODS) * scenario_defs.CONTROL_PERIOD_S)
         second = int(ns // NS)
         if self.progress is not None and second != self._last_progress:
             self._last_progress = second

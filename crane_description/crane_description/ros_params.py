@@ -222,6 +222,16 @@ def stamp_to_seconds(stamp):
     return stamp.sec + stamp.nanosec * 1e-9
 
 
+def stamp_ns_to_seconds(stamp_ns):
+    """Return :func:`stamp_to_seconds` of the Time of ``stamp_ns`` (integer ns), same float.
+
+    For code that runs a node's core without messages (the in-process lab): the core then
+    gets the very sample time the node computes from the stamp.
+    """
+    sec, nanosec = divmod(stamp_ns, 1000000000)
+    return sec + nanosec * 1e-9
+
+
 def all_finite(values):
     """Return True if every element of ``values`` is a finite number."""
     return all(math.isfinite(v) for v in values)

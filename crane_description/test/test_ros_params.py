@@ -3,7 +3,8 @@
 import math
 
 from crane_bringup.testing import DomainLease
-from crane_description.ros_params import declare_parameters, ParameterSpec
+from crane_description.ros_params import (declare_parameters, ParameterSpec,
+                                          stamp_ns_to_seconds, stamp_to_seconds)
 import pytest
 import rclpy
 from rclpy.parameter import Parameter
@@ -92,3 +93,11 @@ def test_double_array_values_from_rclpy_are_checked(node):
                                             [4.0, 5.0])])[0]
     assert result.successful
     assert values['gains'] == [4.0, 5.0] and isinstance(values['gains'], list)
+
+
+def test_stamp_ns_to_seconds_is_stamp_to_seconds_of_that_stamp():
+    """The in-process lab's sample times are the nodes' to the last bit (every 10 ms, 1 h)."""
+    from builtin_interfaces.msg import Time
+    for stamp_ns in list(range(0, 3600 * 10**9, 10**7)) + [1, 999999999, 10**9 + 1]:
+        stamp = Time(sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9)
+        assert stamp_ns_to_seconds(stamp_ns) == stamp_to_seconds(stamp), stamp_ns

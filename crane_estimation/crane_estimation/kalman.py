@@ -242,13 +242,14 @@ class GyroBiasKalman:
         self._set_dt(dt_s)
         self._u[0, 0] = gyro_rate_rad_s
         if extra_angle_noise_rad2_s:
+            nominal = self._kf.Q
             inflated = self._q.copy()
             inflated[0, 0] += extra_angle_noise_rad2_s
             self._kf.Q = inflated * self._dt
             try:
                 self._kf.predict(u=self._u)
             finally:
-                self._kf.Q = self._q * self._dt
+                self._kf.Q = nominal
             return
         self._kf.predict(u=self._u)
 

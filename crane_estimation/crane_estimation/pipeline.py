@@ -894,8 +894,13 @@ class EstimatorCore:
         upper = group.parts.get('upper_arm', (None, None))
         base = group.parts.get('base', (None, None))
         self._last_processed_ns = group.stamp_ns
-        return self.step(group.stamp_ns * 1e-9, lower[0], lower[1], upper[0], upper[1],
-                         base[0], stamp_ns=group.stamp_ns, missing=missing)
+        return self.step(self.sample_time_s(group.stamp_ns), lower[0], lower[1], upper[0],
+                         upper[1], base[0], stamp_ns=group.stamp_ns, missing=missing)
+
+    @staticmethod
+    def sample_time_s(stamp_ns):
+        """Return the sample time [s] :meth:`add` gives :meth:`step` for ``stamp_ns``."""
+        return stamp_ns * 1e-9
 
     # ---- estimator/state fields ----
     @staticmethod
