@@ -281,7 +281,7 @@ class Plant:
         self.touchdown_count = 0
         self._landed_position = [0.0, 0.0, 0.0]
         self._last_sample_time = None
-        self._frozen = None           # (force, mass, q, tip) of a state found at rest, held
+        self._frozen = None           # (force, mass, q, tip, terms): found at rest, held
         self._update_load(initial=True)
 
     # ------------------------------------------------------------------ set-up helpers
@@ -398,13 +398,16 @@ class Plant:
             return max(0.0, -stiffness * (position - low) - damping * velocity)
         return 0.0
 
-    def _accelerations(self, q1, q2, q3, dq1, dq2, dq3, mass):
+    def _accelerations(self, q1, q2, q3, dq1, dq2, dq3, mass, terms=None):
         """Return (ddq1, ddq2, ddq3) [rad/s^2] of eq. 3.19 with friction and end stops.
 
         u = motor force (held over the step) + friction of the state (per RK4 stage, so
         that a held actuator also resists the end-stop reaction of the other arm).
+        ``terms``: the model terms of this very state if known (a crane at rest where
+        the last step left it), else evaluated.
         """
-        terms = self._terms(q1, q2, q3, dq1, dq2, dq3, mass)
+        if terms is None:
+            terms = self._terms(q1, q2, q3, dq1, dq2, dq3, mass)
         d11, d22, d23, d33, cq1, cq2, cq3, g1, g2, g3, tl1, tl2, tl3, q22, q33 = terms
         f1, f2, f3 = self._friction_forces(q1, q2, q3, dq1, dq2, dq3, terms)
         self._stage_friction = (f1, f2, f3)
@@ -450,10 +453,18 @@ class Plant:
         axial1 = tl1 - cq1 - g1
         axial2 = (tl2 - cq2 - g2) / q22
         axial3 = (tl3 - cq3 - g3) / q33
-        # generalized forces on the joints without friction (motor, load, gravity, stops)
-        r1 = force[0] + axial1 + self._stop_torque(0, q1, dq1)
-        r2 = q22 * (force[1] + axial2) + self._stop_torque(1, q2, dq2)
-        r3 = q33 * (force[2] + axial3) + self._stop_torque(2, q3, dq3)
+        # generalized forces on the joints without friction (motor, load, gravity, stops;
+        # a stop acts only past its limit, where _stop_torque is not 0)
+        r1 = force[0] + axial1
+        r2 = q22 * (force[1] + axial2)
+        r3 = q33 * (force[2] + axial3)
+        lim = self._limits_flat
+        if not (lim[0] <= q1 <= lim[1]):
+            r1 += self._stop_torque(0, q1, dq1)
+        if not (lim[2] <= q2 <= lim[3]):
+            r2 += self._stop_torque(1, q2, dq2)
+        if not (lim[4] <= q3 <= lim[5]):
+            r3 += self._stop_torque(2, q3, dq3)
         v2 = q22 * dq2
         v3 = q33 * dq3
         f1 = friction(0, dq1, r1, axial1)
@@ -483,17 +494,20 @@ class Plant:
         dq1, dq2, dq3 = self.dq
         mass = self._crane_mass()
         frozen = self._frozen
-        if (frozen is not None and dq1 == 0.0 and dq2 == 0.0 and dq3 == 0.0
-                and frozen[0] == self.actuator_force and frozen[1] == mass
-                and frozen[2] == self.q):
-            # the last step found this very state at rest and held: it still is
-            self._winch_step(dt)
-            self.step_count += 1
-            self._update_load(tip=frozen[3])     # the tip has not moved either
-            return
+        at_rest = dq1 == 0.0 and dq2 == 0.0 and dq3 == 0.0
+        rest_terms = rest_tip = None
+        if frozen is not None and at_rest and frozen[1] == mass and frozen[2] == self.q:
+            if frozen[0] == self.actuator_force:
+                # the last step found this very state at rest and held: it still is
+                self._winch_step(dt)
+                self.step_count += 1
+                self._update_load(tip=frozen[3])     # the tip has not moved either
+                return
+            # a new force on the crane at rest: same model terms, new friction
+            rest_terms, rest_tip = frozen[4], frozen[3]
         self._frozen = None
         acc = self._accelerations
-        a1 = acc(q1, q2, q3, dq1, dq2, dq3, mass)
+        a1 = acc(q1, q2, q3, dq1, dq2, dq3, mass, rest_terms)
         self.friction = list(self._stage_friction)
         t = self._stage_terms
         self.axial_load = [t[10] - t[4] - t[7], (t[11] - t[5] - t[8]) / t[13],
@@ -504,8 +518,11 @@ class Plant:
             # at rest and held (self-locking / balanced): nothing moves this step
             self.dq = [0.0, 0.0, 0.0]
             self.ddq = [0.0, 0.0, 0.0]
-            self._frozen = (list(self.actuator_force), mass, list(self.q),
-                            (self._tip_height()[0], 0.0))
+            # (force, mass, q, tip, the terms if evaluated at dq = 0 exactly: reusable)
+            if rest_tip is None:
+                rest_tip = (self._tip_height()[0], 0.0)
+            self._frozen = (list(self.actuator_force), mass, list(self.q), rest_tip,
+                            t if at_rest else None)
         else:
             # ---- classical RK4 on the crane, u held over the step
             h = 0.5 * dt

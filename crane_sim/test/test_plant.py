@@ -385,6 +385,72 @@ def test_snapshot_restore_reproduces_the_run():
     assert first == second
 
 
+class _NoRestShortcut(Plant):
+    """A plant that forgets each step that it found the crane at rest (no shortcut)."""
+
+    def _physics_step(self):
+        self._frozen = None
+        super()._physics_step()
+
+
+def _count_terms(plant):
+    calls = [0]
+    terms = plant._terms
+
+    def counted(*args):
+        calls[0] += 1
+        return terms(*args)
+    plant._terms = counted
+    return calls
+
+
+def test_rest_shortcut_gives_the_floats_of_the_full_step():
+    """A crane at rest skips the model (same state) or reuses its terms (new force).
+
+    Both shortcuts must give the very floats of the full step: held arms whose current
+    changes every period inside the self-locking band, a breakaway and a move, and a new
+    hold, with the winch moving.  The friction readout is the same float too, except in
+    the period where the crane comes to rest: the full step then re-evaluates it at
+    dq = 0, the shortcut keeps the value of the step that found dq < 1e-12 (it differs
+    in the 11th digit).  The held crane is not evaluated again, whatever its current.
+    """
+    plants = [make('lab'), _NoRestShortcut('lab', noise_scale=0.0)]
+    counts = [_count_terms(plant) for plant in plants]
+    for plant in plants:
+        plant.set_winch_command(WINCH_MODE_VOLTAGE, voltage=2.0)
+
+    def hold(k):
+        return [0.0, 0.5 * math.sin(0.3 * k), -0.4 * math.cos(0.2 * k)]
+    currents = [hold(k) for k in range(60)] + [[0.0, 7.0, 0.0]] * 10 + [hold(k) for k in range(60)]
+    q_start = list(plants[0].q)
+    was_at_rest = False
+    rest_periods = 0
+    for amps in currents:
+        rows = []
+        evaluations = counts[0][0]
+        for plant in plants:
+            plant.set_actuator_currents(amps)
+            plant.step(0.01)
+            rows.append(((plant.q, plant.dq, plant.ddq, plant.wire_on_reel, plant.wire_rate),
+                         plant.friction + plant.axial_load))
+        assert rows[0][0] == rows[1][0], amps
+        at_rest = plants[0].dq == [0.0, 0.0, 0.0]
+        if was_at_rest and at_rest:
+            assert rows[0][1] == rows[1][1], amps
+            rest_periods += 1
+            if rest_periods > 1:
+                # a new current on the held crane: the terms of the last period reused
+                # (the first period at rest evaluates them at dq = 0 exactly)
+                assert counts[0][0] == evaluations, amps
+        else:
+            assert rows[0][1] == pytest.approx(rows[1][1], rel=1e-9, abs=1e-9), amps
+            rest_periods = 0
+        was_at_rest = at_rest
+    assert plants[0].q[1] - q_start[1] > 5.0 * DEG          # the 7 A lifted the lower arm
+    assert was_at_rest and rest_periods > 40                 # and it is held again
+    assert counts[1][0] > 10 * len(currents), counts         # the full step: every step
+
+
 def test_physics_dt_change_keeps_the_clock_continuous():
     """A run-time physics_dt change (plant node parameter) must not rewind time.
 
