@@ -35,6 +35,7 @@ Deliberate differences to the node defaults (both only speed):
 Units: SI, radians, seconds.
 """
 
+import gc
 import math
 import time
 
@@ -255,7 +256,9 @@ class InProcessLab:
         h, arm1, arm2 = geometry['h'], geometry['L1'], geometry['L2']
         sensors = plant.sensors
         nan = float('nan')
-        rows = {name: [] for name in SIGNALS}
+        records = []
+        append = records.append
+        no_landing = (nan, nan, nan, nan)
         landing_results = []
         touchdowns = []
         touchdown_count = plant.touchdown_count
@@ -267,154 +270,143 @@ class InProcessLab:
             winch.set_estop(True, 0.0)
         period_ns = int(round(period * 1e9))
         sample_time_s = EstimatorCore.sample_time_s
-        wall0 = time.perf_counter()
-        for k in range(steps):
-            t = k * period
-            # the sample time as the nodes read it from the sample's stamp (integer ns):
-            # stamp_to_seconds in the controllers, EstimatorCore.add in the estimator;
-            # with these the run over ROS gives the same floats
-            ns = k * period_ns
-            t_stamp = stamp_ns_to_seconds(ns)
-            t_est = sample_time_s(ns)
-            # ---- events due at this period (delivered after the update of k-1)
-            while next_event < len(events) and events[next_event][0] <= t + 1e-9:
-                _, kind, payload = events[next_event]
-                next_event += 1
-                if kind == 'estop_release':
-                    position.set_estop(False)
-                    winch.set_estop(False, t)
-                elif kind == 'target':
-                    position.set_target({i: p for i, p in enumerate(payload.position)})
-                elif payload.kind == 'soft_land':
-                    reason = winch.start_landing(payload.distance_m, payload.u_max_m_s,
-                                                 now_s=t)
-                    if reason is not None:
-                        raise ValueError('scenario %r: soft_land at %.3f s rejected: %s'
-                                         % (scenario.name, payload.time_s, reason))
-                elif payload.kind == 'speed':
-                    manual_speed = payload.speed_m_s
+        # the loop makes only short-lived objects and its records (no reference cycles):
+        # the cyclic collector would only scan the growing log over and over, so it pauses
+        gc_was_enabled = gc.isenabled()
+        gc.disable()
+        try:
+            wall0 = time.perf_counter()
+            for k in range(steps):
+                t = k * period
+                # the sample time as the nodes read it from the sample's stamp (integer ns):
+                # stamp_to_seconds in the controllers, EstimatorCore.add in the estimator;
+                # with these the run over ROS gives the same floats
+                ns = k * period_ns
+                t_stamp = stamp_ns_to_seconds(ns)
+                t_est = sample_time_s(ns)
+                # ---- events due at this period (delivered after the update of k-1)
+                while next_event < len(events) and events[next_event][0] <= t + 1e-9:
+                    _, kind, payload = events[next_event]
+                    next_event += 1
+                    if kind == 'estop_release':
+                        position.set_estop(False)
+                        winch.set_estop(False, t)
+                    elif kind == 'target':
+                        position.set_target({i: p for i, p in enumerate(payload.position)})
+                    elif payload.kind == 'soft_land':
+                        reason = winch.start_landing(payload.distance_m, payload.u_max_m_s,
+                                                     now_s=t)
+                        if reason is not None:
+                            raise ValueError('scenario %r: soft_land at %.3f s rejected: %s'
+                                             % (scenario.name, payload.time_s, reason))
+                    elif payload.kind == 'speed':
+                        manual_speed = payload.speed_m_s
+                    else:
+                        manual_speed = None
+                        winch.set_speed_reference(0.0, t)
+                if manual_speed is not None:
+                    # winch/speed_reference streamed every period (manual.reference_timeout)
+                    winch.set_speed_reference(manual_speed, t)
+                index = segment_at(t)
+                segment = segments[index]
+                ref = None
+                if segment.kind == 'stream':
+                    ref = segment.source.sample(t)
+                    position.set_stream(t_stamp,
+                                        {0: ref.position[0], 1: ref.position[1],
+                                         2: ref.position[2]},
+                                        {0: ref.velocity[0], 1: ref.velocity[1],
+                                         2: ref.velocity[2]},
+                                        {0: ref.acceleration[0], 1: ref.acceleration[1],
+                                         2: ref.acceleration[2]})
+                # ---- plant sample k
+                names, counts = plant.sample_io()
+                channels, states = plant.digital_inputs()
+                fb = plant.winch_feedback()
+                q_true = plant.q
+                dq_true = plant.dq
+                # ---- sensor driver + estimator
+                readings, est = run_chain(driver, estimator, t_est, names, counts)
+                joint = est.estimate
+                # what the estimator node publishes: its warm-up withholds valid arm joints
+                published = est.names
+                valid = tuple(name in published for name in joint.joint_names)
+                q_est = [joint.positions_rad[i] if valid[i] else nan for i in range(3)]
+                dq_est = [joint.velocities_rad_s[i] if valid[i] else nan for i in range(3)]
+                if not valid[0]:
+                    q_est[0] = joint.positions_rad[0]
+                    dq_est[0] = 0.0
+                # ---- position controller (joint_states -> io/actuator_currents)
+                if self.load_follows_slack_wire:      # the node's io/winch subscription
+                    position.set_load_resting(fb['slack_wire'], t_stamp)
+                state = dict(zip(channels, states))
+                position.set_stop_sensors([state.get(n, False) for n in lower_stop_names],
+                                          [state.get(n, False) for n in upper_stop_names])
+                if feedback == 'true_state':
+                    out = position.update(t_stamp, q_true, dq_true, (True, True, True))
+                elif valid[1] and valid[2]:
+                    out = position.update(t_stamp, q_est, dq_est, tuple(valid))
                 else:
-                    manual_speed = None
-                    winch.set_speed_reference(0.0, t)
-            if manual_speed is not None:
-                # winch/speed_reference streamed every period (manual.reference_timeout)
-                winch.set_speed_reference(manual_speed, t)
-            index = segment_at(t)
-            segment = segments[index]
-            ref = None
-            if segment.kind == 'stream':
-                ref = segment.source.sample(t)
-                position.set_stream(t_stamp,
-                                    {0: ref.position[0], 1: ref.position[1],
-                                     2: ref.position[2]},
-                                    {0: ref.velocity[0], 1: ref.velocity[1],
-                                     2: ref.velocity[2]},
-                                    {0: ref.acceleration[0], 1: ref.acceleration[1],
-                                     2: ref.acceleration[2]})
-            # ---- plant sample k
-            names, counts = plant.sample_io()
-            channels, states = plant.digital_inputs()
-            fb = plant.winch_feedback()
-            q_true = plant.q
-            dq_true = plant.dq
-            # ---- sensor driver + estimator
-            readings, est = run_chain(driver, estimator, t_est, names, counts)
-            joint = est.estimate
-            # what the estimator node publishes: its warm-up withholds valid arm joints
-            published = est.names
-            valid = tuple(name in published for name in joint.joint_names)
-            q_est = [joint.positions_rad[i] if valid[i] else nan for i in range(3)]
-            dq_est = [joint.velocities_rad_s[i] if valid[i] else nan for i in range(3)]
-            if not valid[0]:
-                q_est[0] = joint.positions_rad[0]
-                dq_est[0] = 0.0
-            # ---- position controller (joint_states -> io/actuator_currents)
-            if self.load_follows_slack_wire:      # the node's io/winch subscription
-                position.set_load_resting(fb['slack_wire'], t_stamp)
-            state = dict(zip(channels, states))
-            position.set_stop_sensors([state.get(n, False) for n in lower_stop_names],
-                                      [state.get(n, False) for n in upper_stop_names])
-            if feedback == 'true_state':
-                out = position.update(t_stamp, q_true, dq_true, (True, True, True))
-            elif valid[1] and valid[2]:
-                out = position.update(t_stamp, q_est, dq_est, tuple(valid))
-            else:
-                position.watchdog(t_stamp)
-                out = position.hold_output(t_stamp)
-            # ---- winch controller (io/winch -> io/winch_command)
-            command = winch.update(t_stamp, t_stamp, fb['wire_on_reel'], fb['wire_speed'],
-                                   fb['motor_current'], fb['wire_tension'], fb['slack_wire'],
-                                   fb['brake_engaged'])
-            result = winch.pop_landing_result()
-            if result is not None:
-                landing_results.append(dict(result.as_dict(), state=result.state, time_s=t))
-            landing = winch.landing
-            # ---- log period k
-            q2, q3 = q_true[1], q_true[2]
-            x = arm1 * math.cos(q2) + arm2 * math.cos(q2 + q3)
-            z = h + arm1 * math.sin(q2) + arm2 * math.sin(q2 + q3)
-            lower, upper = joint.lower, joint.upper
-            rows['t'].append(t)
-            rows['q_true'].append(list(q_true))
-            rows['dq_true'].append(list(dq_true))
-            rows['q_est'].append(q_est)
-            rows['dq_est'].append(dq_est)
-            if out.holding and ref is not None:
-                rows['ref'].append(ref.position)      # the scenario's, not the hold's
-                rows['ref_vel'].append(ref.velocity)
-            else:
-                rows['ref'].append(out.reference.position)
-                rows['ref_vel'].append(out.reference.velocity)
-            rows['currents'].append(out.currents_a)
-            rows['z1'].append(out.z1)
-            rows['g_hat'].append(out.gravity_estimate_m_s2)
-            rows['holding'].append(out.holding)
-            rows['saturated'].append(out.saturated)
-            rows['tip'].append((x * math.cos(q_true[0]), -x * math.sin(q_true[0]), z))
-            rows['wire_on_reel'].append(fb['wire_on_reel'])
-            rows['wire_speed'].append(fb['wire_speed'])
-            rows['motor_current'].append(fb['motor_current'])
-            rows['voltage'].append(command.voltage if command.mode == 1 else 0.0)
-            rows['winch_mode'].append(command.mode)
-            if landing is not None:
-                rows['path_ref'].append(landing.path_m)
-                rows['speed_ref'].append(-landing.wire_rate_reference_m_s)
-                rows['path_error'].append(landing.path_error_m)
-                rows['speed_error'].append(-landing.speed_error_m_s)
-            else:
-                rows['path_ref'].append(nan)
-                rows['speed_ref'].append(nan)
-                rows['path_error'].append(nan)
-                rows['speed_error'].append(nan)
-            landed = plant.landed
-            rows['load_z'].append(plant.ground_height if landed else
-                                  z - (wire_length - fb['wire_on_reel']))
-            rows['landed'].append(landed)
-            rows['raw_tilt'].append((nan if lower.accel_angle_rad is None
-                                     else lower.accel_angle_rad,
-                                     nan if upper.accel_angle_rad is None
-                                     else upper.accel_angle_rad))
-            gyro_l = readings.get('lower_arm_gyro')
-            gyro_u = readings.get('upper_arm_gyro')
-            rows['raw_gyro'].append((nan if gyro_l is None or gyro_l.value is None
-                                     else gyro_l.value,
-                                     nan if gyro_u is None or gyro_u.value is None
-                                     else gyro_u.value))
-            rows['rate_lowpass'].append((_value(estimator.joint.lower.lowpass.value),
-                                         _value(estimator.joint.upper.lowpass.value)))
-            rows['bias_est'].append((lower.bias_rad_s, upper.bias_rad_s))
-            bias = sensors.gyro_bias_rad_s
-            rows['bias_true'].append((bias['gyro_lower_arm'], bias['gyro_upper_arm']))
-            rows['segment'].append(index)
-            # ---- commands act during [t_k, t_k+1)
-            plant.set_actuator_currents(out.currents_a)
-            plant.set_winch_command(command.mode, command.voltage, command.speed)
-            plant.step(period)
-            if plant.touchdown_count != touchdown_count:
-                touchdown_count = plant.touchdown_count
-                touchdowns.append((plant.touchdown_time, plant.touchdown_speed))
-            if progress is not None and k % progress_every == 0:
-                progress(t, duration)
+                    position.watchdog(t_stamp)
+                    out = position.hold_output(t_stamp)
+                # ---- winch controller (io/winch -> io/winch_command)
+                command = winch.update(t_stamp, t_stamp, fb['wire_on_reel'], fb['wire_speed'],
+                                       fb['motor_current'], fb['wire_tension'], fb['slack_wire'],
+                                       fb['brake_engaged'])
+                result = winch.pop_landing_result()
+                if result is not None:
+                    landing_results.append(dict(result.as_dict(), state=result.state, time_s=t))
+                landing = winch.landing
+                # ---- log period k: one record, in the order of SIGNALS
+                q2, q3 = q_true[1], q_true[2]
+                x = arm1 * math.cos(q2) + arm2 * math.cos(q2 + q3)
+                z = h + arm1 * math.sin(q2) + arm2 * math.sin(q2 + q3)
+                lower, upper = joint.lower, joint.upper
+                if out.holding and ref is not None:
+                    ref_p, ref_v = ref.position, ref.velocity     # the scenario's, not the hold's
+                else:
+                    ref_p, ref_v = out.reference.position, out.reference.velocity
+                if landing is not None:
+                    landing_row = (landing.path_m, -landing.wire_rate_reference_m_s,
+                                   landing.path_error_m, -landing.speed_error_m_s)
+                else:
+                    landing_row = no_landing
+                landed = plant.landed
+                gyro_l = readings.get('lower_arm_gyro')
+                gyro_u = readings.get('upper_arm_gyro')
+                lowpass_l = estimator.joint.lower.lowpass.value
+                lowpass_u = estimator.joint.upper.lowpass.value
+                bias = sensors.gyro_bias_rad_s
+                append((t, list(q_true), list(dq_true), q_est, dq_est, ref_p, ref_v,
+                        out.currents_a, out.z1, out.gravity_estimate_m_s2, out.holding,
+                        out.saturated, (x * math.cos(q_true[0]), -x * math.sin(q_true[0]), z),
+                        fb['wire_on_reel'], fb['wire_speed'], fb['motor_current'],
+                        command.voltage if command.mode == 1 else 0.0, command.mode)
+                       + landing_row
+                       + ((plant.ground_height if landed
+                           else z - (wire_length - fb['wire_on_reel'])), landed,
+                          (nan if lower.accel_angle_rad is None else lower.accel_angle_rad,
+                           nan if upper.accel_angle_rad is None else upper.accel_angle_rad),
+                          (nan if gyro_l is None or gyro_l.value is None else gyro_l.value,
+                           nan if gyro_u is None or gyro_u.value is None else gyro_u.value),
+                          (nan if lowpass_l is None else lowpass_l,
+                           nan if lowpass_u is None else lowpass_u),
+                          (lower.bias_rad_s, upper.bias_rad_s),
+                          (bias['gyro_lower_arm'], bias['gyro_upper_arm']), index))
+                # ---- commands act during [t_k, t_k+1)
+                plant.set_actuator_currents(out.currents_a)
+                plant.set_winch_command(command.mode, command.voltage, command.speed)
+                plant.step(period)
+                if plant.touchdown_count != touchdown_count:
+                    touchdown_count = plant.touchdown_count
+                    touchdowns.append((plant.touchdown_time, plant.touchdown_speed))
+                if progress is not None and k % progress_every == 0:
+                    progress(t, duration)
+            rows = dict(zip(SIGNALS, map(list, zip(*records)))) if records else \
+                {name: [] for name in SIGNALS}
+        finally:
+            if gc_was_enabled:
+                gc.enable()
         wall = time.perf_counter() - wall0
         arrays = signal_arrays(rows)
         return ScenarioLog(
@@ -445,10 +437,6 @@ def _parameters(preset, overrides):
     if params is None:
         params = _PARAMETER_CACHE[key] = load_parameters(preset, overrides=overrides)
     return copy.deepcopy(params)
-
-
-def _value(x):
-    return float('nan') if x is None else x
 
 
 def run_scenario(name, preset='lab', load_mass_kg=None, seed=0, progress=None, **lab_kwargs):

@@ -239,6 +239,28 @@ def test_tip_log_matches_the_crane_model():
         np.testing.assert_allclose(log.tip[k], model.tip_position(log.q_true[k]), atol=1e-12)
 
 
+def test_the_run_pauses_the_cyclic_collector_and_restores_it():
+    """The loop runs with gc disabled; afterwards gc is as it was, also after an error."""
+    import gc
+    seen = []
+
+    def progress(t_s, duration_s):
+        seen.append(gc.isenabled())
+        if t_s >= 1.0:
+            raise RuntimeError('stop here')
+    assert gc.isenabled()
+    with pytest.raises(RuntimeError, match='stop here'):
+        InProcessLab('lab').run('sine', progress=progress, duration_s=3.0)
+    assert seen == [False, False] and gc.isenabled()
+    gc.disable()
+    try:
+        log = InProcessLab('lab').run('sine', duration_s=0.5)
+        assert not gc.isenabled()
+    finally:
+        gc.enable()
+    assert len(log.t) == 50 and log.q_true.shape == (50, 3)
+
+
 def test_bad_arguments():
     with pytest.raises(ValueError, match='preset'):
         InProcessLab('ship')

@@ -282,10 +282,20 @@ class ControlResult:
     __slots__ = ('currents_a', 'forces', 'forces_requested', 'saturated', 'z1', 'z2', 'xi',
                  'gravity_estimate_m_s2', 'lyapunov', 'integral_frozen', 'integral_reset')
 
-    def __init__(self, **kwargs):
-        """Store the fields given as keywords."""
-        for key, value in kwargs.items():
-            setattr(self, key, value)
+    def __init__(self, *, currents_a, forces, forces_requested, saturated, z1, z2, xi,
+                 gravity_estimate_m_s2, lyapunov, integral_frozen, integral_reset):
+        """Store the fields, all given as keywords."""
+        self.currents_a = currents_a
+        self.forces = forces
+        self.forces_requested = forces_requested
+        self.saturated = saturated
+        self.z1 = z1
+        self.z2 = z2
+        self.xi = xi
+        self.gravity_estimate_m_s2 = gravity_estimate_m_s2
+        self.lyapunov = lyapunov
+        self.integral_frozen = integral_frozen
+        self.integral_reset = integral_reset
 
 
 def _reference_triples(ref):

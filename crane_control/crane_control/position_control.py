@@ -194,10 +194,27 @@ class CycleOutput:
                  'integral_reset', 'forces_requested', 'lyapunov', 'integral_frozen',
                  'stop_limited')
 
-    def __init__(self, **kwargs):
-        """Store the fields given as keywords."""
-        for key, value in kwargs.items():
-            setattr(self, key, value)
+    def __init__(self, *, stamp_s, currents_a, forces, saturated, z1, z2, xi,
+                 gravity_estimate_m_s2, reference, holding, hold_reason, present,
+                 integral_reset, forces_requested, lyapunov, integral_frozen, stop_limited):
+        """Store the fields, all given as keywords."""
+        self.stamp_s = stamp_s
+        self.currents_a = currents_a
+        self.forces = forces
+        self.saturated = saturated
+        self.z1 = z1
+        self.z2 = z2
+        self.xi = xi
+        self.gravity_estimate_m_s2 = gravity_estimate_m_s2
+        self.reference = reference
+        self.holding = holding
+        self.hold_reason = hold_reason
+        self.present = present
+        self.integral_reset = integral_reset
+        self.forces_requested = forces_requested
+        self.lyapunov = lyapunov
+        self.integral_frozen = integral_frozen
+        self.stop_limited = stop_limited
 
 
 class PositionControlCore:
@@ -547,9 +564,9 @@ class PositionControlCore:
             if i < 0 or i >= NUM_JOINTS:
                 raise ValueError('%s: joint index %r out of range' % (name, key))
             value = float(value)
-            if not math.isfinite(value):
-                raise ValueError('%s[%d] must be finite, got %r' % (name, i, value))
-            if abs(value) > bound:
+            if not -bound <= value <= bound:        # also False for NaN
+                if not math.isfinite(value):
+                    raise ValueError('%s[%d] must be finite, got %r' % (name, i, value))
                 raise ValueError('%s[%d] = %r beyond the plausible |%g|'
                                  % (name, i, value, bound))
             out[i] = value

@@ -41,23 +41,25 @@ Units: position rad, velocity rad/s, acceleration rad/s^2.
 def _as_triple(name, value, allow_inf=False):
     """Return ``value`` as a tuple of 3 floats, or raise ValueError."""
     try:
-        items = [float(v) for v in value]
+        items = tuple(map(float, value))
     except TypeError:
         raise ValueError('%s must be a sequence of %d numbers, got %r'
                          % (name, NUM_JOINTS, value)) from None
     if len(items) != NUM_JOINTS:
         raise ValueError('%s must have %d entries, got %d' % (name, NUM_JOINTS, len(items)))
+    if math.isfinite(items[0] + items[1] + items[2]):
+        return items        # all finite (a sum with a NaN or an Inf in it is not)
     for i, v in enumerate(items):
         if math.isnan(v) or (not allow_inf and math.isinf(v)):
             raise ValueError('%s[%d] must be finite, got %r' % (name, i, v))
-    return tuple(items)
+    return items
 
 
 def _as_flags(name, value):
     """Return ``value`` as a tuple of 3 bools (None -> all False)."""
     if value is None:
         return (False, False, False)
-    items = tuple(bool(v) for v in value)
+    items = tuple(map(bool, value))
     if len(items) != NUM_JOINTS:
         raise ValueError('%s must have %d entries, got %d' % (name, NUM_JOINTS, len(items)))
     return items
