@@ -107,6 +107,7 @@ def decode_frame(channels, counts, volts_per_count=VOLTS_PER_COUNT):
     for name, count in zip(channels, counts):
         if name in decoded:
             raise ValueError('duplicate ADC channel name %r' % (name,))
-        value = _check_count(count)
+        value = count if (type(count) is int and COUNT_MIN <= count <= COUNT_MAX) \
+            else _check_count(count)
         decoded[name] = (volts_per_count * value, value >= RAIL_COUNT or value <= -RAIL_COUNT)
     return decoded

@@ -22,6 +22,7 @@ Thesis §5.1.3, §5.2.2; Tables 5.1 and 5.2; ERRATA 45, 46.
 Units: volts [V], rad/s, m/s^2, rad.  Scalar Python (hot path).
 """
 
+from collections import deque
 import math
 
 from crane_estimation import adc
@@ -278,7 +279,7 @@ class StandstillCalibration:
 
     def reset(self):
         """Discard all samples."""
-        self._samples = {name: [] for name in self.channels}
+        self._samples = {name: deque(maxlen=self.max_samples) for name in self.channels}
         self._saturated = False
 
     @property
@@ -303,11 +304,9 @@ class StandstillCalibration:
                 raise ValueError('calibration sample lacks channel %r' % (name,))
             values[name] = _finite(name, volts_by_channel[name])
         self._saturated = False
+        samples = self._samples
         for name, value in values.items():
-            samples = self._samples[name]
-            samples.append(value)
-            if len(samples) > self.max_samples:
-                del samples[0]
+            samples[name].append(value)      # a deque of max_samples: drops the oldest
 
     def check_still(self):
         """Return (still, reason): whether the window shows a standstill, and why not."""
@@ -317,7 +316,7 @@ class StandstillCalibration:
                 count, self.min_samples, ' (window restarted: saturated input)'
                 if self._saturated else '')
         for name, kind in self.channels.items():
-            samples = self._samples[name]
+            samples = list(self._samples[name])
             n = len(samples)
             mean = sum(samples) / n
             std = math.sqrt(sum((v - mean) ** 2 for v in samples) / (n - 1))

@@ -71,12 +71,18 @@ def test_decode_frame():
     assert frame['a'] == (0.0, False)
     assert frame['b'][1] is True
     np.testing.assert_allclose(frame['c'][0], 8192 * 20.0 / 65535.0)
+    numpy_frame = adc.decode_frame(['a', 'b', 'c'], np.array([0, 32767, 8192], np.int16))
+    assert numpy_frame == frame
 
 
 @pytest.mark.parametrize('names, counts, match', [
     (['a', 'b'], [0], 'has 2 channel names but 1 counts'),
     (['a', 'a'], [0, 1], 'duplicate ADC channel'),
     (['a'], [40000], 'outside the int16 range'),
+    (['a', 'b'], [0, -32769], 'outside the int16 range'),
+    (['a'], [True], 'must be an integer'),
+    (['a'], [1.5], 'must be an integer'),
+    (['a'], ['7'], 'must be an integer'),
 ])
 def test_decode_frame_rejects_malformed(names, counts, match):
     with pytest.raises(ValueError, match=match):

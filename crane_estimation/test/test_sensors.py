@@ -173,6 +173,16 @@ def test_standstill_saturated_sample_restarts_and_missing_channel_raises():
         cal.add({'gyro_base': float('nan'), 'accel_lower_arm': 1.5})
 
 
+def test_standstill_window_keeps_the_latest_max_samples():
+    cal = StandstillCalibration(CAL_CHANNELS, min_samples=10, max_samples=20)
+    for k in range(50):
+        cal.add({'gyro_base': 2.5 if k < 30 else 2.6, 'accel_lower_arm': 1.5 + 1e-4 * k})
+    assert cal.sample_count == 20
+    offsets = cal.offsets_v()          # samples 30..49 only
+    assert offsets['gyro_base'] == pytest.approx(2.6, abs=1e-12)
+    assert offsets['accel_lower_arm'] == pytest.approx(1.5 + 1e-4 * 39.5, abs=1e-12)
+
+
 @pytest.mark.parametrize('kwargs, match', [
     ({'channels': {}}, 'at least one channel'),
     ({'channels': {'a': 'magnetometer'}}, 'kind must be one of'),
