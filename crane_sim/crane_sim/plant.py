@@ -228,7 +228,13 @@ class Plant:
                              float(self.actuators.friction['stick_damping'][j]))
                             for j in range(3))
         self._quiet = 1e-12
-        """|dq| [rad/s] and |ddq| [rad/s^2] below which a held crane counts as at rest."""
+        """|dq| [rad/s] and |ddq| [rad/s^2] below which a crane counts as at rest."""
+        self._held_quiet = 1e-6
+        """|dq| [rad/s] below which a crane whose drives all stick counts as at rest.
+
+        In the stick band a held drive's speed decays as exp(-c t / m) (c the stick
+        damping, c/m 196-462 1/s in the lab preset): from 1e-6 rad/s on it would still
+        travel about 5e-9 rad, and take ~60 RK4 steps to get to 1e-12."""
 
         # stop sensors: the two linear actuators (§5.1.3); the base drive has none
         self.digital_channels = []
@@ -404,88 +410,90 @@ class Plant:
         u = motor force (held over the step) + friction of the state (per RK4 stage, so
         that a held actuator also resists the end-stop reaction of the other arm).
         ``terms``: the model terms of this very state if known (a crane at rest where
-        the last step left it), else evaluated.
-        """
-        if terms is None:
-            terms = self._terms(q1, q2, q3, dq1, dq2, dq3, mass)
-        d11, d22, d23, d33, cq1, cq2, cq3, g1, g2, g3, tl1, tl2, tl3, q22, q33 = terms
-        f1, f2, f3 = self._friction_forces(q1, q2, q3, dq1, dq2, dq3, terms)
-        self._stage_friction = (f1, f2, f3)
-        self._stage_terms = terms
-        force = self.actuator_force
-        u1 = force[0] + f1
-        u2 = force[1] + f2
-        u3 = force[2] + f3
-        r1 = u1 + tl1 - cq1 - g1
-        r2 = q22 * u2 + tl2 - cq2 - g2
-        r3 = q33 * u3 + tl3 - cq3 - g3
-        lim = self._limits_flat
-        if not (lim[0] <= q1 <= lim[1]):
-            r1 += self._stop_torque(0, q1, dq1)
-        if not (lim[2] <= q2 <= lim[3]):
-            r2 += self._stop_torque(1, q2, dq2)
-        if not (lim[4] <= q3 <= lim[5]):
-            r3 += self._stop_torque(2, q3, dq3)
-        inv_det = 1.0 / (d22 * d33 - d23 * d23)
-        return (r1 / d11, (d33 * r2 - d23 * r3) * inv_det, (d22 * r3 - d23 * r2) * inv_det)
+        the last step left it), else evaluated.  A stop acts only past its limit (where
+        ``_stop_torque`` is not 0).
 
-    def _friction_forces(self, q1, q2, q3, dq1, dq2, dq3, terms):
-        """Return the friction force of each drive [N m, N, N] for this step.
-
-        ``ActuatorModel.friction_force_scalar`` (regularised Karnopp, actuators.py) needs
-        the force a held actuator must resist.  Its ``axial_load`` (the friction
-        magnitude) is ``Q^-1 (tau_L - C q' - G)``; the ``applied_force`` is the motor
-        force plus that load plus the end-stop reaction.  That is exact while both arm
-        actuators are held.  When one arm slips and the other is held, the held one
-        must also take the inertial coupling of the moving arm (D23): with ddq_j = 0,
+        Friction (``ActuatorModel.friction_force_scalar``, regularised Karnopp,
+        actuators.py) needs the force a held actuator must resist.  Its ``axial_load``
+        (the friction magnitude) is ``Q^-1 (tau_L - C q' - G)``; the ``applied_force`` is
+        the motor force plus that load plus the end-stop reaction.  That is exact while
+        both arm actuators are held.  When one arm slips and the other is held, the held
+        one must also take the inertial coupling of the moving arm (D23): with ddq_j = 0,
         row j of eq. 3.19 gives the generalized force on joint j as
         ``r_j - D_jk r_k / D_kk``, with r the generalized forces without the held
         joint's friction.  Without this the coupling would drag the held arm through
         its stick band (the upper arm would sink while the lower arm moves).  The held
         screw carries that coupled load, so it is also its ``axial_load``: a
         self-locking screw (friction coefficients > 1) is never back-driven by it.
+        The friction forces of the evaluation are kept in ``_stage_friction``.
         """
-        if not self._friction_enabled:
-            return 0.0, 0.0, 0.0
-        (d11, d22, d23, d33, cq1, cq2, cq3, g1, g2, g3, tl1, tl2, tl3, q22, q33) = terms
-        force = self.actuator_force
-        friction = self._friction
-        axial1 = tl1 - cq1 - g1
-        axial2 = (tl2 - cq2 - g2) / q22
-        axial3 = (tl3 - cq3 - g3) / q33
-        # generalized forces on the joints without friction (motor, load, gravity, stops;
-        # a stop acts only past its limit, where _stop_torque is not 0)
-        r1 = force[0] + axial1
-        r2 = q22 * (force[1] + axial2)
-        r3 = q33 * (force[2] + axial3)
+        if terms is None:
+            terms = self._terms(q1, q2, q3, dq1, dq2, dq3, mass)
+        d11, d22, d23, d33, cq1, cq2, cq3, g1, g2, g3, tl1, tl2, tl3, q22, q33 = terms
+        force0, force1, force2 = self.actuator_force
         lim = self._limits_flat
-        if not (lim[0] <= q1 <= lim[1]):
-            r1 += self._stop_torque(0, q1, dq1)
-        if not (lim[2] <= q2 <= lim[3]):
-            r2 += self._stop_torque(1, q2, dq2)
-        if not (lim[4] <= q3 <= lim[5]):
-            r3 += self._stop_torque(2, q3, dq3)
-        v2 = q22 * dq2
-        v3 = q33 * dq3
-        f1 = friction(0, dq1, r1, axial1)
-        f2 = friction(1, v2, r2 / q22, axial2)
-        f3 = friction(2, v3, r3 / q33, axial3)
-        held2 = self._is_held(1, v2, r2 / q22, f2)
-        held3 = self._is_held(2, v3, r3 / q33, f3)
-        if held2 and not held3:
-            applied = (r2 - d23 * (r3 + q33 * f3) / d33) / q22
-            f2 = friction(1, v2, applied, applied - force[1])
-        elif held3 and not held2:
-            applied = (r3 - d23 * (r2 + q22 * f2) / d22) / q33
-            f3 = friction(2, v3, applied, applied - force[2])
-        return f1, f2, f3
-
-    def _is_held(self, index, speed, applied, friction):
-        """Return True if the friction law holds drive ``index`` (stick, not at its limit)."""
-        stick_speed, damping = self._stick[index]
-        if abs(speed) > stick_speed:
-            return False
-        return abs(friction + applied + damping * speed) <= 1e-9 * (1.0 + abs(applied))
+        past1 = not (lim[0] <= q1 <= lim[1])
+        past2 = not (lim[2] <= q2 <= lim[3])
+        past3 = not (lim[4] <= q3 <= lim[5])
+        stop1 = self._stop_torque(0, q1, dq1) if past1 else 0.0
+        stop2 = self._stop_torque(1, q2, dq2) if past2 else 0.0
+        stop3 = self._stop_torque(2, q3, dq3) if past3 else 0.0
+        if self._friction_enabled:
+            friction = self._friction
+            axial1 = tl1 - cq1 - g1
+            axial2 = (tl2 - cq2 - g2) / q22
+            axial3 = (tl3 - cq3 - g3) / q33
+            # generalized forces on the joints without friction (motor, load, gravity, stops)
+            r1 = force0 + axial1
+            r2 = q22 * (force1 + axial2)
+            r3 = q33 * (force2 + axial3)
+            if past1:
+                r1 += stop1
+            if past2:
+                r2 += stop2
+            if past3:
+                r3 += stop3
+            v2 = q22 * dq2
+            v3 = q33 * dq3
+            applied2 = r2 / q22
+            applied3 = r3 / q33
+            f1 = friction(0, dq1, r1, axial1)
+            f2 = friction(1, v2, applied2, axial2)
+            f3 = friction(2, v3, applied3, axial3)
+            # held: in the stick band, the friction cancels the applied force (not at its
+            # limit)
+            (stick1, damping1), (stick2, damping2), (stick3, damping3) = self._stick
+            held2 = (abs(v2) <= stick2 and abs(f2 + applied2 + damping2 * v2)
+                     <= 1e-9 * (1.0 + abs(applied2)))
+            held3 = (abs(v3) <= stick3 and abs(f3 + applied3 + damping3 * v3)
+                     <= 1e-9 * (1.0 + abs(applied3)))
+            if held2 and not held3:
+                applied = (r2 - d23 * (r3 + q33 * f3) / d33) / q22
+                f2 = friction(1, v2, applied, applied - force1)
+                self._stage_held = False
+            elif held3 and not held2:
+                applied = (r3 - d23 * (r2 + q22 * f2) / d22) / q33
+                f3 = friction(2, v3, applied, applied - force2)
+                self._stage_held = False
+            else:
+                self._stage_held = held2 and held3 and abs(dq1) <= stick1 and abs(
+                    f1 + r1 + damping1 * dq1) <= 1e-9 * (1.0 + abs(r1))
+        else:
+            f1 = f2 = f3 = 0.0
+            self._stage_held = False
+        self._stage_friction = (f1, f2, f3)
+        self._stage_terms = terms
+        r1 = force0 + f1 + tl1 - cq1 - g1
+        r2 = q22 * (force1 + f2) + tl2 - cq2 - g2
+        r3 = q33 * (force2 + f3) + tl3 - cq3 - g3
+        if past1:
+            r1 += stop1
+        if past2:
+            r2 += stop2
+        if past3:
+            r3 += stop3
+        inv_det = 1.0 / (d22 * d33 - d23 * d23)
+        return (r1 / d11, (d33 * r2 - d23 * r3) * inv_det, (d22 * r3 - d23 * r2) * inv_det)
 
     def _physics_step(self):
         """Advance one physics step: actuators, crane (RK4), winch, load."""
@@ -513,8 +521,11 @@ class Plant:
         self.axial_load = [t[10] - t[4] - t[7], (t[11] - t[5] - t[8]) / t[13],
                            (t[12] - t[6] - t[9]) / t[14]]
         quiet = self._quiet
-        if (abs(dq1) < quiet and abs(dq2) < quiet and abs(dq3) < quiet
-                and abs(a1[0]) < quiet and abs(a1[1]) < quiet and abs(a1[2]) < quiet):
+        held_quiet = self._held_quiet
+        if ((abs(dq1) < quiet and abs(dq2) < quiet and abs(dq3) < quiet
+                and abs(a1[0]) < quiet and abs(a1[1]) < quiet and abs(a1[2]) < quiet)
+                or (self._stage_held and abs(dq1) < held_quiet and abs(dq2) < held_quiet
+                    and abs(dq3) < held_quiet)):
             # at rest and held (self-locking / balanced): nothing moves this step
             self.dq = [0.0, 0.0, 0.0]
             self.ddq = [0.0, 0.0, 0.0]

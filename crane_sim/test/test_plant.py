@@ -451,6 +451,33 @@ def test_rest_shortcut_gives_the_floats_of_the_full_step():
     assert counts[1][0] > 10 * len(currents), counts         # the full step: every step
 
 
+def test_a_held_crane_at_a_micro_radian_per_second_counts_as_at_rest():
+    """Stick friction holds every drive: below 1e-6 rad/s the crane is taken at rest.
+
+    Without the rule the stick-band speed decays to 1e-12 rad/s over ~60 more RK4 steps
+    per move; the position it still travels on the way is below 1e-8 rad.
+    """
+    plants = [make('lab'), make('lab')]
+    plants[1]._held_quiet = 0.0                 # the 1e-12 rule only
+    counts = [_count_terms(plant) for plant in plants]
+    periods_to_rest = []
+    for plant in plants:
+        plant.set_actuator_currents([0.0, 7.0, 0.0])
+        plant.step(0.1)                         # lift the lower arm
+        plant.set_actuator_currents([0.0, 0.0, 0.0])
+        for k in range(100):                    # the self-locking screws hold it
+            plant.step(0.01)
+            if plant.dq == [0.0, 0.0, 0.0]:
+                periods_to_rest.append(k)
+                break
+        plant.step(0.5)
+        assert plant.dq == [0.0, 0.0, 0.0]
+    assert plants[0].q[1] > 45.5 * DEG
+    assert max(abs(a - b) for a, b in zip(plants[0].q, plants[1].q)) < 1e-8
+    assert periods_to_rest[0] < periods_to_rest[1]
+    assert counts[0][0] + 100 < counts[1][0], counts
+
+
 def test_physics_dt_change_keeps_the_clock_continuous():
     """A run-time physics_dt change (plant node parameter) must not rewind time.
 
