@@ -191,6 +191,35 @@ def test_exponential_step_is_stable_and_accurate_at_1ms(preset, mass):
     np.testing.assert_allclose(x[2], ref[2], rtol=2e-3, atol=2e-3)
 
 
+@pytest.mark.parametrize('a12, a21, a22, rtol', [
+    (0.8, -3.0e3, -1633.0, 1e-9),       # real eigenvalues (-1.5 and -1631.5)
+    (0.8, -6.0e6, -1633.0, 1e-9),       # complex pair (lab winch with a load: -816 +- 2210j)
+    # a repeated eigenvalue, separated by 1e-7 of the scale: the divided differences
+    # cancel to ~2e-9
+    (1.0, -0.25 * 1633.0 ** 2, -1633.0, 5e-9),
+    (1e-6, -1e-6, -1e-7, 1e-9),         # both eigenvalues near 0 (the series branches)
+])
+def test_expm_coefficients_are_the_matrix_exponential(a12, a21, a22, rtol):
+    """e^{Ah}, its integral and its ramp integral from the coefficients (Cayley-Hamilton)."""
+    from scipy.linalg import expm
+
+    from crane_description.winch_model import _expm_coefficients_2x2
+    h = 1e-3
+    a = np.array([[0.0, a12], [a21, a22]])
+    e0, e1, g0, g1, k0, k1 = _expm_coefficients_2x2(a22, -a12 * a21, h)
+    # the three integrals from one exponential of the augmented matrix (Van Loan)
+    big = np.zeros((6, 6))
+    big[0:2, 0:2] = a
+    big[0:2, 2:4] = np.eye(2)
+    big[2:4, 4:6] = np.eye(2)
+    full = expm(big * h)
+    eye = np.eye(2)
+    scale = np.abs(full[0:2, 0:2]).max()
+    np.testing.assert_allclose(e0 * eye + e1 * a, full[0:2, 0:2], rtol=rtol, atol=1e-12 * scale)
+    np.testing.assert_allclose(g0 * eye + g1 * a, full[0:2, 2:4], rtol=rtol, atol=1e-15)
+    np.testing.assert_allclose(k0 * eye + k1 * a, full[0:2, 4:6], rtol=rtol, atol=1e-18)
+
+
 def test_lab_is_too_stiff_for_explicit_integration_at_1ms(lab):
     """The reason for step(): explicit Euler at 1 ms diverges on the lab winch."""
     x = [60.0, 0.0, lab.holding_current(60.0, 16.0)]

@@ -74,7 +74,8 @@ def volts_to_counts(volts, volts_per_count=VOLTS_PER_COUNT):
     if not math.isfinite(volts):
         raise ValueError('voltage must be finite, got %r' % volts)
     scaled = volts / volts_per_count
-    count = int(math.floor(scaled + 0.5)) if scaled >= 0.0 else -int(math.floor(-scaled + 0.5))
+    # halves away from zero: int() truncates, which is floor for the non-negative argument
+    count = int(scaled + 0.5) if scaled >= 0.0 else -int(-scaled + 0.5)
     if count > COUNT_MAX:
         return COUNT_MAX
     if count < COUNT_MIN:
