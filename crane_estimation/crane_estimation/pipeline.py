@@ -382,11 +382,15 @@ class SensorDriverCore:
     @staticmethod
     def arm_sample(readings, arm):
         """Return (gyro rate [rad/s] or None, specific force [m/s^2] or None) of ``arm``."""
-        gyro = readings.get(arm + '_gyro')
-        accel = readings.get(arm + '_accel')
+        gyro_slot, accel_slot = _ARM_SLOTS.get(arm) or (arm + '_gyro', arm + '_accel')
+        gyro = readings.get(gyro_slot)
+        accel = readings.get(accel_slot)
         return (gyro.value if gyro is not None else None,
                 accel.value if accel is not None else None)
 
+
+_ARM_SLOTS = {arm: (arm + '_gyro', arm + '_accel') for arm in ('lower_arm', 'upper_arm')}
+"""The gyro and accelerometer slots of each arm (SensorDriverCore.arm_sample)."""
 
 # ----------------------------------------------------------------------------- estimator
 LAB_RATE_TAU_S = 0.02
@@ -760,13 +764,15 @@ class EstimatorCore:
         """
         est = self.joint.update(t_s, lower_gyro_rad_s, lower_accel_m_s2, upper_gyro_rad_s,
                                 upper_accel_m_s2, base_gyro_rad_s)
-        readings = {('lower_arm', 'gyro'): lower_gyro_rad_s,
-                    ('lower_arm', 'accel'): lower_accel_m_s2,
-                    ('upper_arm', 'gyro'): upper_gyro_rad_s,
-                    ('upper_arm', 'accel'): upper_accel_m_s2}
-        for key, value in readings.items():
-            if value is not None:
-                self._last_valid_t[key] = t_s
+        last_valid = self._last_valid_t
+        if lower_gyro_rad_s is not None:
+            last_valid[('lower_arm', 'gyro')] = t_s
+        if lower_accel_m_s2 is not None:
+            last_valid[('lower_arm', 'accel')] = t_s
+        if upper_gyro_rad_s is not None:
+            last_valid[('upper_arm', 'gyro')] = t_s
+        if upper_accel_m_s2 is not None:
+            last_valid[('upper_arm', 'accel')] = t_s
         names, positions, velocities = [], [], []
         invalid = {}
         joint_names = est.joint_names
