@@ -31,6 +31,8 @@
   <test_depend>python3-hypothesis</test_depend>
   <!-- regenerating _generated_dynamics.py (test_codegen) -->
   <test_depend>python3-sympy</test_depend>
+  <!-- the reference matrix exponential of test_winch_model -->
+  <test_depend>python3-scipy</test_depend>
 
   <export>
     <build_type>ament_python</build_type>
