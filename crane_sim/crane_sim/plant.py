@@ -388,9 +388,32 @@ class Plant:
         return steps
 
     def step(self, period_s):
-        """Advance by ``period_s`` [s] (a whole number of physics steps)."""
-        for _ in range(self.steps_per_period(period_s)):
-            self._physics_step()
+        """Advance by ``period_s`` [s] (a whole number of physics steps).
+
+        Once a step finds the crane at rest and held (``_physics_step``), the next steps
+        of the period advance only the winch and the load while the crane's load mass
+        stays (a touchdown or lift-off changes it): the forces and the state the rest
+        was found for do not change within a period.
+        """
+        steps = self.steps_per_period(period_s)
+        physics_step = self._physics_step
+        winch_step = self._winch_step
+        update_load = self._update_load
+        k = 0
+        while k < steps:
+            physics_step()
+            k += 1
+            frozen = self._frozen
+            if frozen is None or k == steps:
+                continue
+            # at rest after this step: what _physics_step would do while it stays so
+            dt = self.physics_dt
+            mass, tip = frozen[1], frozen[3]
+            while k < steps and (0.0 if self.landed else self.load_mass_kg) == mass:
+                winch_step(dt)
+                self.step_count += 1
+                update_load(tip=tip)
+                k += 1
 
     def _crane_mass(self):
         return 0.0 if self.landed else self.load_mass_kg

@@ -388,9 +388,10 @@ def test_snapshot_restore_reproduces_the_run():
 class _NoRestShortcut(Plant):
     """A plant that forgets each step that it found the crane at rest (no shortcut)."""
 
-    def _physics_step(self):
-        self._frozen = None
-        super()._physics_step()
+    def step(self, period_s):
+        for _ in range(self.steps_per_period(period_s)):
+            self._frozen = None
+            self._physics_step()
 
 
 def _count_terms(plant):
@@ -449,6 +450,31 @@ def test_rest_shortcut_gives_the_floats_of_the_full_step():
     assert plants[0].q[1] - q_start[1] > 5.0 * DEG          # the 7 A lifted the lower arm
     assert was_at_rest and rest_periods > 40                 # and it is held again
     assert counts[1][0] > 10 * len(currents), counts         # the full step: every step
+
+
+def test_rest_shortcut_within_a_period_follows_touchdown_and_lift_off():
+    """A held crane whose load lands and lifts off inside a period: same floats."""
+    plants = [make('lab', load_mass_kg=6.0, ground_height=0.6),
+              _NoRestShortcut('lab', load_mass_kg=6.0, ground_height=0.6, noise_scale=0.0)]
+    for plant in plants:
+        plant.set_actuator_currents([0.0, 0.0, 0.0])
+    events = []
+    for k in range(400):
+        rows = []
+        for plant in plants:
+            plant.set_winch_command(WINCH_MODE_SPEED, speed=0.2 if k < 200 else -0.2)
+            plant.step(0.01)
+            rows.append((plant.q, plant.dq, plant.wire_on_reel, plant.wire_rate,
+                         plant.landed, plant.touchdown_time, plant.touchdown_speed,
+                         plant.friction, plant.axial_load))
+        assert rows[0] == rows[1], k
+        events.append(plants[0].landed)
+    touchdown = events.index(True)
+    lift_off = touchdown + events[touchdown:].index(False)
+    assert 0 < touchdown < 200 < lift_off < 400
+    t_touch = plants[0].touchdown_time
+    assert abs(t_touch / 0.01 - round(t_touch / 0.01)) > 0.05    # inside a period
+    assert plants[0].dq == [0.0, 0.0, 0.0]                           # held throughout
 
 
 def test_a_held_crane_at_a_micro_radian_per_second_counts_as_at_rest():
