@@ -234,7 +234,7 @@ class Plant:
 
         In the stick band a held drive's speed decays as exp(-c t / m) (c the stick
         damping, c/m 196-462 1/s in the lab preset): from 1e-6 rad/s on it would still
-        travel about 5e-9 rad, and take ~60 RK4 steps to get to 1e-12."""
+        travel about 5e-9 rad, and take 30-70 RK4 steps to get to 1e-12."""
 
         # stop sensors: the two linear actuators (§5.1.3); the base drive has none
         self.digital_channels = []

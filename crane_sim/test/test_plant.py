@@ -480,7 +480,7 @@ def test_rest_shortcut_within_a_period_follows_touchdown_and_lift_off():
 def test_a_held_crane_at_a_micro_radian_per_second_counts_as_at_rest():
     """Stick friction holds every drive: below 1e-6 rad/s the crane is taken at rest.
 
-    Without the rule the stick-band speed decays to 1e-12 rad/s over ~60 more RK4 steps
+    Without the rule the stick-band speed decays to 1e-12 rad/s over 30-70 more RK4 steps
     per move; the position it still travels on the way is below 1e-8 rad.
     """
     plants = [make('lab'), make('lab')]
