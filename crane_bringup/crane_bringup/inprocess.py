@@ -251,6 +251,7 @@ class InProcessLab:
                             'upper_arm_joint/lower_stop')
         upper_stop_names = ('base_joint/upper_stop', 'lower_arm_joint/upper_stop',
                             'upper_arm_joint/upper_stop')
+        stop_channels = lower_at = upper_at = None
         wire_length = plant.winch.wire_length_m
         geometry = plant.crane.geometry
         h, arm1, arm2 = geometry['h'], geometry['L1'], geometry['L2']
@@ -339,9 +340,15 @@ class InProcessLab:
                 # ---- position controller (joint_states -> io/actuator_currents)
                 if self.load_follows_slack_wire:      # the node's io/winch subscription
                     position.set_load_resting(fb['slack_wire'], t_stamp)
-                state = dict(zip(channels, states))
-                position.set_stop_sensors([state.get(n, False) for n in lower_stop_names],
-                                          [state.get(n, False) for n in upper_stop_names])
+                if channels != stop_channels:       # where each stop sensor is in io/digital
+                    stop_channels = channels
+                    lower_at = [channels.index(n) if n in channels else None
+                                for n in lower_stop_names]
+                    upper_at = [channels.index(n) if n in channels else None
+                                for n in upper_stop_names]
+                position.set_stop_sensors(
+                    [False if i is None else states[i] for i in lower_at],
+                    [False if i is None else states[i] for i in upper_at])
                 if feedback == 'true_state':
                     out = position.update(t_stamp, q_true, dq_true, (True, True, True))
                 elif valid[1] and valid[2]:
