@@ -417,15 +417,9 @@ def _expm_coefficients_2x2(trace, det, h):
         if delta < 1e-7 * scale:
             delta = 1e-7 * scale
         lam1, lam2 = half + delta, half - delta
-        z1, z2 = lam1 * h, lam2 * h
-        ex1, ex2 = math.exp(z1), math.exp(z2)
-        if abs(z1) < 1e-4 or abs(z2) < 1e-4:
-            ph1, ps1 = _phi_real(lam1, h)
-            ph2, ps2 = _phi_real(lam2, h)
-        else:       # what _phi_real computes away from 0, without its two calls
-            em1, em2 = math.expm1(z1), math.expm1(z2)
-            ph1, ps1 = em1 / lam1, (em1 - z1) / (lam1 * lam1)
-            ph2, ps2 = em2 / lam2, (em2 - z2) / (lam2 * lam2)
+        ex1, ex2 = math.exp(lam1 * h), math.exp(lam2 * h)
+        ph1, ps1 = _phi_real(lam1, h)
+        ph2, ps2 = _phi_real(lam2, h)
         spread = lam1 - lam2
         e1 = (ex1 - ex2) / spread
         g1 = (ph1 - ph2) / spread

@@ -37,6 +37,8 @@ RAIL_COUNT = COUNT_MAX
 
 
 def _check_count(count):
+    if type(count) is int and COUNT_MIN <= count <= COUNT_MAX:
+        return count            # the usual case, checked at once
     if isinstance(count, bool):
         raise ValueError('ADC count must be an integer, got %r' % (count,))
     try:
@@ -108,7 +110,6 @@ def decode_frame(channels, counts, volts_per_count=VOLTS_PER_COUNT):
     for name, count in zip(channels, counts):
         if name in decoded:
             raise ValueError('duplicate ADC channel name %r' % (name,))
-        value = count if (type(count) is int and COUNT_MIN <= count <= COUNT_MAX) \
-            else _check_count(count)
+        value = _check_count(count)
         decoded[name] = (volts_per_count * value, value >= RAIL_COUNT or value <= -RAIL_COUNT)
     return decoded

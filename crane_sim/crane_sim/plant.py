@@ -390,26 +390,31 @@ class Plant:
     def step(self, period_s):
         """Advance by ``period_s`` [s] (a whole number of physics steps).
 
-        Once a step finds the crane at rest and held (``_physics_step``), the next steps
-        of the period advance only the winch and the load while the crane's load mass
-        stays (a touchdown or lift-off changes it): the forces and the state the rest
-        was found for do not change within a period.
+        A crane that a step found at rest and held (``_physics_step``) is not integrated
+        again while its forces, its state and its load mass stay those the rest was
+        found for: such a step advances only the winch and the load.  Within a period
+        only a touchdown or a lift-off (the load mass) can end that; a new force comes
+        with the next period.
         """
         steps = self.steps_per_period(period_s)
-        physics_step = self._physics_step
+        crane_mass = self._crane_mass
         winch_step = self._winch_step
         update_load = self._update_load
         k = 0
         while k < steps:
-            physics_step()
-            k += 1
             frozen = self._frozen
-            if frozen is None or k == steps:
-                continue
-            # at rest after this step: what _physics_step would do while it stays so
+            if not (frozen is not None and frozen[0] == self.actuator_force
+                    and frozen[1] == crane_mass() and frozen[2] == self.q
+                    and self.dq == [0.0, 0.0, 0.0]):
+                self._physics_step()
+                k += 1
+                frozen = self._frozen
+                if frozen is None:
+                    continue
+            # at rest and held: the tip has not moved either
             dt = self.physics_dt
             mass, tip = frozen[1], frozen[3]
-            while k < steps and (0.0 if self.landed else self.load_mass_kg) == mass:
+            while k < steps and crane_mass() == mass:
                 winch_step(dt)
                 self.step_count += 1
                 update_load(tip=tip)
@@ -519,7 +524,11 @@ class Plant:
         return (r1 / d11, (d33 * r2 - d23 * r3) * inv_det, (d22 * r3 - d23 * r2) * inv_det)
 
     def _physics_step(self):
-        """Advance one physics step: actuators, crane (RK4), winch, load."""
+        """Advance one physics step: actuators, crane (RK4), winch, load.
+
+        A crane at rest with its old force is the caller's (``step``); a new force on a
+        crane at rest re-evaluates only the friction, with the model terms of the rest.
+        """
         dt = self.physics_dt
         q1, q2, q3 = self.q
         dq1, dq2, dq3 = self.dq
@@ -528,12 +537,6 @@ class Plant:
         at_rest = dq1 == 0.0 and dq2 == 0.0 and dq3 == 0.0
         rest_terms = rest_tip = None
         if frozen is not None and at_rest and frozen[1] == mass and frozen[2] == self.q:
-            if frozen[0] == self.actuator_force:
-                # the last step found this very state at rest and held: it still is
-                self._winch_step(dt)
-                self.step_count += 1
-                self._update_load(tip=frozen[3])     # the tip has not moved either
-                return
             # a new force on the crane at rest: same model terms, new friction
             rest_terms, rest_tip = frozen[4], frozen[3]
         self._frozen = None
