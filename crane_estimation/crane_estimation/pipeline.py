@@ -382,15 +382,11 @@ class SensorDriverCore:
     @staticmethod
     def arm_sample(readings, arm):
         """Return (gyro rate [rad/s] or None, specific force [m/s^2] or None) of ``arm``."""
-        gyro_slot, accel_slot = _ARM_SLOTS.get(arm) or (arm + '_gyro', arm + '_accel')
-        gyro = readings.get(gyro_slot)
-        accel = readings.get(accel_slot)
+        gyro = readings.get(arm + '_gyro')
+        accel = readings.get(arm + '_accel')
         return (gyro.value if gyro is not None else None,
                 accel.value if accel is not None else None)
 
-
-_ARM_SLOTS = {arm: (arm + '_gyro', arm + '_accel') for arm in ('lower_arm', 'upper_arm')}
-"""The gyro and accelerometer slots of each arm (SensorDriverCore.arm_sample)."""
 
 # ----------------------------------------------------------------------------- estimator
 LAB_RATE_TAU_S = 0.02
