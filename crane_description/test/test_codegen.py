@@ -25,3 +25,15 @@ def test_generated_module_lists_parameters():
     from crane_description import _generated_dynamics
     assert _generated_dynamics.PARAMETER_NAMES == tuple(generate_dynamics.PARAMETER_NAMES)
     assert set(_generated_dynamics.INERTIA_NAMES) >= {'d11', 'd22', 'd23', 'd33'}
+
+
+def test_separated_form_is_checked_against_the_direct_derivation():
+    """check_separated passes for the derivation and fails for a wrong direct term."""
+    derived = generate_dynamics.derive()
+    names = ['d11', 'd11_2', 'd23_3', 'ds0z_2']
+    for variant in ('exact', 'welded'):
+        generate_dynamics.check_separated(derived, variant, names)
+    wrong = dict(derived)
+    wrong['exact'] = dict(derived['exact'], d23_3=derived['exact']['d23_3'] * 1.001)
+    with pytest.raises(AssertionError, match='d23_3'):
+        generate_dynamics.check_separated(wrong, 'exact', names)

@@ -26,10 +26,19 @@ Derivation (thesis Sec. 3.1.4-3.1.7, App. A.1, with the ERRATA A readings):
   (L1 depends on q2 only, L2 on q3 only).
 
 Common subexpressions are shared with ``sympy.cse(..., optimizations='basic')`` (it
-also pulls out negations and repeated factors): the exact forward dynamics take 1395
-bytecode instructions instead of 1648, 8.3 against 12.4 us per call on the 2026-12-23
-host (bench/README.md).  Numbers print as float literals (``2.0*x``: CPython's mixed
-int * float path is slower).
+also pulls out negations and repeated factors).  Numbers print as float literals
+(``2.0*x``: CPython's mixed int * float path is slower).
+
+The hot functions (``forward_dynamics_*``, ``terms_*``, ``inertia_*``) are not
+printed from the expressions above but from a *separated form* that equals them
+(``check_separated`` compares the two at random points on every generation): every
+quantity is a short combination, in cos q2, sin q2 and cos 2q2, sin 2q2, of a few
+functions of q3 alone (bodies 2, 3, 5 in frame 2) and of q2 alone (body 4); those
+are polynomials in the joint trigonometry and each actuator's unit vector e, turn
+rate w and dw/dq, differentiated by the chain rule (e' = w n).  Exact Jacobians,
+vertical gravity: 949 bytecode instructions (326 arithmetic) instead of 1395 (524)
+for the direct form; 5.4 against 8.9 us per call on the 2026-12-23 host, best of
+three interleaved rounds.  Parameter-only terms of a sum are hoisted into ``build``.
 
 Parameters stay symbolic; ``build(p)`` in the generated module evaluates the
 parameter-only subexpressions once and returns closures over them, so one
@@ -152,6 +161,7 @@ def derive():
     for variant, parts in variants.items():
         zero = sp.Integer(0)
         out[variant] = {
+            'parts': parts,
             'd11': d11, 'd22': parts['d22_q2'] + parts['d22_q3'], 'd23': parts['d23'],
             'd33': parts['d33'],
             'd11_2': d_dq(d11, 2), 'd22_2': d_dq(parts['d22_q2'], 2), 'd23_2': zero,
@@ -160,6 +170,214 @@ def derive():
             'd23_3': d_dq(parts['d23'], 3), 'd33_3': d_dq(parts['d33'], 3),
         }
     return out
+
+
+# ---------------------------------------------------------------------------
+# Separated form of the hot functions (forward dynamics, terms, inertia).
+#
+# Bodies 2, 3 and 5 move rigidly with frame 2 apart from their own q3
+# dependence, and body 4 depends on q2 only.  With (xi_i, zeta_i)(q3) the CoM
+# of body i in frame 2 (relative to joint 2) and psi_i(q3) its pitch relative
+# to the lower arm, the planar x of the CoM is c2 xi - s2 zeta and the pitch is
+# q2 + psi.  Then, with C = cos 2q2 and S = sin 2q2,
+#
+#   sum_i m_i x_i^2 + Ix_i sin^2(phi_i) + Iz_i cos^2(phi_i)
+#       = alpha(q3) + C beta(q3) - S gamma(q3),
+#   alpha = sum m (xi^2 + zeta^2)/2 + (Ix + Iz)/2,
+#   beta = sum m (xi^2 - zeta^2)/2 + (Iz - Ix)/2 cos 2psi,
+#   gamma = sum m xi zeta + (Iz - Ix)/2 sin 2psi,
+#
+# and the first mass moment is S0 = (c2 X - s2 Z, h M + s2 X + c2 Z) with
+# X = sum m xi, Z = sum m zeta, plus body 4's own terms in q2.  The arm block
+# already splits into q2-only and q3-only parts (``derive``).  So every hot
+# quantity is a small expression in c2, s2 of a few functions of q3 and a few
+# of q2: one CSE block per joint and a short combination, and the derivatives
+# follow by the chain rule on the combination.  ``check_separated`` compares
+# the result with the direct expressions of ``derive`` at random points.
+
+#: Functions of q3 only (frame 2) and of q2 only (lower actuator); the
+#: combination refers to them by these symbols, their derivatives by NAME_3 / NAME_2.
+Q3_NAMES = ('alpha', 'beta', 'gamma', 'mxi', 'mzeta', 'tipx2', 'tipz2', 'd22b', 'd23',
+            'd33', 'dlength_upper_3')
+Q2_NAMES = ('f4', 'x4', 'z4', 'd22a', 'dlength_lower_2')
+COS2, SIN2 = sp.symbols('cos2q2 sin2q2', real=True)
+
+
+#: Intermediate symbols of the two actuators: unit vector (ex, ez) of the
+#: actuator, its turn rate w = d(angle)/dq and wd = dw/dq, per joint.
+EX5, EZ5, W5, WD5, DL5 = sp.symbols('ex5 ez5 w5 wd5 dl5', real=True)
+EX4, EZ4, W4, WD4, DL4 = sp.symbols('ex4 ez4 w4 wd4 dl4', real=True)
+
+
+def _chain(expr, rules):
+    """Differentiate ``expr`` by the chain rule over ``rules`` (symbol -> its derivative)."""
+    return sum((sp.diff(expr, s) * ds for s, ds in rules.items()), sp.Integer(0))
+
+
+def _turn_rate(d, joint):
+    """Return (dx dz' - dz dx') / |d|^2, the rate of the angle of vector d(q_joint)."""
+    return (d[0] * d_dq(d[1], joint) - d[1] * d_dq(d[0], joint)) / (d[0] ** 2 + d[1] ** 2)
+
+
+def separated_parts(derived, variant):
+    """Return (pre3, q3, pre2, q2) of the separated form.
+
+    ``pre3`` / ``pre2``: the actuator intermediates (``ex5, ez5, w5, wd5`` of the
+    upper actuator in frame 2, functions of q3; ``ex4, ez4, w4, wd4`` of the lower
+    one, functions of q2) as expressions of the joint trigonometry.  ``q3`` / ``q2``:
+    the parts named in Q3_NAMES / Q2_NAMES and their derivatives NAME_3 / NAME_2, as
+    polynomials in the trigonometry and the intermediates (e' = w n for a unit
+    vector turning at w, so the chain rule keeps them polynomial).
+    """
+    m2, m3, m4, m5 = MASS[1:]
+    (ix2, iy2, iz2), (ix3, iy3, iz3), (ix4, iy4, iz4), (ix5, iy5, iz5) = INERTIA[1:]
+    geom = GEOM
+    # Upper actuator in frame 2 (q3 only) and lower actuator in frame 1 (q2 only).
+    d5 = kinematics.upper_actuator_vector_frame2(C3, S3, geom)
+    pts = kinematics.planar_points(C2, S2, C3, S3, geom, sqrt=sp.sqrt)
+    d4 = (pts['a12'][0] - pts['a11'][0], pts['a12'][1] - pts['a11'][1])
+    pre3, pre2 = {}, {}
+    actuators = ((pre3, d5, (EX5, EZ5, W5, WD5, DL5), 3),
+                 (pre2, d4, (EX4, EZ4, W4, WD4, DL4), 2))
+    for pre, d, (ex, ez, w, wd, dl), joint in actuators:
+        # psi' = (d x d') / |d|^2 and psi'' = (d x d'' - 2 psi' d . d') / |d|^2
+        length2 = d[0] ** 2 + d[1] ** 2
+        rate = _turn_rate(d, joint)
+        dd = (d_dq(d[0], joint), d_dq(d[1], joint))
+        ddd = (d_dq(dd[0], joint), d_dq(dd[1], joint))
+        pre[ex] = d[0] / sp.sqrt(length2)
+        pre[ez] = d[1] / sp.sqrt(length2)
+        pre[w] = rate
+        along = d[0] * dd[0] + d[1] * dd[1]
+        pre[wd] = (d[0] * ddd[1] - d[1] * ddd[0] - 2 * rate * along) / length2
+        # dL/dq = d . d' / |d| (virtual work of the axial force, ERRATA 13)
+        pre[dl] = along / sp.sqrt(length2)
+    rules3 = {C3: -S3, S3: C3, EX5: -W5 * EZ5, EZ5: W5 * EX5, W5: WD5}
+    rules2 = {C2: -S2, S2: C2, EX4: -W4 * EZ4, EZ4: W4 * EX4, W4: WD4}
+
+    def dot(u, v):
+        return u[0] * v[0] + u[1] * v[1]
+
+    # Frame 2, relative to joint 2: CoMs of bodies 2, 3, 5 and joint 3 (App. A.1).
+    o = geom['o']
+    joint3 = (geom['L1'], sp.Integer(0))
+    rel = {2: (geom['k'], sp.Integer(0)),
+           3: (geom['L1'] + geom['n'] * C3, geom['n'] * S3),
+           5: (geom['w'] + o * EX5, -geom['r'] + o * EZ5)}
+    pitch = {2: (sp.Integer(1), sp.Integer(0)), 3: (C3, S3), 5: (EX5, EZ5)}
+    alpha = beta = gamma = mxi = mzeta = sp.Integer(0)
+    for i in (2, 3, 5):
+        mass = MASS[i - 1]
+        ix, iz = INERTIA[i - 1][0], INERTIA[i - 1][2]
+        xi, zeta = rel[i]
+        cos_p, sin_p = pitch[i]
+        alpha += mass * (xi ** 2 + zeta ** 2) / 2 + (ix + iz) / 2
+        beta += mass * (xi ** 2 - zeta ** 2) / 2 + (iz - ix) / 2 * (cos_p ** 2 - sin_p ** 2)
+        gamma += mass * xi * zeta + (iz - ix) * cos_p * sin_p
+        mxi += mass * xi
+        mzeta += mass * zeta
+    rel3 = {i: (rel[i][0] - joint3[0], rel[i][1] - joint3[1]) for i in (3, 5)}
+    arm22 = m2 * dot(rel[2], rel[2]) + iy2 + m3 * dot(rel[3], rel[3]) + iy3
+    arm23 = m3 * dot(rel[3], rel3[3]) + iy3
+    arm33 = m3 * dot(rel3[3], rel3[3]) + iy3
+    d22b = arm22 + m5 * dot(rel[5], rel[5]) + iy5
+    if variant == 'exact':
+        # Body 5 turns at psi' = w5 about its pivot on the lower arm (ERRATA 7).
+        d23 = arm23 + W5 * (m5 * o * dot(rel[5], (EX5, EZ5)) + iy5)
+        d33 = arm33 + W5 ** 2 * (m5 * o ** 2 + iy5)
+        d22a = (m4 * geom['p'] ** 2 + iy4) * W4 ** 2
+    else:
+        d23 = arm23 + m5 * dot(rel[5], rel3[5]) + iy5
+        d33 = arm33 + m5 * dot(rel3[5], rel3[5]) + iy5
+        cg4_rel2 = (geom['a'] + geom['p'] * EX4, geom['p'] * EZ4 - geom['h'])
+        d22a = m4 * dot(cg4_rel2, cg4_rel2) + iy4
+    q3 = {'alpha': alpha, 'beta': beta, 'gamma': gamma, 'mxi': mxi, 'mzeta': mzeta,
+          'tipx2': geom['L1'] + geom['L2'] * C3, 'tipz2': geom['L2'] * S3,
+          'd22b': d22b, 'd23': d23, 'd33': d33,
+          'dlength_upper_3': DL5}
+    # Lower actuator body 4 (frame 1): CoM a11 + p e4, pitch delta1.
+    x4, z4 = geom['a'] + geom['p'] * EX4, geom['p'] * EZ4
+    q2 = {'f4': m4 * x4 ** 2 + ix4 * EZ4 ** 2 + iz4 * EX4 ** 2, 'x4': x4, 'z4': z4,
+          'd22a': d22a,
+          'dlength_lower_2': DL4}
+    # Derivatives of every part but the actuator lengths' gradients (not needed).
+    for name, expr in list(q3.items()):
+        if name != 'dlength_upper_3':
+            q3[name + '_3'] = _chain(expr, rules3)
+    for name, expr in list(q2.items()):
+        if name != 'dlength_lower_2':
+            q2[name + '_2'] = _chain(expr, rules2)
+    return pre3, q3, pre2, q2
+
+
+def separated_combination():
+    """Return the hot quantities as expressions of c2, s2, cos 2q2, sin 2q2 and the parts."""
+    sym = {name: sp.Symbol(name, real=True) for name in Q3_NAMES + Q2_NAMES}
+    dsym = {name: sp.Symbol(name + '_3', real=True) for name in Q3_NAMES}
+    dsym.update({name: sp.Symbol(name + '_2', real=True) for name in Q2_NAMES})
+    m1, m2, m3, m4, m5 = MASS
+    base = {
+        'd11': INERTIA[0][2] + sym['alpha'] + COS2 * sym['beta'] - SIN2 * sym['gamma']
+        + sym['f4'],
+        'd22': sym['d22a'] + sym['d22b'], 'd23': sym['d23'], 'd33': sym['d33'],
+        's0x': C2 * sym['mxi'] - S2 * sym['mzeta'] + m4 * sym['x4'],
+        's0z': (m1 * GEOM['zcm1'] + (m2 + m3 + m5) * GEOM['h'] + S2 * sym['mxi']
+                + C2 * sym['mzeta'] + m4 * sym['z4']),
+        'tip_x': C2 * sym['tipx2'] - S2 * sym['tipz2'],
+        'tip_z': GEOM['h'] + S2 * sym['tipx2'] + C2 * sym['tipz2'],
+        'dlength_lower_2': sym['dlength_lower_2'],
+        'dlength_upper_3': sym['dlength_upper_3'],
+    }
+
+    def chain(expr, joint):
+        names = Q2_NAMES if joint == 2 else Q3_NAMES
+        out = sum((sp.diff(expr, sym[n]) * dsym[n] for n in names), sp.Integer(0))
+        if joint == 2:
+            out += d_dq(expr, 2) - 2 * sp.diff(expr, COS2) * SIN2 + 2 * sp.diff(expr, SIN2) * COS2
+        return out
+
+    combined = dict(base)
+    for name in ('d11', 'd22', 'd23', 'd33'):
+        combined[name + '_2'] = chain(base[name], 2)
+        combined[name + '_3'] = chain(base[name], 3)
+    for name in ('tip_x', 'tip_z', 's0x', 's0z'):
+        short = {'tip_x': 'dtip_x', 'tip_z': 'dtip_z', 's0x': 'ds0x', 's0z': 'ds0z'}[name]
+        combined[short + '_2'] = chain(base[name], 2)
+        combined[short + '_3'] = chain(base[name], 3)
+    return combined
+
+
+def check_separated(derived, variant, names, samples=5):
+    """Raise AssertionError unless the separated form equals ``derive`` at random points.
+
+    Floats at random parameters and angles; a wrong formula is off by O(1), rounding
+    by ~1e-15 relative.
+    """
+    import math
+    import random
+    rng = random.Random(20261223)
+    pre3, q3, pre2, q2 = separated_parts(derived, variant)
+    q3 = {n: e.xreplace(pre3) for n, e in q3.items()}
+    q2 = {n: e.xreplace(pre2) for n, e in q2.items()}
+    combined = separated_combination()
+    direct = dict(derived['kin'])
+    direct.update({k: v for k, v in derived[variant].items() if k != 'parts'})
+    params = list(GEOM.values()) + list(MASS) + [i for row in INERTIA for i in row]
+    angles = [C2, S2, C3, S3]
+    part_syms = [sp.Symbol(n, real=True) for n in list(q3) + list(q2)]
+    part_fn = sp.lambdify(params + angles, [q3[n] for n in q3] + [q2[n] for n in q2], 'math')
+    comb_fn = sp.lambdify(params + angles + [COS2, SIN2] + part_syms,
+                          [combined[n] for n in names], 'math')
+    direct_fn = sp.lambdify(params + angles, [direct[n] for n in names], 'math')
+    for _ in range(samples):
+        values = [rng.uniform(0.2, 1.5) for _ in params]
+        t2, t3 = rng.uniform(-1.0, 1.5), rng.uniform(-2.0, 0.5)
+        trig = [math.cos(t2), math.sin(t2), math.cos(t3), math.sin(t3)]
+        parts = part_fn(*values, *trig)
+        got = comb_fn(*values, *trig, math.cos(2 * t2), math.sin(2 * t2), *parts)
+        want = direct_fn(*values, *trig)
+        for name, a, b in zip(names, got, want):
+            assert abs(a - b) <= 1e-9 * (1.0 + abs(b)), (variant, name, a, b)
 
 
 class _Printer(PythonCodePrinter):
@@ -206,11 +424,15 @@ def _code(expr):
     return _PRINTER.doprint(expr)
 
 
-def _split_cse(names, exprs, prefix):
-    """CSE ``exprs``; split replacements into parameter-only and q-dependent ones."""
+def _split_cse(names, exprs, prefix, q_symbols=frozenset((C2, S2, C3, S3)),
+               hoist_sums=False):
+    """CSE ``exprs``; split replacements into parameter-only and q-dependent ones.
+
+    ``q_symbols`` are the symbols that vary from call to call (default: the joint
+    trigonometry); replacements free of them are hoisted into ``build``.
+    """
     replacements, reduced = sp.cse(exprs, symbols=sp.numbered_symbols(prefix), order='canonical',
                                    optimizations='basic')
-    q_symbols = {C2, S2, C3, S3}
     depends = {}
     hoisted, local = [], []
     for sym, expr in replacements:
@@ -218,6 +440,25 @@ def _split_cse(names, exprs, prefix):
         depends[sym] = dep
         (local if dep else hoisted).append((sym, expr))
     outputs = list(zip(names, reduced))
+    if hoist_sums:
+        # Parameter-only terms of a sum (``0.5*I2x + ... + x``) become one hoisted constant.
+        constants = sp.numbered_symbols(prefix + 'k')
+
+        def varies(term):
+            return any(s in q_symbols or depends.get(s, False) for s in term.free_symbols)
+
+        def hoist(expr):
+            if not isinstance(expr, sp.Add):
+                return expr
+            fixed = [term for term in expr.args if not varies(term)]
+            if not fixed or (len(fixed) == 1 and (fixed[0].is_Symbol or fixed[0].is_Number)):
+                return expr
+            sym = next(constants)
+            hoisted.append((sym, sp.Add(*fixed)))
+            return sp.Add(*[term for term in expr.args if varies(term)]) + sym
+
+        local = [(sym, hoist(expr)) for sym, expr in local]
+        outputs = [(name, hoist(expr)) for name, expr in outputs]
     return hoisted, local, outputs
 
 
@@ -228,6 +469,55 @@ def _emit_lines(pairs, indent):
 def _block(exprs_by_name, prefix):
     names = list(exprs_by_name)
     return _split_cse(names, [exprs_by_name[n] for n in names], prefix)
+
+
+def _separated_body(derived, variant, names, prefix):
+    """Return (hoisted lines, body lines) computing ``names`` by the separated form.
+
+    Three CSE blocks: the functions of q3, the functions of q2, and their
+    combination (see ``separated_combination``); only the parts the names need
+    are computed.
+    """
+    check_separated(derived, variant, names)
+    pre3, q3, pre2, q2 = separated_parts(derived, variant)
+    combined = separated_combination()
+    wanted = {n: combined[n] for n in names}
+    used = set()
+    for expr in wanted.values():
+        used |= {str(s) for s in expr.free_symbols}
+    hoisted, body = [], []
+    for joint, pre, parts in ((3, pre3, q3), (2, pre2, q2)):
+        trig = (C3, S3) if joint == 3 else (C2, S2)
+        body += ['        c%d = cos(q%d)' % (joint, joint),
+                 '        s%d = sin(q%d)' % (joint, joint)]
+        block = {n: e for n, e in parts.items() if n in used}
+        needed = set().union(*(e.free_symbols for e in block.values())) & set(pre)
+        # intermediates first (only those the parts use), then the parts
+        inter = {str(s): pre[s] for s in pre if s in needed}
+        h, local, outputs = _split_cse(list(inter), list(inter.values()),
+                                       '%s%dx' % (prefix, joint), frozenset(trig))
+        hoisted += _emit_lines(h, '    ')
+        body += _emit_lines(local, '        ')
+        body += ['        %s = %s' % (n, _code(e)) for n, e in outputs]
+        h, local, outputs = _split_cse(list(block), list(block.values()),
+                                       '%s%d' % (prefix, joint), frozenset(trig) | set(pre),
+                                       hoist_sums=True)
+        hoisted += _emit_lines(h, '    ')
+        body += _emit_lines(local, '        ')
+        body += ['        %s = %s' % (n, _code(e)) for n, e in outputs]
+    if 'cos2q2' in used:
+        body.append('        cos2q2 = c2*c2 - s2*s2')
+    if 'sin2q2' in used:
+        body.append('        sin2q2 = 2.0*c2*s2')
+    varying = {C2, S2, COS2, SIN2} | {sp.Symbol(n, real=True) for n in list(q3) + list(q2)}
+    h, local, outputs = _split_cse(list(wanted), list(wanted.values()), prefix + 'c', varying,
+                                   hoist_sums=True)
+    hoisted += _emit_lines(h, '    ')
+    body += _emit_lines(local, '        ')
+    for name, expr in outputs:
+        if expr != sp.Symbol(name, real=True):
+            body.append('        %s = %s' % (name, _code(expr)))
+    return hoisted, body
 
 
 KIN_NAMES = ('tip_x', 'tip_z', 'dtip_x_2', 'dtip_x_3', 'dtip_z_2', 'dtip_z_3',
@@ -340,30 +630,24 @@ def generate_source():
     functions.append('kinematics')
 
     for variant in ('exact', 'welded'):
-        block = derived[variant]
         prefix = 'e' if variant == 'exact' else 'w'
-        hoisted, local, outputs = _block({n: block[n] for n in INERTIA_NAMES}, prefix + 'i')
-        lines += _emit_lines(hoisted, '    ')
+        # The same separated form as the dynamics below (the same floats).
+        hoisted, body = _separated_body(derived, variant, INERTIA_NAMES, prefix + 'i')
+        lines += hoisted
         lines += ['', '    def inertia_%s(q2, q3):' % variant,
                   '        """Return %s (%s actuator Jacobians, ERRATA 7)."""'
-                  % (', '.join(INERTIA_NAMES), variant),
-                  '        c2 = cos(q2)', '        s2 = sin(q2)', '        c3 = cos(q3)',
-                  '        s3 = sin(q3)']
-        lines += _emit_lines(local, '        ')
-        lines.append('        return (%s,)' % ', '.join(_code(e) for _, e in outputs))
+                  % (', '.join(INERTIA_NAMES), variant)]
+        lines += body
+        lines.append('        return (%s,)' % ', '.join(INERTIA_NAMES))
         lines.append('')
         functions.append('inertia_%s' % variant)
 
         for gravity, tail in (('vertical', _GRAVITY_VERTICAL), ('general', _GRAVITY_GENERAL)):
-            # One CSE over everything the dynamics need.
-            needed = {n: block[n] for n in DYN_INERTIA_NAMES}
-            needed.update({n: kin[n] for n in DYN_KIN_NAMES[gravity]})
-            hoisted, local, outputs = _block(needed, prefix + gravity[0] + 'f')
-            lines += _emit_lines(hoisted, '    ')
-            body = ['        c2 = cos(q2)', '        s2 = sin(q2)', '        c3 = cos(q3)',
-                    '        s3 = sin(q3)']
-            body += _emit_lines(local, '        ')
-            body += ['        %s = %s' % (name, _code(e)) for name, e in outputs]
+            # Separated form: functions of q3, of q2, and their combination.
+            hoisted, body = _separated_body(derived, variant,
+                                            DYN_INERTIA_NAMES + DYN_KIN_NAMES[gravity],
+                                            prefix + gravity[0])
+            lines += hoisted
             lines += ['', '    def forward_dynamics_%s_%s(q1, q2, q3, dq1, dq2, dq3, u1, u2, u3, '
                       'load_mass):' % (variant, gravity),
                       '        """Return (ddq1, ddq2, ddq3) [rad/s^2] '
