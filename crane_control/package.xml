@@ -14,7 +14,7 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-scipy</exec_depend>
+  <test_depend>python3-scipy</test_depend>
 
   <test_depend>crane_sim</test_depend>
   <test_depend>crane_estimation</test_depend>

@@ -99,6 +99,7 @@ class Collector:
     def __init__(self):
         self.messages = []
         self.arrival = []
+        self.topic = None
 
     def __call__(self, msg):
         """Store one message."""
@@ -220,6 +221,7 @@ class RosTestGraph:
     def collect(self, msg_type, topic, qos=10, raw=False):
         """Subscribe to ``topic`` and return a :class:`Collector` filled while spinning."""
         collector = Collector()
+        collector.topic = topic
         collector.subscription = self.node.create_subscription(
             msg_type, topic, collector, qos, raw=raw)
         self._collectors.append(collector)
@@ -238,8 +240,9 @@ class RosTestGraph:
                 matched = sub.get_publisher_count()
             except Exception:  # destroyed or the context is down
                 matched = '?'
+            # the topic as given: a destroyed subscription raises on topic_name too
             lines.append('  %s: %d message(s), %s publisher(s) matched' % (
-                sub.topic_name, len(collector), matched))
+                collector.topic, len(collector), matched))
         return '\n'.join(lines)
 
     def wait_for_messages(self, collector, count=1, timeout=10.0, what=None):

@@ -19,11 +19,12 @@ printed eqs. 4.5b, 4.15, 4.16 differ)::
     xi' = (D^-1 Phi)^T P2 z2      (scalar xi; K_i xi estimates g, ERRATA 18)
 
 with diagonal P1, P2 > 0 and A1, A2 solving A^T P + P A = -Q (eq. 2.30,
-ERRATA 20: A = -Q / (2P) for diagonal matrices; scipy's
+ERRATA 20: A = -Q / (2P) for diagonal matrices, which :func:`lyapunov_gain`
+computes in closed form and checks (residual, Hurwitz); scipy's
 ``solve_continuous_lyapunov(P, I)`` returns +50 I for P = 0.01 I, the unstable
-sign, so :func:`lyapunov_gain` uses ``solve_continuous_lyapunov(P, -Q)`` and
-checks that A is Hurwitz).  With the load mass the controller assumes equal to
-the true one, the Lyapunov function (ERRATA 19)::
+sign; test_backstepping compares with ``solve_continuous_lyapunov(P, -Q)``).  With
+the load mass the controller assumes equal to the true one, the Lyapunov function
+(ERRATA 19)::
 
     V = 1/2 z1^T P1 z1 + 1/2 z2^T P2 z2 + (g - K_i xi)^2 / (2 K_i)
 
@@ -74,7 +75,6 @@ Implementation choices (the thesis is silent; see README_cores.md):
 import math
 
 import numpy as np
-from scipy.linalg import solve_continuous_lyapunov
 
 NUM_JOINTS = 3
 
@@ -140,18 +140,18 @@ def _diag3(name, value, positive=True, negative=False):
 def lyapunov_gain(p_diag, q_diag):
     """Solve A^T P + P A = -Q (eq. 2.30) for A, with diagonal P, Q > 0 (ERRATA 20).
 
-    scipy's ``solve_continuous_lyapunov(a, q)`` solves a X + X a^H = q, so
-    the call is ``solve_continuous_lyapunov(P, -Q)`` (Matlab ``lyap(P, Q)``
-    solves P X + X P^T + Q = 0: the same).  Table 4.1: P = 0.01 I, Q = I gives
-    A = -50 I.
+    For diagonal P and Q the solution is diagonal, A_ii = -Q_ii / (2 P_ii): what
+    Matlab ``lyap(P, Q)`` (P X + X P^T + Q = 0) and scipy's
+    ``solve_continuous_lyapunov(P, -Q)`` return (test_backstepping compares; scipy is
+    not imported here, it cost ~0.4 s at every node start).  Table 4.1: P = 0.01 I,
+    Q = I gives A = -50 I.
 
     :returns: the 3 diagonal entries of A (all < 0).
     :raises ValueError: P or Q not positive, or a non-Hurwitz solution.
     """
     p = _diag3('P', p_diag)
     q = _diag3('Q', q_diag)
-    a = solve_continuous_lyapunov(np.diag(p), -np.diag(q))
-    a = 0.5 * (a + a.T)
+    a = np.diag([-q_i / (2.0 * p_i) for p_i, q_i in zip(p, q)])
     residual = a.T @ np.diag(p) + np.diag(p) @ a + np.diag(q)
     if np.max(np.abs(residual)) > 1e-9 * max(1.0, max(q)):
         raise ValueError('Lyapunov equation not solved (residual %g)'

@@ -115,6 +115,13 @@ def test_lyapunov_gain_table_4_1_and_scipy_pitfall():
     np.testing.assert_allclose(lyapunov_gain((0.01,) * 3, (1.0,) * 3), (-50.0,) * 3)
     wrong = solve_continuous_lyapunov(0.01 * np.eye(3), np.eye(3))
     np.testing.assert_allclose(np.diag(wrong), (50.0,) * 3)
+    # the closed form is scipy's solve_continuous_lyapunov(P, -Q) for diagonal weights
+    rng = np.random.default_rng(20)
+    for _ in range(20):
+        p, q = rng.uniform(1e-4, 10.0, 3), rng.uniform(1e-3, 10.0, 3)
+        expected = solve_continuous_lyapunov(np.diag(p), -np.diag(q))
+        np.testing.assert_allclose(np.diag(lyapunov_gain(p, q)), expected, rtol=1e-12,
+                                   atol=0.0)
 
 
 def test_lyapunov_gain_table_6_3():

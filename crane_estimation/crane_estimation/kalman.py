@@ -30,7 +30,6 @@ Units: rad, rad/s, s; R in rad^2; Q in rad^2/s (angle) and (rad/s)^2/s (bias).
 import math
 
 import numpy as np
-from filterpy.kalman import KalmanFilter
 
 DEG2_TO_RAD2 = (math.pi / 180.0) ** 2
 
@@ -107,6 +106,9 @@ class GyroBiasKalman:
             initial_covariance)
         self._kf = None
         if backend == 'filterpy':
+            # Imported here: filterpy pulls in scipy.stats (~0.9 s of CPU at every node
+            # start), and the nodes default to the scalar backend.
+            from filterpy.kalman import KalmanFilter
             self._kf = KalmanFilter(dim_x=2, dim_z=1, dim_u=1)
             self._kf.H = np.array([[1.0, 0.0]])
             self._kf.R = np.array([[self._r]])

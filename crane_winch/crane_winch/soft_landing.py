@@ -53,7 +53,6 @@ path end is then the target).
 
 import math
 
-from scipy.linalg import solve_continuous_lyapunov
 
 from crane_winch.speed_profile import SpeedProfile
 
@@ -69,15 +68,16 @@ THESIS_Q = (1.0, 1.0, 1.0)
 def gains_from_lyapunov(p, q=(1.0, 1.0, 1.0)):
     """Return (a1, a2, a3) solving a_i p_i + p_i a_i = -q_i (A.4 ``lyap``, ERRATA 20).
 
-    Matlab ``lyap(p, q)`` solves p a + a p + q = 0.  scipy's
-    ``solve_continuous_lyapunov(A, Q)`` solves A X + X A^H = Q, so it is called with -q
-    (calling it with +q gives +50, an unstable gain).  Table 4.5: (-50, -5, -5000).
+    Matlab ``lyap(p, q)`` solves p a + a p + q = 0, so a = -q / (2 p) for scalars; this is
+    that closed form (scipy's ``solve_continuous_lyapunov([[p]], [[-q]])`` gives the same,
+    test_soft_landing compares; called with +q it gives +50, an unstable gain).  Table 4.5:
+    (-50, -5, -5000).
     """
     gains = []
     for p_i, q_i in zip(p, q):
         if not (math.isfinite(p_i) and p_i > 0.0 and math.isfinite(q_i) and q_i > 0.0):
             raise ValueError('Lyapunov weights must be finite and > 0, got p=%r q=%r' % (p_i, q_i))
-        gains.append(float(solve_continuous_lyapunov([[p_i]], [[-q_i]])[0][0]))
+        gains.append(-q_i / (2.0 * p_i))
     return tuple(gains)
 
 

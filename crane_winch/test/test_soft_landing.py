@@ -38,6 +38,13 @@ def test_gains_from_lyapunov_table_4_5():
     np.testing.assert_allclose(gains_from_lyapunov((0.01, 0.1, 0.0001)), (-50, -5, -5000))
     # the pitfall the helper avoids: scipy with +Q returns the unstable +50
     assert solve_continuous_lyapunov([[0.01]], [[1.0]])[0][0] == pytest.approx(50.0)
+    # the closed form -q / (2 p) is scipy's solve_continuous_lyapunov([[p]], [[-q]])
+    rng = np.random.default_rng(45)
+    for _ in range(20):
+        p, q = rng.uniform(1e-5, 10.0, 3), rng.uniform(1e-3, 10.0, 3)
+        expected = [solve_continuous_lyapunov([[a]], [[-b]])[0][0] for a, b in zip(p, q)]
+        np.testing.assert_allclose(gains_from_lyapunov(tuple(p), tuple(q)), expected,
+                                   rtol=1e-12, atol=0.0)
 
 
 def test_default_gains_are_table_4_5():
