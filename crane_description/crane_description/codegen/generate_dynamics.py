@@ -476,9 +476,8 @@ def _separated_body(derived, variant, names, prefix):
 
     Three CSE blocks: the functions of q3, the functions of q2, and their
     combination (see ``separated_combination``); only the parts the names need
-    are computed.
+    are computed.  ``generate_source`` checks the form (``check_separated``).
     """
-    check_separated(derived, variant, names)
     pre3, q3, pre2, q2 = separated_parts(derived, variant)
     combined = separated_combination()
     wanted = {n: combined[n] for n in names}
@@ -631,6 +630,9 @@ def generate_source():
 
     for variant in ('exact', 'welded'):
         prefix = 'e' if variant == 'exact' else 'w'
+        # every quantity the separated functions print, against the direct derivation
+        check_separated(derived, variant, sorted(set(INERTIA_NAMES).union(
+            *DYN_KIN_NAMES.values())))
         # The same separated form as the dynamics below (the same floats).
         hoisted, body = _separated_body(derived, variant, INERTIA_NAMES, prefix + 'i')
         lines += hoisted
