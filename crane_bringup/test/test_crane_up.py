@@ -11,7 +11,7 @@ from crane_bringup.graph import load_graph
 from crane_bringup.testing import kill_process_groups_of, processes_with_environment
 import pytest
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.realtime]
 
 
 def _run_crane_up(*arguments, interrupt_after_s=None):

@@ -17,7 +17,7 @@ from crane_bringup.fuzzing import DiagnosticsMonitor, LAB_NODES, lab_entries, st
 from diagnostic_msgs.msg import DiagnosticArray
 import pytest
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.realtime]
 
 NAMESPACE = '/crane'
 DIAGNOSTICS_DEADLINE_S = 3.0

@@ -11,7 +11,7 @@ from crane_bringup import faults
 from crane_bringup.graph import load_graph
 import pytest
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.realtime]
 
 NEEDED = ('plant', 'sensor_driver', 'estimator', 'position_controller', 'winch_controller')
 

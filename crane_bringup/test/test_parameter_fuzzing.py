@@ -29,7 +29,7 @@ from crane_bringup.testing import RosTestGraph
 import pytest
 from rclpy.parameter import Parameter, parameter_value_to_python
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.realtime]
 
 NAMESPACE = '/crane'
 SEED = 7

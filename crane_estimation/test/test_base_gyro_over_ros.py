@@ -33,7 +33,7 @@ from crane_description.ros_params import sensor_qos
 from crane_estimation import adc
 from crane_estimation.pipeline import IMU_SLEW_SIGN, NOT_AVAILABLE, UNMEASURED_AXIS_VARIANCE
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.realtime]
 
 DEG = math.pi / 180.0
 CHANNELS = ['gyro_base', 'gyro_lower_arm', 'gyro_upper_arm', 'accel_lower_arm',

@@ -18,7 +18,7 @@ from std_msgs.msg import Bool, Float64
 
 from crane_sim.plant import Plant
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.realtime]
 
 STATUS_SUCCEEDED = 4
 STATUS_ABORTED = 6
