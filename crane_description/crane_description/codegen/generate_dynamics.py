@@ -204,7 +204,8 @@ COS2, SIN2 = sp.symbols('cos2q2 sin2q2', real=True)
 
 
 #: Intermediate symbols of the two actuators: unit vector (ex, ez) of the
-#: actuator, its turn rate w = d(angle)/dq and wd = dw/dq, per joint.
+#: actuator, its turn rate w = d(angle)/dq, wd = dw/dq and its length gradient
+#: dl = dL/dq (Q of eq. 3.27, ERRATA 13); upper actuator in q3, lower in q2.
 EX5, EZ5, W5, WD5, DL5 = sp.symbols('ex5 ez5 w5 wd5 dl5', real=True)
 EX4, EZ4, W4, WD4, DL4 = sp.symbols('ex4 ez4 w4 wd4 dl4', real=True)
 
