@@ -12,6 +12,8 @@
 import importlib
 import pathlib
 
+import pytest
+
 for _package_dir in sorted(pathlib.Path(__file__).parent.glob('crane_*/package.xml')):
     importlib.import_module(_package_dir.parent.name)
 
@@ -27,7 +29,6 @@ def pytest_collection_modifyitems(config, items):
     group, so that fixture runs once, not once per worker.  Without xdist the mark is
     inert.
     """
-    import pytest
     for item in items:
         info = getattr(item, '_fixtureinfo', None)
         if info is None:

@@ -77,6 +77,19 @@ def d_dq(expr, joint):
     return sp.diff(expr, c) * (-s) + sp.diff(expr, s) * c
 
 
+def _dot(u, v):
+    return u[0] * v[0] + u[1] * v[1]
+
+
+def _sub(u, v):
+    return (u[0] - v[0], u[1] - v[1])
+
+
+def _turn_rate(d, joint):
+    """Return (dx dz' - dz dx') / |d|^2, the rate of the angle of vector d(q_joint)."""
+    return (d[0] * d_dq(d[1], joint) - d[1] * d_dq(d[0], joint)) / _dot(d, d)
+
+
 def derive():
     """Derive every q-dependent quantity symbolically; returns a dict of expressions."""
     pts = kinematics.planar_points(C2, S2, C3, S3, GEOM, sqrt=sp.sqrt)
@@ -116,52 +129,45 @@ def derive():
     p2 = {name: (tuple(sp.sympify(v).subs(frame2) for v in val) if isinstance(val, tuple)
                  else sp.sympify(val).subs(frame2)) for name, val in pts.items()}
 
-    def dot(u, v):
-        return u[0] * v[0] + u[1] * v[1]
-
-    def sub(u, v):
-        return (u[0] - v[0], u[1] - v[1])
-
     m2_, m3_, m4_, m5_ = MASS[1:]
     iy2, iy3, iy4, iy5 = (INERTIA[i][1] for i in range(1, 5))
-    rel2_cg2 = sub(p2['cg2'], p2['r2'])
-    rel2_cg3, rel3_cg3 = sub(p2['cg3'], p2['r2']), sub(p2['cg3'], p2['r3'])
-    rel2_cg5, rel3_cg5 = sub(p2['cg5'], p2['r2']), sub(p2['cg5'], p2['r3'])
+    rel2_cg2 = _sub(p2['cg2'], p2['r2'])
+    rel2_cg3, rel3_cg3 = _sub(p2['cg3'], p2['r2']), _sub(p2['cg3'], p2['r3'])
+    rel2_cg5, rel3_cg5 = _sub(p2['cg5'], p2['r2']), _sub(p2['cg5'], p2['r3'])
     # Arms (bodies 2, 3): rigid rotations about joints 2 and 3 (eqs. 3.11b, c).
-    arm22 = m2_ * dot(rel2_cg2, rel2_cg2) + iy2 + m3_ * dot(rel2_cg3, rel2_cg3) + iy3
-    arm23 = m3_ * dot(rel2_cg3, rel3_cg3) + iy3
-    arm33 = m3_ * dot(rel3_cg3, rel3_cg3) + iy3
+    arm22 = m2_ * _dot(rel2_cg2, rel2_cg2) + iy2 + m3_ * _dot(rel2_cg3, rel2_cg3) + iy3
+    arm23 = m3_ * _dot(rel2_cg3, rel3_cg3) + iy3
+    arm33 = m3_ * _dot(rel3_cg3, rel3_cg3) + iy3
     # Lower actuator pitch rate delta1'(q2) = (dx dz' - dz dx') / |d|^2.
-    d1 = sub(pts['a12'], pts['a11'])
-    delta1_rate = (d1[0] * d_dq(d1[1], 2) - d1[1] * d_dq(d1[0], 2)) / dot(d1, d1)
+    d1 = _sub(pts['a12'], pts['a11'])
+    delta1_rate = _turn_rate(d1, 2)
     # Upper actuator angle in frame 2, psi(q3); delta2 = q2 + psi.
     d2 = kinematics.upper_actuator_vector_frame2(C3, S3, GEOM)
-    psi_rate = (d2[0] * d_dq(d2[1], 3) - d2[1] * d_dq(d2[0], 3)) / dot(d2, d2)
+    psi_rate = _turn_rate(d2, 3)
     e5 = p2['e5']
     o_ = GEOM['o']
-    rel2_cg4 = sub(pts['cg4'], pts['r2'])
+    rel2_cg4 = _sub(pts['cg4'], pts['r2'])
     variants = {
         # Exact (ERRATA 7): body 4 turns about its fixed pivot a11 at delta1';
         # body 5's pivot a21 moves with the lower arm and it turns at 1 + psi' q3dot.
         'exact': {
             'd22_q2': (m4_ * GEOM['p'] ** 2 + iy4) * delta1_rate ** 2,
-            'd22_q3': arm22 + m5_ * dot(rel2_cg5, rel2_cg5) + iy5,
-            'd23': arm23 + psi_rate * (m5_ * o_ * dot(rel2_cg5, e5) + iy5),
+            'd22_q3': arm22 + m5_ * _dot(rel2_cg5, rel2_cg5) + iy5,
+            'd23': arm23 + psi_rate * (m5_ * o_ * _dot(rel2_cg5, e5) + iy5),
             'd33': arm33 + psi_rate ** 2 * (m5_ * o_ ** 2 + iy5),
         },
         # Welded (the code's J4, J5): body 4 rigid with the lower arm, body 5
         # rigid with the upper arm.
         'welded': {
-            'd22_q2': m4_ * dot(rel2_cg4, rel2_cg4) + iy4,
-            'd22_q3': arm22 + m5_ * dot(rel2_cg5, rel2_cg5) + iy5,
-            'd23': arm23 + m5_ * dot(rel2_cg5, rel3_cg5) + iy5,
-            'd33': arm33 + m5_ * dot(rel3_cg5, rel3_cg5) + iy5,
+            'd22_q2': m4_ * _dot(rel2_cg4, rel2_cg4) + iy4,
+            'd22_q3': arm22 + m5_ * _dot(rel2_cg5, rel2_cg5) + iy5,
+            'd23': arm23 + m5_ * _dot(rel2_cg5, rel3_cg5) + iy5,
+            'd33': arm33 + m5_ * _dot(rel3_cg5, rel3_cg5) + iy5,
         },
     }
     for variant, parts in variants.items():
         zero = sp.Integer(0)
         out[variant] = {
-            'parts': parts,
             'd11': d11, 'd22': parts['d22_q2'] + parts['d22_q3'], 'd23': parts['d23'],
             'd33': parts['d33'],
             'd11_2': d_dq(d11, 2), 'd22_2': d_dq(parts['d22_q2'], 2), 'd23_2': zero,
@@ -215,12 +221,7 @@ def _chain(expr, rules):
     return sum((sp.diff(expr, s) * ds for s, ds in rules.items()), sp.Integer(0))
 
 
-def _turn_rate(d, joint):
-    """Return (dx dz' - dz dx') / |d|^2, the rate of the angle of vector d(q_joint)."""
-    return (d[0] * d_dq(d[1], joint) - d[1] * d_dq(d[0], joint)) / (d[0] ** 2 + d[1] ** 2)
-
-
-def separated_parts(derived, variant):
+def separated_parts(variant):
     """Return (pre3, q3, pre2, q2) of the separated form.
 
     ``pre3`` / ``pre2``: the actuator intermediates (``ex5, ez5, w5, wd5`` of the
@@ -256,9 +257,6 @@ def separated_parts(derived, variant):
     rules3 = {C3: -S3, S3: C3, EX5: -W5 * EZ5, EZ5: W5 * EX5, W5: WD5}
     rules2 = {C2: -S2, S2: C2, EX4: -W4 * EZ4, EZ4: W4 * EX4, W4: WD4}
 
-    def dot(u, v):
-        return u[0] * v[0] + u[1] * v[1]
-
     # Frame 2, relative to joint 2: CoMs of bodies 2, 3, 5 and joint 3 (App. A.1).
     o = geom['o']
     joint3 = (geom['L1'], sp.Integer(0))
@@ -278,20 +276,20 @@ def separated_parts(derived, variant):
         mxi += mass * xi
         mzeta += mass * zeta
     rel3 = {i: (rel[i][0] - joint3[0], rel[i][1] - joint3[1]) for i in (3, 5)}
-    arm22 = m2 * dot(rel[2], rel[2]) + iy2 + m3 * dot(rel[3], rel[3]) + iy3
-    arm23 = m3 * dot(rel[3], rel3[3]) + iy3
-    arm33 = m3 * dot(rel3[3], rel3[3]) + iy3
-    d22b = arm22 + m5 * dot(rel[5], rel[5]) + iy5
+    arm22 = m2 * _dot(rel[2], rel[2]) + iy2 + m3 * _dot(rel[3], rel[3]) + iy3
+    arm23 = m3 * _dot(rel[3], rel3[3]) + iy3
+    arm33 = m3 * _dot(rel3[3], rel3[3]) + iy3
+    d22b = arm22 + m5 * _dot(rel[5], rel[5]) + iy5
     if variant == 'exact':
         # Body 5 turns at psi' = w5 about its pivot on the lower arm (ERRATA 7).
-        d23 = arm23 + W5 * (m5 * o * dot(rel[5], (EX5, EZ5)) + iy5)
+        d23 = arm23 + W5 * (m5 * o * _dot(rel[5], (EX5, EZ5)) + iy5)
         d33 = arm33 + W5 ** 2 * (m5 * o ** 2 + iy5)
         d22a = (m4 * geom['p'] ** 2 + iy4) * W4 ** 2
     else:
-        d23 = arm23 + m5 * dot(rel[5], rel3[5]) + iy5
-        d33 = arm33 + m5 * dot(rel3[5], rel3[5]) + iy5
+        d23 = arm23 + m5 * _dot(rel[5], rel3[5]) + iy5
+        d33 = arm33 + m5 * _dot(rel3[5], rel3[5]) + iy5
         cg4_rel2 = (geom['a'] + geom['p'] * EX4, geom['p'] * EZ4 - geom['h'])
-        d22a = m4 * dot(cg4_rel2, cg4_rel2) + iy4
+        d22a = m4 * _dot(cg4_rel2, cg4_rel2) + iy4
     q3 = {'alpha': alpha, 'beta': beta, 'gamma': gamma, 'mxi': mxi, 'mzeta': mzeta,
           'tipx2': geom['L1'] + geom['L2'] * C3, 'tipz2': geom['L2'] * S3,
           'd22b': d22b, 'd23': d23, 'd33': d33,
@@ -330,21 +328,15 @@ def separated_combination():
         'dlength_upper_3': sym['dlength_upper_3'],
     }
 
-    def chain(expr, joint):
-        names = Q2_NAMES if joint == 2 else Q3_NAMES
-        out = sum((sp.diff(expr, sym[n]) * dsym[n] for n in names), sp.Integer(0))
-        if joint == 2:
-            out += d_dq(expr, 2) - 2 * sp.diff(expr, COS2) * SIN2 + 2 * sp.diff(expr, SIN2) * COS2
-        return out
-
+    rules = {2: {C2: -S2, S2: C2, COS2: -2 * SIN2, SIN2: 2 * COS2},
+             3: {sym[n]: dsym[n] for n in Q3_NAMES}}
+    rules[2].update({sym[n]: dsym[n] for n in Q2_NAMES})
     combined = dict(base)
-    for name in ('d11', 'd22', 'd23', 'd33'):
-        combined[name + '_2'] = chain(base[name], 2)
-        combined[name + '_3'] = chain(base[name], 3)
-    for name in ('tip_x', 'tip_z', 's0x', 's0z'):
-        short = {'tip_x': 'dtip_x', 'tip_z': 'dtip_z', 's0x': 'ds0x', 's0z': 'ds0z'}[name]
-        combined[short + '_2'] = chain(base[name], 2)
-        combined[short + '_3'] = chain(base[name], 3)
+    for name in ('d11', 'd22', 'd23', 'd33', 'tip_x', 'tip_z', 's0x', 's0z'):
+        # d11 -> d11_2, d11_3; tip_x -> dtip_x_2, dtip_x_3 (the KIN_NAMES)
+        stem = name if name.startswith('d') else 'd' + name
+        for joint in (2, 3):
+            combined['%s_%d' % (stem, joint)] = _chain(base[name], rules[joint])
     return combined
 
 
@@ -357,12 +349,12 @@ def check_separated(derived, variant, names, samples=5):
     import math
     import random
     rng = random.Random(20261223)
-    pre3, q3, pre2, q2 = separated_parts(derived, variant)
+    pre3, q3, pre2, q2 = separated_parts(variant)
     q3 = {n: e.xreplace(pre3) for n, e in q3.items()}
     q2 = {n: e.xreplace(pre2) for n, e in q2.items()}
     combined = separated_combination()
     direct = dict(derived['kin'])
-    direct.update({k: v for k, v in derived[variant].items() if k != 'parts'})
+    direct.update(derived[variant])
     params = list(GEOM.values()) + list(MASS) + [i for row in INERTIA for i in row]
     angles = [C2, S2, C3, S3]
     part_syms = [sp.Symbol(n, real=True) for n in list(q3) + list(q2)]
@@ -430,7 +422,8 @@ def _split_cse(names, exprs, prefix, q_symbols=frozenset((C2, S2, C3, S3)),
     """CSE ``exprs``; split replacements into parameter-only and q-dependent ones.
 
     ``q_symbols`` are the symbols that vary from call to call (default: the joint
-    trigonometry); replacements free of them are hoisted into ``build``.
+    trigonometry); replacements free of them are hoisted into ``build``.  With
+    ``hoist_sums`` the parameter-only terms of a sum are hoisted too, as one constant.
     """
     replacements, reduced = sp.cse(exprs, symbols=sp.numbered_symbols(prefix), order='canonical',
                                    optimizations='basic')
@@ -472,15 +465,15 @@ def _block(exprs_by_name, prefix):
     return _split_cse(names, [exprs_by_name[n] for n in names], prefix)
 
 
-def _separated_body(derived, variant, names, prefix):
+def _separated_body(parts, combined, names, prefix):
     """Return (hoisted lines, body lines) computing ``names`` by the separated form.
 
+    ``parts`` is ``separated_parts(variant)``, ``combined`` ``separated_combination()``.
     Three CSE blocks: the functions of q3, the functions of q2, and their
-    combination (see ``separated_combination``); only the parts the names need
-    are computed.  ``generate_source`` checks the form (``check_separated``).
+    combination; only the parts the names need are computed.  ``generate_source``
+    checks the form (``check_separated``).
     """
-    pre3, q3, pre2, q2 = separated_parts(derived, variant)
-    combined = separated_combination()
+    pre3, q3, pre2, q2 = parts
     wanted = {n: combined[n] for n in names}
     used = set()
     for expr in wanted.values():
@@ -629,13 +622,15 @@ def generate_source():
     lines.append('')
     functions.append('kinematics')
 
+    combined = separated_combination()
     for variant in ('exact', 'welded'):
         prefix = 'e' if variant == 'exact' else 'w'
+        parts = separated_parts(variant)
         # every quantity the separated functions print, against the direct derivation
         check_separated(derived, variant, sorted(set(INERTIA_NAMES).union(
             *DYN_KIN_NAMES.values())))
         # The same separated form as the dynamics below (the same floats).
-        hoisted, body = _separated_body(derived, variant, INERTIA_NAMES, prefix + 'i')
+        hoisted, body = _separated_body(parts, combined, INERTIA_NAMES, prefix + 'i')
         lines += hoisted
         lines += ['', '    def inertia_%s(q2, q3):' % variant,
                   '        """Return %s (%s actuator Jacobians, ERRATA 7)."""'
@@ -647,7 +642,7 @@ def generate_source():
 
         for gravity, tail in (('vertical', _GRAVITY_VERTICAL), ('general', _GRAVITY_GENERAL)):
             # Separated form: functions of q3, of q2, and their combination.
-            hoisted, body = _separated_body(derived, variant,
+            hoisted, body = _separated_body(parts, combined,
                                             DYN_INERTIA_NAMES + DYN_KIN_NAMES[gravity],
                                             prefix + gravity[0])
             lines += hoisted
