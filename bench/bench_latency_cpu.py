@@ -47,7 +47,7 @@ from benchlib import (add_json_argument, figure, group_cpu_seconds,  # noqa: E40
                       load_average, percentile, realtime_lab, stop_realtime_lab)
 
 PERIOD_NS = 10000000
-CONFIGURATIONS = ('processes', 'composed')
+CONFIGURATIONS = ('processes', 'composed', 'skeleton')
 JOINTS = ['base_joint', 'lower_arm_joint', 'upper_arm_joint']
 
 
@@ -143,8 +143,33 @@ def stage_latencies(probe):
     return out
 
 
-def measure(seconds, settle_s, load_kg=6.0, log_dir=None, stages=False, composed=False):
-    """Run the real-time lab; return a dict of latencies [ms], misses and CPU shares."""
+class SkeletonLab:
+    """The lab's processes with ``graph_skeleton.py`` in place of every node's code.
+
+    A :class:`crane_bringup.launcher.Lab` (same environment, Fast DDS profile, process
+    groups, start order and stop) whose node commands run the node's skeleton: the
+    middleware floor of the graph (graph_skeleton.py's docstring).
+    """
+
+    def __new__(cls, graph, env, log_dir):
+        from crane_bringup.launcher import Lab
+        script = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'graph_skeleton.py')
+
+        class _Lab(Lab):
+            def command(self, node):
+                return [sys.executable, script, node.name, '--ros-args', '-r',
+                        '__node:=' + node.name, '-r', '__ns:=' + graph.namespace]
+
+        return _Lab(graph, preset='lab', lockstep=False, env=env, output=None,
+                    log_path=os.path.join(log_dir, 'nodes.log'), skip=('teleop',))
+
+
+def measure(seconds, settle_s, load_kg=6.0, log_dir=None, stages=False, composed=False,
+            skeleton=False):
+    """Run the real-time lab; return a dict of latencies [ms], misses and CPU shares.
+
+    ``skeleton``: the processes of :class:`SkeletonLab` instead of the lab's nodes.
+    """
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
@@ -155,7 +180,10 @@ def measure(seconds, settle_s, load_kg=6.0, log_dir=None, stages=False, composed
     lease = DomainLease()
     env = ros_environment(lease.domain_id)
     log_dir = log_dir or tempfile.mkdtemp(prefix='bench_latency_')
-    lab = realtime_lab(graph, env, log_dir, load_kg, composed=composed)
+    if skeleton:
+        lab = SkeletonLab(graph, env, log_dir)
+    else:
+        lab = realtime_lab(graph, env, log_dir, load_kg, composed=composed)
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=lease.domain_id, args=[])
     executor = SingleThreadedExecutor(context=context)
@@ -233,13 +261,16 @@ def main(argv=None):
     parser.add_argument('--configurations', nargs='+', choices=CONFIGURATIONS,
                         default=list(CONFIGURATIONS),
                         help='processes = a process per node (crane up), composed = every '
-                             'node in one container process (crane up --composed); '
-                             'default both, one after the other')
+                             'node in one container process (crane up --composed), '
+                             'skeleton = a process per node without the nodes\' code '
+                             '(graph_skeleton.py: the middleware floor); default all '
+                             'three, one after the other')
     add_json_argument(parser)
     args = parser.parse_args(argv)
     for configuration in args.configurations:
         report(configuration, measure(args.seconds, args.settle, stages=args.stages,
-                                      composed=configuration == 'composed'), args.json)
+                                      composed=configuration == 'composed',
+                                      skeleton=configuration == 'skeleton'), args.json)
     return 0
 
 
@@ -247,7 +278,13 @@ def report(configuration, r, json_path):
     """Print the figures of one configuration's run ``r`` (see :func:`measure`)."""
     key = '' if configuration == 'processes' else '_' + configuration
     where = {'processes': 'a process per node',
-             'composed': 'composed in one process'}[configuration]
+             'composed': 'composed in one process',
+             'skeleton': 'skeleton graph, no node code'}[configuration]
+    # the skeleton is no lab: its figures are the floor beside the lab's, without targets
+    floor = configuration == 'skeleton'
+
+    def target(value, op):
+        return (None, None) if floor else (value, op)
     print('--- %s (%s)' % (configuration, where))
     lat = r['latencies_ms']
     p50, p99 = percentile(lat, 50), percentile(lat, 99)
@@ -274,13 +311,13 @@ def report(configuration, r, json_path):
                                    percentile(pub, 99), (r['publish_lag_ms'] or (0.0,))[0],
                                    load_average()))
     figure('latency_p50_ms' + key, 'real time 100 Hz over ROS (%s): latency adc stamp -> '
-           'currents, p50' % where, p50, 'ms', 2.0, '<=', detail, json_path)
+           'currents, p50' % where, p50, 'ms', *target(2.0, '<='), detail, json_path)
     figure('latency_p99_ms' + key, 'real time 100 Hz over ROS (%s): latency adc stamp -> '
-           'currents, p99' % where, p99, 'ms', 5.0, '<=', json_path=json_path)
+           'currents, p99' % where, p99, 'ms', *target(5.0, '<='), json_path=json_path)
     missed = r['missed'] + r['unanswered'] + r['slipped_ticks']
     figure('missed_cycles' + key, 'real time 100 Hz over ROS (%s): control cycles missed'
            % where, missed,
-           'cycles', 0, '<=',
+           'cycles', *target(0, '<='),
            'answer after the next tick %d, no answer %d, plant ticks slipped %d (of %d)'
            % (r['missed'], r['unanswered'], r['slipped_ticks'], r['samples']), json_path)
     total = 100.0 * sum(r['cpu'].values())
@@ -288,7 +325,7 @@ def report(configuration, r, json_path):
     per_node = ', '.join('%s %.1f %%' % (name, 100.0 * share) for name, share in shares)
     figure('cpu_all_nodes_pct' + key, 'real time 100 Hz (%s): CPU of all nodes together'
            % where, total,
-           '% core', 30.0, '<=', per_node + '; host load average %s' % load_average(),
+           '% core', *target(30.0, '<='), per_node + '; host load average %s' % load_average(),
            json_path)
 
 
