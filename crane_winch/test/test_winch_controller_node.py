@@ -38,6 +38,10 @@ class FakePlant:
         # or the answer to the first sample is lost (seen once in CI on a loaded host)
         graph.spin_until(lambda: self.commands.subscription.get_publisher_count() > 0,
                          20.0, 'the io/winch_command publisher')
+        # winch/status is built only while a reader is matched: a goal rejected before the
+        # node's status writer matched our reader left status.last None (seen once, 2 workers)
+        graph.spin_until(lambda: self.status.subscription.get_publisher_count() > 0,
+                         20.0, 'the winch/status publisher')
         graph.spin_for(0.2)
         self.k = 0
 
@@ -159,7 +163,8 @@ def test_bad_goals_rejected_with_reason(ros_graph):
                          (dict(distance=1.0, max_speed=float('nan')), 'max_speed')):
         handle = send_goal(ros_graph, client, **goal)
         assert not handle.accepted
-        ros_graph.spin_until(lambda: reason in plant.status.last.message, 5.0,
+        ros_graph.spin_until(lambda: plant.status.last is not None
+                             and reason in plant.status.last.message, 5.0,
                              'the reason %r on winch/status' % reason)
         assert plant.status.last.message.startswith('soft_land goal rejected')
     plant.sample()
