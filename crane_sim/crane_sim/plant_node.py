@@ -130,8 +130,9 @@ SAMPLE_TOPICS = ('io/adc', 'io/digital', 'io/winch', 'sim/joint_states', '/clock
 #: Sample 0 goes out once every expected reader has been matched by the plant's writer
 #: for this long [s wall].  The writer's match can come before the reader has matched the
 #: writer in turn, and a reader that has not yet discards the sample: a test reader lost
-#: sample 0 in about 1 of 10 runs without it (its first io/adc came 1 s later).
-READER_MATCH_SETTLE_S = 0.1
+#: sample 0 in about 1 of 10 runs without it (its first io/adc came 1 s later), and with
+#: 0.1 s still in 1 of 10 runs of test_plant_node.py on 2 pytest workers (2026-12-24).
+READER_MATCH_SETTLE_S = 0.25
 
 
 def parse_expected_readers(value):
@@ -277,6 +278,7 @@ class PlantNode(Node):
 
     def _on_change(self, changed):
         plant = self.plant
+        self._filled_ns = None      # a sample filled in before the change is made anew
         if changed.get('paused') is False and self.lockstep and self._published_ns is None:
             # sample 0 of a run that started paused goes out from lockstep_poll once every
             # reader it must reach is matched (see _unmatched_readers)
@@ -409,16 +411,20 @@ class PlantNode(Node):
 
         The commands that answer sample k are the ones the next tick would apply over
         [t_k, t_k+1]; stepping on their arrival instead of at the tick takes the physics
-        (about 0.1-0.6 ms) off the path from the tick to the next io/adc.  The tick then
-        only publishes.  A command or estop that comes after the answers, before the
-        tick, acts from the next period on (before: from t_k, back-dated) - either way
-        within one period of its arrival.
+        (about 0.1-0.6 ms) off the path from the tick to the next io/adc.  The sample
+        k+1 of that state is filled in here as well (sensor emulation, stop sensors,
+        winch feedback: :meth:`_fill_sample`), so the tick only stamps and publishes.
+        A command or estop that comes after the answers, before the tick, acts from the
+        next period on (before: from t_k, back-dated) - either way within one period of
+        its arrival; a parameter set in between makes the tick fill the sample anew.
         """
         if self._ahead_ns or self._published_ns is None or self.params['paused'] \
                 or not self._answered(self._stamp_base_ns + self._sim_ns):
             return
         self._advance(publish=False)
         self._ahead_ns = self._period_ns
+        # and the sample's values too: the tick then only stamps and publishes
+        self._fill_sample()
 
     def _answered(self, stamp_ns):
         """Return True when every command topic with a publisher (or required) answered."""
@@ -554,6 +560,29 @@ class PlantNode(Node):
         self._msg_load = PointStamped()
         self._msg_load.header.frame_id = 'base_link'
         self._msg_bias = Vector3Stamped()
+        self._filled_ns = None      # sim time whose values the io messages hold
+
+    def _fill_sample(self):
+        """Put the values of the sample at the current sim time into the io messages.
+
+        The state now: sensor emulation (``sample_io``: one noise draw per sample), stop
+        sensors and winch feedback, in that order; the stamps are set when published.
+        """
+        plant = self.plant
+        channels, counts = plant.sample_io()
+        adc = self._msg_adc
+        if channels != self._adc_channels:
+            adc.channels = self._adc_channels = list(channels)
+        adc.counts = array('h', counts)
+        names, states = plant.digital_inputs()
+        digital = self._msg_digital
+        if names != self._digital_channels:
+            digital.channels = self._digital_channels = list(names)
+        digital.state = states
+        winch = self._msg_winch
+        for key, value in plant.winch_feedback().items():
+            setattr(winch, key, value)
+        self._filled_ns = self._sim_ns
 
     def _publish_sample(self):
         # Messages are reused (publish serialises them at once) and array fields handed
@@ -561,17 +590,16 @@ class PlantNode(Node):
         # The ground-truth streams sim/* are built only while someone subscribes (a
         # VOLATILE reader that is not matched would not get the sample anyway).
         plant = self.plant
+        if self._filled_ns != self._sim_ns:     # not filled in ahead (_step_ahead_if_answered)
+            self._fill_sample()
+        self._filled_ns = None
         self._published_ns = self._sim_ns
         stamp_ns = self._stamp_base_ns + self._sim_ns
         stamp = TimeMsg(sec=stamp_ns // NANOSECONDS, nanosec=stamp_ns % NANOSECONDS)
         if self.pub_clock is not None and (
                 self._sim_ns // self._period_ns) % self.params['lockstep_clock_period'] == 0:
             self.pub_clock.publish(Clock(clock=stamp))
-        channels, counts = plant.sample_io()
         adc = self._msg_adc
-        if channels != self._adc_channels:
-            adc.channels = self._adc_channels = list(channels)
-        adc.counts = array('h', counts)
         adc.header.stamp = stamp
         # Lockstep: io/digital and io/winch go out before io/adc.  The position controller
         # uses the stop sensors and the slack flag of sample k with the joint_states of k,
@@ -583,16 +611,10 @@ class PlantNode(Node):
         # keeps io/adc first for its latency.
         if not self.lockstep:
             self.pub_adc.publish(adc)
-        names, states = plant.digital_inputs()
         digital = self._msg_digital
-        if names != self._digital_channels:
-            digital.channels = self._digital_channels = list(names)
-        digital.state = states
         digital.header.stamp = stamp
         self.pub_digital.publish(digital)
         winch = self._msg_winch
-        for key, value in plant.winch_feedback().items():
-            setattr(winch, key, value)
         winch.header.stamp = stamp
         self.pub_winch.publish(winch)
         if self.lockstep:
