@@ -3,6 +3,7 @@
 import math
 import time
 
+from builtin_interfaces.msg import Time
 from crane_description.parameters import load_parameters
 from crane_description.ros_params import command_qos, latched_qos, sensor_qos
 from crane_estimation.sensors import SensorDecoder, tilt_angle_rad
@@ -607,3 +608,81 @@ def test_adc_counts_decode_to_the_true_rates_and_angles_over_ros(ros_graph):
     for channel in ('gyro_lower_arm', 'gyro_upper_arm'):
         assert abs(mean(moving, channel)) < gyro_bound(channel, len(moving)), (
             channel, mean(moving, channel) / DEG)
+
+
+def test_sample_filled_ahead_is_the_state_published_and_a_parameter_set_refills_it():
+    """Real time: the sample after a step-ahead is filled when its commands arrive.
+
+    The node in this process, driven by hand (no executor): answers for sample k step
+    the period and fill sample k+1 (one sensor draw); the tick publishes exactly the
+    values of that state.  A parameter set between the answers and the tick (the load
+    mass: the wire tension of io/winch) makes the tick fill the sample anew.
+    """
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    from crane_bringup.domains import DomainLease
+    from crane_sim.plant_node import PlantNode
+
+    lease = DomainLease()
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=lease.domain_id, args=[])
+    node = None
+    try:
+        # 2 Hz: the test's steps take far less than the period, so the tick never
+        # catches up periods of its own
+        node = PlantNode(context=context, parameter_overrides=[
+            Parameter('frequency', value=2.0), Parameter('load_mass', value=6.0)])
+        draws = []
+        sample_io = node.plant.sample_io
+
+        def counting_sample_io():
+            draws.append(node._sim_ns)
+            return sample_io()
+        node.plant.sample_io = counting_sample_io
+        sent = []
+        for pub in (node.pub_adc, node.pub_winch):
+            pub.publish = (lambda msg, topic=pub.topic_name: sent.append(
+                (topic, ns(msg.header.stamp), list(getattr(msg, 'counts', [])),
+                 getattr(msg, 'wire_tension', None), getattr(msg, 'wire_on_reel', None))))
+
+        def answer():
+            stamp_ns = node._stamp_base_ns + node._sim_ns
+            stamp = Time(sec=stamp_ns // 1000000000, nanosec=stamp_ns % 1000000000)
+            currents = currents_msg([0.0, 2.0, -1.0], stamp=stamp)
+            winch = WinchCommand(mode=WinchCommand.MODE_SPEED, speed=0.05)
+            winch.header.stamp = stamp
+            node._on_currents(currents)
+            node._on_winch(winch)
+
+        node._on_timer()                        # the first sample
+        assert len(draws) == 1 and len(sent) == 2
+        first_ns = node._sim_ns
+        answer()                                # stepped ahead: the next sample filled now
+        assert node._ahead_ns and draws == [first_ns, node._sim_ns]
+        expected = node.plant.winch_feedback()
+        counts_filled = list(node._msg_adc.counts)
+        del sent[:]
+        node._on_timer()                        # the tick only stamps and publishes
+        assert len(draws) == 2, 'the tick drew the sensors again'
+        (adc_topic, adc_ns, counts, _, _), (_, winch_ns, _, tension, wire) = sent
+        assert adc_topic.endswith('io/adc') and adc_ns == winch_ns
+        assert adc_ns == node._stamp_base_ns + node._sim_ns
+        assert counts == counts_filled
+        assert tension == expected['wire_tension'] and wire == expected['wire_on_reel']
+        # a parameter set after the answers: the tick fills sample 2 anew
+        answer()
+        assert len(draws) == 3
+        old_tension = node.plant.winch_feedback()['wire_tension']
+        assert node.set_parameters([Parameter('load_mass', value=12.0)])[0].successful
+        new_tension = node.plant.winch_feedback()['wire_tension']
+        assert new_tension > 1.5 * old_tension
+        del sent[:]
+        node._on_timer()
+        assert len(draws) == 4
+        assert sent[1][3] == new_tension
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.shutdown(context=context)
+        lease.release()
