@@ -11,7 +11,9 @@ environment and Fast DDS profile the lab's (``crane_bringup.launcher.Lab``).
 
 What runs per 10 ms period (the real-time lab of ``bench_latency_cpu.py``):
 
-* plant: a 100 Hz timer publishes ``io/adc``, ``io/digital`` and ``io/winch``; it reads
+* plant: a 100 Hz timer publishes ``io/adc``, ``io/digital`` and ``io/winch``, stamped
+  with the system clock at the tick (the lab's plant stamps the ideal tick time, so its
+  latency from the stamp also holds the timer's lateness); it reads
   ``io/actuator_currents``, ``io/winch_command`` and ``estop``.
 * sensor_driver: on ``io/adc``, ``imu/lower_arm`` then ``imu/upper_arm``.
 * estimator: reads the three ``imu/*``; on ``imu/upper_arm``, ``joint_states``; a 20 Hz
