@@ -36,7 +36,6 @@ bench/graph_skeleton.py NODE --ros-args -r __node:=NODE -r __ns:=/crane``).
 import sys
 import time
 
-NODES = ('plant', 'winch_controller', 'sensor_driver', 'estimator', 'position_controller')
 #: encapsulation header (4 bytes), then header.stamp (int32 sec, uint32 nanosec)
 STAMP = slice(4, 12)
 WATCHDOG_PERIOD_S = 0.05
@@ -73,87 +72,83 @@ def _templates():
     return {topic: (type(msg), serialize_message(msg)) for topic, msg in messages.items()}
 
 
+#: per node: (topics it publishes, its readers as (topic, QoS kind, topics published on
+#: each sample of it or None), its timers [s] that do nothing (watchdogs)); the plant's
+#: 100 Hz timer that publishes its topics is added in :func:`skeleton_node`
+GRAPH = {
+    'plant': (('io/adc', 'io/digital', 'io/winch'),
+              (('io/actuator_currents', 'command', None), ('io/winch_command', 'command', None),
+               ('estop', 'latched', None)), ()),
+    'sensor_driver': (('imu/lower_arm', 'imu/upper_arm'),
+                      (('io/adc', 'sensor', ('imu/lower_arm', 'imu/upper_arm')),), ()),
+    'estimator': (('joint_states',),
+                  (('imu/lower_arm', 'sensor', None),
+                   ('imu/upper_arm', 'sensor', ('joint_states',)),
+                   ('imu/base', 'sensor', None)), (WATCHDOG_PERIOD_S,)),
+    'position_controller': (('io/actuator_currents',),
+                            (('joint_states', 'sensor', ('io/actuator_currents',)),
+                             ('position_controller/reference', 'command', None),
+                             ('io/digital', 'sensor', None), ('io/winch', 'sensor', None),
+                             ('estop', 'latched', None)), (WATCHDOG_PERIOD_S,)),
+    'winch_controller': (('io/winch_command',),
+                         (('io/winch', 'sensor', ('io/winch_command',)),
+                          ('winch/speed_reference', 'command', None), ('estop', 'latched', None)),
+                         (WATCHDOG_PERIOD_S,)),
+}
+
+NODES = tuple(GRAPH)
+
+
+def _reader_types():
+    """Return {topic: message type} of the topics read but never sent by a skeleton."""
+    from crane_msgs.msg import JointReference
+    from sensor_msgs.msg import Imu
+    from std_msgs.msg import Bool, Float64
+    return {'estop': Bool, 'imu/base': Imu, 'position_controller/reference': JointReference,
+            'winch/speed_reference': Float64}
+
+
 def skeleton_node(name):
     """Return the skeleton rclpy node of lab node ``name`` (one of :data:`NODES`)."""
+    import struct
+
     from crane_description.ros_params import command_qos, latched_qos, publisher_qos, \
         sensor_qos
-    from crane_msgs.msg import JointReference
     from rclpy.node import Node
-    from std_msgs.msg import Bool, Float64
 
+    if name not in GRAPH:
+        raise ValueError('no skeleton for node %r (one of %s)' % (name, ', '.join(NODES)))
+    publishes, reads, timers = GRAPH[name]
     templates = _templates()
+    types = dict(_reader_types(), **{topic: t for topic, (t, _) in templates.items()})
+    qos = {'sensor': sensor_qos, 'command': command_qos, 'latched': latched_qos}
     node = Node(name)
     publishers = {}
+    for topic in publishes:
+        data = templates[topic][1]
+        publishers[topic] = (node.create_publisher(types[topic], topic, publisher_qos()),
+                             data[:STAMP.start], data[STAMP.stop:])
 
-    def publisher(topic):
-        msg_type, data = templates[topic]
-        pub = node.create_publisher(msg_type, topic, publisher_qos())
-        publishers[topic] = (pub, data[:STAMP.start], data[STAMP.stop:])
-        return pub
-
-    def send(topic, stamp):
-        pub, head, tail = publishers[topic]
-        pub.publish(head + stamp + tail)
+    def send(topics, stamp):
+        for topic in topics:
+            pub, head, tail = publishers[topic]
+            pub.publish(head + stamp + tail)
 
     def relay(outputs):
-        def on_sample(data):
-            stamp = bytes(data[STAMP])
-            for topic in outputs:
-                send(topic, stamp)
-        return on_sample
+        return lambda data: send(outputs, bytes(data[STAMP]))
 
-    def read(msg_type, topic, qos, callback=None):
-        node.create_subscription(msg_type, topic, callback or (lambda data: None), qos,
-                                 raw=True)
-
-    def read_template(topic, qos, callback=None):
-        read(templates[topic][0], topic, qos, callback)
-
-    def watchdog():
-        node.create_timer(WATCHDOG_PERIOD_S, lambda: None)
-
-    from sensor_msgs.msg import Imu
+    for topic, kind, outputs in reads:
+        node.create_subscription(types[topic], topic,
+                                 relay(outputs) if outputs else (lambda data: None),
+                                 qos[kind](), raw=True)
+    for period in timers:
+        node.create_timer(period, lambda: None)
     if name == 'plant':
-        for topic in ('io/adc', 'io/digital', 'io/winch'):
-            publisher(topic)
-        read_template('io/actuator_currents', command_qos())
-        read_template('io/winch_command', command_qos())
-        read(Bool, 'estop', latched_qos())
-        import struct
         pack = struct.Struct('<iI').pack
 
         def tick():
-            sec, nanosec = divmod(time.time_ns(), 1000000000)
-            stamp = pack(sec, nanosec)
-            for topic in ('io/adc', 'io/digital', 'io/winch'):
-                send(topic, stamp)
+            send(publishes, pack(*divmod(time.time_ns(), 1000000000)))
         node.create_timer(0.01, tick)
-    elif name == 'sensor_driver':
-        publisher('imu/lower_arm')
-        publisher('imu/upper_arm')
-        read_template('io/adc', sensor_qos(), relay(('imu/lower_arm', 'imu/upper_arm')))
-    elif name == 'estimator':
-        publisher('joint_states')
-        read_template('imu/lower_arm', sensor_qos())
-        read_template('imu/upper_arm', sensor_qos(), relay(('joint_states',)))
-        read(Imu, 'imu/base', sensor_qos())
-        watchdog()
-    elif name == 'position_controller':
-        publisher('io/actuator_currents')
-        read_template('joint_states', sensor_qos(), relay(('io/actuator_currents',)))
-        read(JointReference, 'position_controller/reference', command_qos())
-        read_template('io/digital', sensor_qos())
-        read_template('io/winch', sensor_qos())
-        read(Bool, 'estop', latched_qos())
-        watchdog()
-    elif name == 'winch_controller':
-        publisher('io/winch_command')
-        read_template('io/winch', sensor_qos(), relay(('io/winch_command',)))
-        read(Float64, 'winch/speed_reference', command_qos())
-        read(Bool, 'estop', latched_qos())
-        watchdog()
-    else:
-        raise ValueError('no skeleton for node %r (one of %s)' % (name, ', '.join(NODES)))
     node.get_logger().info('skeleton %s up' % name)
     return node
 
