@@ -231,8 +231,11 @@ def test_command_timeout_and_estop_hold(ros_graph):
             command()
             ros_graph.spin_for(0.03)
 
+    # sim/joint_states is built only while a reader is matched: its first sample can come
+    # after io/winch's (joints.last None)
     spin_commanding(lambda: winch.last is not None and not winch.last.brake_engaged
-                    and joints.last.effort[1] > 0.0, 'commands applied')
+                    and joints.last is not None and joints.last.effort[1] > 0.0,
+                    'commands applied')
     # stop commanding: after command_timeout the plant holds
     ros_graph.spin_until(lambda: winch.last.brake_engaged and joints.last.effort[1] == 0.0,
                          10.0, 'hold after the command timeout')
