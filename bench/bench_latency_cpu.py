@@ -45,6 +45,7 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from benchlib import (add_json_argument, figure, group_cpu_seconds,  # noqa: E402
                       load_average, percentile, realtime_lab, stop_realtime_lab)
+from graph_skeleton import skeleton_lab  # noqa: E402
 
 PERIOD_NS = 10000000
 CONFIGURATIONS = ('processes', 'composed', 'skeleton')
@@ -143,32 +144,12 @@ def stage_latencies(probe):
     return out
 
 
-class SkeletonLab:
-    """The lab's processes with ``graph_skeleton.py`` in place of every node's code.
-
-    A :class:`crane_bringup.launcher.Lab` (same environment, Fast DDS profile, process
-    groups, start order and stop) whose node commands run the node's skeleton: the
-    middleware floor of the graph (graph_skeleton.py's docstring).
-    """
-
-    def __new__(cls, graph, env, log_dir):
-        from crane_bringup.launcher import Lab
-        script = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'graph_skeleton.py')
-
-        class _Lab(Lab):
-            def command(self, node):
-                return [sys.executable, script, node.name, '--ros-args', '-r',
-                        '__node:=' + node.name, '-r', '__ns:=' + graph.namespace]
-
-        return _Lab(graph, preset='lab', lockstep=False, env=env, output=None,
-                    log_path=os.path.join(log_dir, 'nodes.log'), skip=('teleop',))
-
-
 def measure(seconds, settle_s, load_kg=6.0, log_dir=None, stages=False, composed=False,
             skeleton=False):
     """Run the real-time lab; return a dict of latencies [ms], misses and CPU shares.
 
-    ``skeleton``: the processes of :class:`SkeletonLab` instead of the lab's nodes.
+    ``skeleton``: the processes of ``graph_skeleton.skeleton_lab`` instead of the lab's
+    nodes.
     """
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -181,7 +162,7 @@ def measure(seconds, settle_s, load_kg=6.0, log_dir=None, stages=False, composed
     env = ros_environment(lease.domain_id)
     log_dir = log_dir or tempfile.mkdtemp(prefix='bench_latency_')
     if skeleton:
-        lab = SkeletonLab(graph, env, log_dir)
+        lab = skeleton_lab(graph, env, log_dir)
     else:
         lab = realtime_lab(graph, env, log_dir, load_kg, composed=composed)
     context = rclpy.Context()

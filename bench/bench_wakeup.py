@@ -26,13 +26,12 @@ Usage: python bench/bench_wakeup.py [--rounds 5] [--calls 200] [--json PATH]
 import argparse
 import os
 import statistics
-import struct
 import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from benchlib import add_json_argument, figure, load_average  # noqa: E402
-from graph_skeleton import _templates  # noqa: E402
+from graph_skeleton import sample_templates, pack_stamp, with_stamp  # noqa: E402
 
 PERIOD_S = 0.01
 PACINGS = ('back to back', 'after a 10 ms sleep', 'after a 10 ms busy wait')
@@ -40,8 +39,7 @@ PACINGS = ('back to back', 'after a 10 ms sleep', 'after a 10 ms busy wait')
 
 def _stamped(data, k):
     """``data`` (serialized, header first) with the stamp of sample ``k`` (10 ms apart)."""
-    sec, nanosec = divmod(10 ** 9 + k * 10 ** 7, 10 ** 9)
-    return data[:4] + struct.pack('<iI', sec, nanosec) + data[12:]
+    return with_stamp(data, pack_stamp(*divmod(10 ** 9 + k * 10 ** 7, 10 ** 9)))
 
 
 def _cpu_per_call(call, start, calls, pacing):
@@ -79,7 +77,7 @@ def main(argv=None):
     try:
         from crane_estimation.estimator_node import EstimatorNode
         from crane_estimation.sensor_driver_node import SensorDriverNode
-        templates = _templates()
+        templates = sample_templates()
         adc = templates['io/adc'][1]
         lower, upper = templates['imu/lower_arm'][1], templates['imu/upper_arm'][1]
         driver = SensorDriverNode(context=context)

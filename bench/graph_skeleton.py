@@ -33,6 +33,8 @@ Usage: ``bench_latency_cpu.py --configurations skeleton`` starts these (``python
 bench/graph_skeleton.py NODE --ros-args -r __node:=NODE -r __ns:=/crane``).
 """
 
+import os
+import struct
 import sys
 import time
 
@@ -41,24 +43,44 @@ STAMP = slice(4, 12)
 WATCHDOG_PERIOD_S = 0.05
 
 
-def _templates():
-    """Return {topic: (message type, serialized bytes)} of every message a skeleton sends."""
+_STAMP_STRUCT = struct.Struct('<iI')
+
+
+def pack_stamp(sec, nanosec):
+    """Return the CDR bytes (little endian) of a ``builtin_interfaces/Time``."""
+    return _STAMP_STRUCT.pack(sec, nanosec)
+
+
+def with_stamp(data, stamp):
+    """Return serialized ``data`` (``header`` first) with the stamp bytes ``stamp``."""
+    return data[:STAMP.start] + stamp + data[STAMP.stop:]
+
+
+def sample_templates():
+    """Return {topic: (message type, serialized bytes)} of every message a skeleton sends.
+
+    The io/* samples are the lab plant's own at its start state (its ADC channels, stop
+    sensors and winch feedback), so the skeleton sends what the lab sends, byte for byte
+    in size.
+    """
     import array
 
+    from crane_description.crane_model import JOINT_NAMES
+    from crane_description.parameters import load_parameters
     from crane_msgs.msg import ActuatorCurrents, AdcFrame, DigitalInputs, WinchCommand, \
         WinchFeedback
+    from crane_sim.plant import Plant
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import Imu, JointState
 
-    joints = ['base_joint', 'lower_arm_joint', 'upper_arm_joint']
-    adc = AdcFrame(channels=['gyro_lower_arm', 'gyro_upper_arm', 'accel_lower_arm',
-                             'accel_upper_arm'], counts=array.array('h', [1200, -800, 300, 20]))
-    digital = DigitalInputs(channels=['%s/%s_stop' % (j, end) for j in joints
-                                      for end in ('lower', 'upper')], state=[False] * 6)
+    plant = Plant(load_parameters('lab'), load_mass_kg=6.0)
+    channels, counts = plant.sample_io()
+    names, states = plant.digital_inputs()
+    joints = list(JOINT_NAMES)
     messages = {
-        'io/adc': adc,
-        'io/digital': digital,
-        'io/winch': WinchFeedback(wire_on_reel=1.2, wire_speed=0.01, motor_current=0.5),
+        'io/adc': AdcFrame(channels=list(channels), counts=array.array('h', counts)),
+        'io/digital': DigitalInputs(channels=names, state=states),
+        'io/winch': WinchFeedback(**plant.winch_feedback()),
         'imu/lower_arm': Imu(),
         'imu/upper_arm': Imu(),
         'joint_states': JointState(name=joints, position=[0.0, 0.78, -0.78],
@@ -110,8 +132,6 @@ def _reader_types():
 
 def skeleton_node(name):
     """Return the skeleton rclpy node of lab node ``name`` (one of :data:`NODES`)."""
-    import struct
-
     from crane_description.ros_params import command_qos, latched_qos, publisher_qos, \
         sensor_qos
     from rclpy.node import Node
@@ -119,20 +139,19 @@ def skeleton_node(name):
     if name not in GRAPH:
         raise ValueError('no skeleton for node %r (one of %s)' % (name, ', '.join(NODES)))
     publishes, reads, timers = GRAPH[name]
-    templates = _templates()
+    templates = sample_templates()
     types = dict(_reader_types(), **{topic: t for topic, (t, _) in templates.items()})
     qos = {'sensor': sensor_qos, 'command': command_qos, 'latched': latched_qos}
     node = Node(name)
     publishers = {}
     for topic in publishes:
-        data = templates[topic][1]
         publishers[topic] = (node.create_publisher(types[topic], topic, publisher_qos()),
-                             data[:STAMP.start], data[STAMP.stop:])
+                             templates[topic][1])
 
     def send(topics, stamp):
         for topic in topics:
-            pub, head, tail = publishers[topic]
-            pub.publish(head + stamp + tail)
+            pub, data = publishers[topic]
+            pub.publish(with_stamp(data, stamp))
 
     def relay(outputs):
         return lambda data: send(outputs, bytes(data[STAMP]))
@@ -144,13 +163,30 @@ def skeleton_node(name):
     for period in timers:
         node.create_timer(period, lambda: None)
     if name == 'plant':
-        pack = struct.Struct('<iI').pack
-
         def tick():
-            send(publishes, pack(*divmod(time.time_ns(), 1000000000)))
+            send(publishes, pack_stamp(*divmod(time.time_ns(), 1000000000)))
         node.create_timer(0.01, tick)
     node.get_logger().info('skeleton %s up' % name)
     return node
+
+
+def skeleton_lab(graph, env, log_dir):
+    """Return the lab's processes with this script in place of every node's code.
+
+    A :class:`crane_bringup.launcher.Lab` of ``graph`` (same environment, Fast DDS
+    profile, process groups, start order and stop; teleop left out) whose node commands
+    run the node's skeleton, node logs in ``log_dir/nodes.log``.  Not started.
+    """
+    from crane_bringup.launcher import Lab
+    script = os.path.abspath(__file__)
+
+    class SkeletonLab(Lab):
+        def command(self, node):
+            return [sys.executable, script, node.name, '--ros-args', '-r',
+                    '__node:=' + node.name, '-r', '__ns:=' + graph.namespace]
+
+    return SkeletonLab(graph, preset='lab', lockstep=False, env=env, output=None,
+                       log_path=os.path.join(log_dir, 'nodes.log'), skip=('teleop',))
 
 
 def main(argv=None):
