@@ -53,7 +53,6 @@ path end is then the target).
 
 import math
 
-
 from crane_winch.speed_profile import SpeedProfile
 
 LAWS = ('derived', 'thesis')
