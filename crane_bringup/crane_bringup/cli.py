@@ -25,6 +25,7 @@ import sys
 
 from crane_bringup import arguments
 from crane_bringup.graph import load_graph, PRESETS
+from crane_bringup.launcher import child_process_groups, SIGTERM_CLEANUP_S
 
 
 def _add_common(parser):
@@ -160,6 +161,41 @@ def _load_worker(args, output, load, index, sim_times, results):
         results.put((index, None, traceback.format_exc()))
 
 
+#: Longest wait [s] of a parallel ``crane scenario`` for its run processes to end once
+#: they have reported or were terminated: their own SIGTERM clean-up is bounded by
+#: ``SIGTERM_CLEANUP_S`` (the 5 s more are its faulthandler fallback).
+WORKER_JOIN_S = SIGTERM_CLEANUP_S + 5.0
+
+
+def join_or_kill(workers, timeout_s):
+    """Join the ``multiprocessing`` ``workers`` within ``timeout_s`` [s] in all.
+
+    A worker still alive then is stuck (its clean-up hung): the process groups of its
+    children (its node processes) are SIGKILLed first, as they would outlive it, then
+    the worker.  Returns the workers that had to be killed.
+    """
+    import os
+    import time
+    deadline = time.monotonic() + timeout_s
+    for worker in workers:
+        worker.join(max(0.0, deadline - time.monotonic()))
+    stuck = [worker for worker in workers if worker.is_alive()]
+    for worker in stuck:
+        groups = child_process_groups(worker.pid)
+        print('[crane] run process %s (pid %d) did not end within %g s: SIGKILL to its '
+              '%d node process group(s) %s and to it'
+              % (worker.name, worker.pid, timeout_s, len(groups), groups),
+              file=sys.stderr, flush=True)
+        for pgid in groups:
+            try:
+                os.killpg(pgid, signal.SIGKILL)
+            except OSError:
+                pass
+        worker.kill()
+        worker.join(5.0)
+    return stuck
+
+
 def _run_loads_in_parallel(args, output, loads, durations):
     """Run every load in its own process (own leased domain); return their logs in order.
 
@@ -173,7 +209,9 @@ def _run_loads_in_parallel(args, output, loads, durations):
     import time
 
     context = multiprocessing.get_context('forkserver')
-    sim_times = context.Array('d', len(loads))
+    # no lock: one writer per element, and a lock held by a worker interrupted in its
+    # (Python) __enter__ by the parent's SIGTERM would block the other worker for good
+    sim_times = context.Array('d', len(loads), lock=False)
     results = context.Queue()
     workers = [context.Process(target=_load_worker, name='crane-scenario-%g' % (load or 0),
                                args=(args, output, load, i, sim_times, results))
@@ -212,8 +250,7 @@ def _run_loads_in_parallel(args, output, loads, durations):
     finally:
         if show:
             sys.stderr.write('\n')
-        for worker in workers:
-            worker.join(timeout=60.0)
+        join_or_kill(workers, WORKER_JOIN_S)
     for index, load in enumerate(loads):
         if logs[index] is None and index not in errors:
             errors[index] = 'the run process ended without a result (exit code %s)' % (
@@ -360,7 +397,9 @@ def main(argv=None):
     args = parse_arguments(argv)
     if argv is None:                 # the console script (not a test calling main)
         from crane_bringup.launcher import exit_on_sigterm
-        exit_on_sigterm()            # node processes are stopped on SIGTERM too
+        # node processes are stopped on SIGTERM too; the parent of parallel runs waits
+        # up to WORKER_JOIN_S for its run processes' own clean-up (bounded by theirs)
+        exit_on_sigterm(cleanup_s=WORKER_JOIN_S + SIGTERM_CLEANUP_S)
     try:
         return args.func(args)
     except FileNotFoundError as error:

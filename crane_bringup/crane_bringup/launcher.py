@@ -7,6 +7,7 @@ install prefix exactly as ``ros2 run`` would; its output is streamed with a
 orphan is left.
 """
 
+import faulthandler
 import os
 import signal
 import subprocess
@@ -33,23 +34,114 @@ def executable_path(package, executable):
     return path
 
 
-def exit_on_sigterm(exception=SystemExit):
+#: Longest wall time [s] the clean-up after a SIGTERM may take (:func:`exit_on_sigterm`):
+#: then the process SIGKILLs the node process groups it started and exits.  A lab's stop
+#: takes at most 9 s (:func:`stop_process_groups`: SIGINT 5 s, SIGTERM 2 s, SIGKILL 2 s).
+SIGTERM_CLEANUP_S = 20.0
+
+#: Process groups of the node processes this process started and has not stopped
+#: (:func:`track_process_group`): what the SIGTERM watchdog kills when the clean-up
+#: does not end.
+_started_groups = set()
+_watchdog = {}
+
+
+def track_process_group(pgid):
+    """Note that this process started the process group ``pgid`` (a node in its session).
+
+    :func:`stop_process_groups` forgets it again; until then the SIGTERM watchdog of
+    :func:`exit_on_sigterm` SIGKILLs it if the clean-up does not end.
+    """
+    _started_groups.add(pgid)
+
+
+def exit_on_sigterm(exception=SystemExit, cleanup_s=SIGTERM_CLEANUP_S):
     """Make SIGTERM raise ``exception`` in the main thread, so ``finally`` blocks run.
 
     Python's default SIGTERM action ends the process at once: a ``crane scenario``, a
     bench or a test run stopped by ``timeout``, a CI job limit or ``kill`` left its node
     processes running (they are in their own process groups, so no signal reaches them
     but the one their owner sends).  Raised instead, the owner stops them on its way
-    out.  Later SIGTERMs are ignored: the clean-up must run to its end (a supervisor
-    that cannot wait sends SIGKILL).  ``exception``: ``SystemExit`` (exit code
-    128 + 15) or ``KeyboardInterrupt`` (pytest then tears its fixtures down).
+    out.  Later SIGTERMs are ignored: the clean-up runs to its end.  ``exception``:
+    ``SystemExit`` (exit code 128 + 15) or ``KeyboardInterrupt`` (pytest then tears its
+    fixtures down).
+
+    An exception raised at an arbitrary point can leave a lock held (an ``__enter__``
+    written in Python, such as ``multiprocessing``'s or ``threading.Condition``'s, is
+    interrupted after it acquired), and native code can block for good (a DDS
+    participant's deletion): the clean-up then never ends and, with SIGTERM ignored,
+    neither does the process (a CI run's ``crane scenario`` with two loads did so once).
+    So unless ``cleanup_s`` is None, the clean-up is bounded: a watchdog thread (started
+    here, woken through a pipe: the handler takes no lock) prints the stack of every
+    thread, SIGKILLs the process groups of :data:`_started_groups` after ``cleanup_s``
+    [s] and exits with 128 + 15; if that thread cannot run (native code holding the
+    GIL), ``faulthandler``'s own thread prints the stacks 5 s later and exits with 1.
     """
+    if cleanup_s is not None and _watchdog.get('pid') != os.getpid():  # (a fork has none)
+        read_fd, write_fd = os.pipe()
+        _watchdog['pid'], _watchdog['pipe'] = os.getpid(), write_fd
+        threading.Thread(target=_sigterm_watchdog, args=(read_fd,), name='sigterm-watchdog',
+                         daemon=True).start()
+
     def handler(signum, _frame):
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        code = 128 + signum
+        if cleanup_s is not None:
+            _watchdog['cleanup_s'], _watchdog['code'] = cleanup_s, code
+            faulthandler.dump_traceback_later(cleanup_s + 5.0, exit=True)
+            os.write(_watchdog['pipe'], b'x')
         if exception is SystemExit:
-            raise SystemExit(128 + signum)
+            raise SystemExit(code)
         raise exception()
     signal.signal(signal.SIGTERM, handler)
+
+
+def _sigterm_watchdog(read_fd):
+    """Wait for the SIGTERM handler's byte; after the clean-up time, end the process."""
+    os.read(read_fd, 1)
+    time.sleep(_watchdog['cleanup_s'])
+    groups = sorted(_started_groups)
+    try:
+        os.write(2, ('[crane] the clean-up after SIGTERM did not end within %g s: SIGKILL to '
+                     'its %d node process group(s) %s, exit code %d; its threads:\n' % (
+                         _watchdog['cleanup_s'], len(groups), groups,
+                         _watchdog['code'])).encode())
+        faulthandler.dump_traceback(all_threads=True)
+    except (OSError, ValueError):
+        pass
+    for pgid in groups:
+        try:
+            os.killpg(pgid, signal.SIGKILL)
+        except OSError:
+            pass
+    os._exit(_watchdog['code'])
+
+
+def child_process_groups(pid):
+    """Return the process groups led by the children of ``pid`` (from /proc; Linux).
+
+    The node processes a process started are its children, each leading its own group:
+    a supervisor that has to SIGKILL a stuck process finds and stops them first (they
+    would outlive it).  [] where there is no /proc.
+    """
+    groups = []
+    try:
+        entries = os.listdir('/proc')
+    except OSError:
+        return groups
+    for entry in entries:
+        if not entry.isdigit():
+            continue
+        try:
+            with open('/proc/%s/stat' % entry) as stream:
+                stat = stream.read()
+        except OSError:
+            continue
+        # pid (comm) state ppid pgrp ...: comm may hold spaces and parentheses
+        fields = stat[stat.rindex(')') + 2:].split()
+        if int(fields[1]) == pid and int(fields[2]) == int(entry):
+            groups.append(int(entry))
+    return sorted(groups)
 
 
 def stop_process_group(popen, pgid, timeout=5.0):
@@ -92,6 +184,7 @@ def stop_process_groups(groups, timeout=5.0):
             os.killpg(pgid, signal.SIGKILL)
         except (ProcessLookupError, PermissionError):
             pass
+        _started_groups.discard(pgid)
     return [popen.returncode for popen, _ in groups]
 
 
@@ -110,9 +203,12 @@ class LabProcess:
 
     def start(self):
         """(Re)start the process in a new process group."""
+        if self.popen is not None and self.popen.poll() is not None:
+            _started_groups.discard(self.popen.pid)
         self.popen = subprocess.Popen(
             self.argv, env=self.env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT, start_new_session=True)
+        track_process_group(self.popen.pid)   # its own session: its group id is its pid
         self.started = time.monotonic()
         thread = threading.Thread(target=self._stream, args=(self.popen,), daemon=True)
         thread.start()

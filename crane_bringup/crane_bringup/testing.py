@@ -29,7 +29,7 @@ import time
 from crane_bringup.domains import DomainLease, ros_environment  # noqa: F401 (re-export)
 from crane_bringup.domains import use_discovery_profile
 from crane_bringup.launcher import (executable_path, stop_process_group,  # noqa: F401
-                                    stop_process_groups)
+                                    stop_process_groups, track_process_group)
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -50,6 +50,7 @@ class NodeProcess:
             stderr=subprocess.STDOUT, start_new_session=True)
         self.pid = self.popen.pid
         self.pgid = os.getpgid(self.pid)
+        track_process_group(self.pgid)
 
     def alive(self):
         """Return True while the process runs."""
@@ -383,11 +384,13 @@ def pytest_configure(config):
 
     pytest then tears the fixtures down, and every ``ros_graph`` stops the process groups
     it started; by Python's default a SIGTERM ended pytest at once and left them running.
+    A tear-down that has not ended after 60 s is cut short: the process groups still
+    running are SIGKILLed and pytest exits (``launcher.exit_on_sigterm``).
     """
     import threading
     if threading.current_thread() is threading.main_thread():
         from crane_bringup.launcher import exit_on_sigterm
-        exit_on_sigterm(KeyboardInterrupt)
+        exit_on_sigterm(KeyboardInterrupt, cleanup_s=60.0)
 
 
 @pytest.fixture
