@@ -112,6 +112,12 @@ def test_sigterm_stops_every_node_of_the_run(tmp_path, loads):
         proc.send_signal(signal.SIGTERM)      # the command's process only, as `kill PID`
         stdout, _ = proc.communicate(timeout=60)
         assert proc.returncode != 0, stdout[-3000:]
+        if 'did not end within' in stdout:
+            # the bounded clean-up (launcher.exit_on_sigterm, cli.join_or_kill) had to cut
+            # a hung one short: still no node may be left, but show where it hung
+            import warnings
+            warnings.warn('the clean-up after SIGTERM hung and was cut short:\n%s'
+                          % stdout[-8000:])
         deadline = time.monotonic() + 5.0
         while time.monotonic() < deadline and processes_with_environment(name, value):
             time.sleep(0.2)
