@@ -88,8 +88,14 @@ def exit_on_sigterm(exception=SystemExit, cleanup_s=SIGTERM_CLEANUP_S):
         code = 128 + signum
         if cleanup_s is not None:
             _watchdog['cleanup_s'], _watchdog['code'] = cleanup_s, code
-            faulthandler.dump_traceback_later(cleanup_s + 5.0, exit=True)
-            os.write(_watchdog['pipe'], b'x')
+            try:                     # (no stderr to write the stacks to: no fallback)
+                faulthandler.dump_traceback_later(cleanup_s + 5.0, exit=True)
+            except (AttributeError, ValueError, RuntimeError, OSError):
+                pass
+            try:
+                os.write(_watchdog['pipe'], b'x')
+            except OSError:
+                pass
         if exception is SystemExit:
             raise SystemExit(code)
         raise exception()
