@@ -25,7 +25,8 @@ import sys
 
 from crane_bringup import arguments
 from crane_bringup.graph import load_graph, PRESETS
-from crane_bringup.launcher import child_process_groups, SIGTERM_CLEANUP_S
+from crane_bringup.launcher import (child_process_groups, kill_process_groups,
+                                    SIGTERM_CLEANUP_S)
 
 
 def _add_common(parser):
@@ -174,7 +175,6 @@ def join_or_kill(workers, timeout_s):
     children (its node processes) are SIGKILLed first, as they would outlive it, then
     the worker.  Returns the workers that had to be killed.
     """
-    import os
     import time
     deadline = time.monotonic() + timeout_s
     for worker in workers:
@@ -186,11 +186,7 @@ def join_or_kill(workers, timeout_s):
               '%d node process group(s) %s and to it'
               % (worker.name, worker.pid, timeout_s, len(groups), groups),
               file=sys.stderr, flush=True)
-        for pgid in groups:
-            try:
-                os.killpg(pgid, signal.SIGKILL)
-            except OSError:
-                pass
+        kill_process_groups(groups)
         worker.kill()
         worker.join(5.0)
     return stuck

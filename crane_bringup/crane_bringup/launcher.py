@@ -55,6 +55,20 @@ def track_process_group(pgid):
     _started_groups.add(pgid)
 
 
+def kill_process_groups(pgids):
+    """SIGKILL every process group of ``pgids`` (one that is gone is skipped); forget them.
+
+    The last step of every stop: :func:`stop_process_groups`, the SIGTERM watchdog,
+    ``cli.join_or_kill`` for the nodes of a stuck run process.
+    """
+    for pgid in pgids:
+        try:
+            os.killpg(pgid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+        _started_groups.discard(pgid)
+
+
 def exit_on_sigterm(exception=SystemExit, cleanup_s=SIGTERM_CLEANUP_S):
     """Make SIGTERM raise ``exception`` in the main thread, so ``finally`` blocks run.
 
@@ -115,11 +129,7 @@ def _sigterm_watchdog(read_fd):
         faulthandler.dump_traceback(all_threads=True)
     except (OSError, ValueError):
         pass
-    for pgid in groups:
-        try:
-            os.killpg(pgid, signal.SIGKILL)
-        except OSError:
-            pass
+    kill_process_groups(groups)
     os._exit(_watchdog['code'])
 
 
@@ -185,12 +195,7 @@ def stop_process_groups(groups, timeout=5.0):
                 popen.wait(max(0.0, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
                 pass
-    for _, pgid in groups:
-        try:
-            os.killpg(pgid, signal.SIGKILL)
-        except (ProcessLookupError, PermissionError):
-            pass
-        _started_groups.discard(pgid)
+    kill_process_groups([pgid for _, pgid in groups])
     return [popen.returncode for popen, _ in groups]
 
 

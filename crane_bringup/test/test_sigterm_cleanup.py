@@ -20,7 +20,7 @@ import pytest
 from crane_bringup import cli
 
 #: A process that starts one "node" (``sleep``) as the lab does, prints its pid, waits
-#: for SIGTERM and then hangs in its clean-up (``HANG``: how).
+#: for SIGTERM and then hangs in its clean-up (argument ``lock`` or ``gil``: how).
 SCRIPT = textwrap.dedent('''
     import os, sys, threading, time, types
     from crane_bringup import launcher
