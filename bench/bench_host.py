@@ -1,7 +1,7 @@
 """Host speed reference: a fixed pure-Python workload, to compare tables of other days.
 
-The machine is a shared VM whose speed changes from day to day (bench/README.md: the
-same tree's bare physics ran at RTF 145 on one day and 72-92 on another).  This prints
+A shared VM's speed changes from hour to hour, and with it every figure of a table.  This
+prints
 the time of one fixed workload (integer and float arithmetic, attribute and dict access,
 a function call per iteration: the kind of code the cores and the node plumbing run),
 min and median of repeats, and the host's load average.  No target: divide a figure of

@@ -1,7 +1,7 @@
 """Benchmark of the plant: CPU share of the node at 100 Hz real time, in-process speed.
 
 1. Starts the ``plant`` node (real time, 100 Hz, 1 ms physics) as a subprocess in its own
-   ROS domain (crane_bringup.testing.DomainLease / ros_environment) and process group,
+   ROS domain (crane_bringup.domains.DomainLease / ros_environment) and process group,
    lets it settle, then measures its CPU time (utime + stime of /proc/<pid>/stat) over
    ``--duration`` seconds of wall time and prints the share of one core.
 2. Runs :class:`crane_sim.plant.Plant` in-process and prints the real-time factor of
@@ -20,7 +20,8 @@ import subprocess
 import sys
 import time
 
-from crane_bringup.testing import DomainLease, executable_path, ros_environment
+from crane_bringup.domains import DomainLease, ros_environment
+from crane_bringup.launcher import executable_path
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from benchlib import add_json_argument, figure  # noqa: E402

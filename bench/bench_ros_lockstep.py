@@ -67,15 +67,10 @@ def main(argv=None):
     parser.add_argument('--repeat', type=int, default=2, help='runs per variant')
     parser.add_argument('--no-record-only', action='store_true',
                         help='only the run without the recorder')
-    parser.add_argument('--executor', choices=('events', 'single'), default=None,
-                        help='CRANE_EXECUTOR of the nodes (default: the nodes\' default, '
-                             'events)')
     parser.add_argument('--no-composed', action='store_true',
                         help='leave out the run with every node in one container process')
     add_json_argument(parser)
     args = parser.parse_args(argv)
-    if args.executor:
-        os.environ['CRANE_EXECUTOR'] = args.executor
     variants = (False,) if args.no_record_only else (False, True)
     if not args.no_composed:
         variants += ('composed',)

@@ -4,11 +4,10 @@ A node of the real-time lab sleeps between its samples: it wakes up every 10 ms,
 a callback of some tens of microseconds and sleeps again.  On this host (a shared VM)
 such a callback takes several times the CPU it takes in a loop: the same calls, the same
 bytecodes (cProfile counts the same function calls), each of them slower - the caches and
-TLB that the interpreter needs are cold after 10 ms (bench/README.md, "What still limits
-the misses").  This bench measures the factor with the lab's own code: the real
-``sensor_driver`` and ``estimator`` nodes (built in this process, in a private domain,
-no readers) fed serialized ``io/adc`` / ``imu/*`` samples through their subscription
-callbacks, each timed by its thread CPU time:
+TLB that the interpreter needs are cold after 10 ms.  This bench measures the factor
+with the lab's own code: the real ``sensor_driver`` and ``estimator`` nodes (built in
+this process, in a private domain, no readers) fed serialized ``io/adc`` / ``imu/*``
+samples through their subscription callbacks, each timed by its thread CPU time:
 
 * back to back (warm),
 * one call per 10 ms with ``time.sleep`` in between (as in the lab),

@@ -9,6 +9,7 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>crane_msgs</exec_depend>
+  <exec_depend>crane_common</exec_depend>
   <exec_depend>crane_description</exec_depend>
   <exec_depend>crane_sim</exec_depend>
   <exec_depend>crane_estimation</exec_depend>
@@ -27,7 +28,7 @@
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>action_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
-  <!-- fuzzing.py reads message definitions -->
+  <!-- crane_bringup.testing.fuzzing reads message definitions -->
   <exec_depend>rosidl_parser</exec_depend>
   <!-- the launch files (ros2 launch); crane up does not need them -->
   <exec_depend>launch</exec_depend>

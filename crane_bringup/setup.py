@@ -37,7 +37,7 @@ setup(
         'console_scripts': [
             'crane = crane_bringup.cli:main',
             'container = crane_bringup.container:main',
-            'fault_relay = crane_bringup.fault_relay:main',
+            'fault_relay = crane_bringup.test_nodes.fault_relay:main',
         ],
     },
 )

@@ -10,25 +10,10 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
-  <!-- ros_params.py, ros_diagnostics.py, cdr_views.py only (shared node plumbing); the
-       model is ROS-free -->
-  <exec_depend>rclpy</exec_depend>
-  <exec_depend>builtin_interfaces</exec_depend>
-  <exec_depend>rcl_interfaces</exec_depend>
-  <exec_depend>diagnostic_msgs</exec_depend>
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
-  <!-- Not declared, on purpose: the multi-node tests use the workspace's shared harness
-       crane_bringup.testing (and some cross-check with a neighbour package's code), but
-       crane_bringup depends on this package, and a test_depend back would be a cycle that
-       colcon refuses.  The tests run in the whole workspace (scripts/test). -->
-  <!-- test_cdr_views: the decoded message types, random messages -->
-  <test_depend>crane_msgs</test_depend>
-  <test_depend>sensor_msgs</test_depend>
-  <test_depend>rosgraph_msgs</test_depend>
-  <test_depend>python3-hypothesis</test_depend>
   <!-- regenerating _generated_dynamics.py (test_codegen) -->
   <test_depend>python3-sympy</test_depend>
   <!-- the reference matrix exponential of test_winch_model -->

@@ -9,6 +9,7 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>crane_msgs</exec_depend>
+  <exec_depend>crane_common</exec_depend>
   <exec_depend>crane_description</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>

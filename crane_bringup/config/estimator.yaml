@@ -26,8 +26,11 @@
     tilt_gate_rate: 0.5           # skip the tilt update while |raw gyro| is above this (eq. 5.2 is quasi-static, ERRATA 46) [rad/s]; 0 = never skip
     missing_gyro_rate_std: 5.0    # angle variance growth while a gyro sample is missing/saturated, as a rate std [rad/s] (the +-300 deg/s rail); 0 = none
     max_gyro_bias: 0.08726646259971647  # bound of each arm's gyro-bias estimate [rad/s]: 5 deg/s, 10x Fig. 6.1's 0.5 deg/s (constrained Kalman filter); 0 = unbounded; design choice (crane_estimation README)
+    max_angular_rate: 10.0        # an imu rate beyond +-this is rejected [rad/s]: above the gyros' -500..+300 deg/s on the +-10 V ADC (Table 5.1); design choice
+    max_specific_force: 250.0     # an imu specific force beyond +-this is rejected [m/s^2]: above the accelerometers' -23..+17 g on the +-10 V ADC (Table 5.2); design choice
     kalman_backend: scalar        # Kalman implementation [-]: scalar | filterpy (same equations; scalar 11 us vs 59 us per sample, as in-process); changing it resets the filters
     sensor_timeout: 0.1           # no valid sample of a sensor for longer -> its joint leaves joint_states [s]; 10 PLC cycles (thesis silent)
+    restart_tolerance: 1.0        # an imu stamp further back than this before the last processed one is a restart of the source: filters, pairing and warm-up start over from it; less far back: late, rejected and counted [s]; 100 PLC cycles, design choice (crane_common/stamps.py)
     warmup: 0.5                   # after start and estimator/reset the arm joints are withheld from joint_states (empty messages) this long while the filters converge [s]; 0 = off; design choice (a restarted estimator's first estimates jolted the controller)
     sync_tolerance: 0.05          # wait this long (node clock) for the partner sample of a stamp, then treat it as missing [s]; 5 PLC cycles, design choice
     min_sample_interval: 0.005    # a sample closer than this to its stream's newest one is rejected (too_frequent) [s]; half the 10 ms PLC cycle, design choice; 0 = off

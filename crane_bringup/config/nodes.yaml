@@ -5,6 +5,9 @@
 #   --params-file config/presets/<preset>.yaml  (if the file exists)
 #   -p preset:=<preset>                     (nodes with `model: true`)
 #   -p use_sim_time:=true                   (all nodes, when the plant runs in lockstep)
+#   -p load_mass:=KG                        (nodes with `load_mass: true`, when a load is
+#                                            given: launch load_mass:=KG, crane up --load KG)
+# `namespace` is the default of launch namespace:=NS / crane up --namespace NS.
 # `plugin` (module:class) is the node's class: `crane up --composed` and
 # `ros2 run crane_bringup container` host the nodes in one process with it, as a
 # component container does (crane_bringup.container).
@@ -24,6 +27,7 @@ nodes:
     plugin: crane_sim.plant_node:PlantNode
     config: plant.yaml
     model: true
+    load_mass: true          # the true load on the wire
     simulation_only: true
   - name: winch_controller   # manual winch speed mode + winch/soft_land action (crane_winch)
     package: crane_winch
@@ -31,6 +35,7 @@ nodes:
     plugin: crane_winch.winch_controller_node:WinchControllerNode
     config: winch_controller.yaml
     model: true
+    load_mass: true          # the load the winch controller assumes
   - name: sensor_driver      # io/adc counts -> imu/* (crane_estimation)
     package: crane_estimation
     executable: sensor_driver
@@ -49,6 +54,7 @@ nodes:
     plugin: crane_control.position_controller_node:PositionControllerNode
     config: position_controller.yaml
     model: true
+    load_mass: true            # the load the position controller assumes
   - name: teleop               # joystick (sensor_msgs/Joy on joy) -> references, winch speed, estop
     package: crane_control
     executable: teleop

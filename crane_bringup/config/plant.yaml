@@ -5,12 +5,13 @@
   ros__parameters:
     preset: lab                   # physical parameter preset [-]: lab | thesis (ERRATA.md decision table); read-only
     crane_parameters: ""          # crane-parameter YAML overriding the preset [path]; "" = the preset (DESIGN.md); read-only
-    load_mass: 0.0                # true load on the wire [kg], 0..200; thesis runs 16 kg (Table 3.1 m_l), lab tests 6 kg (§6.2.2)
+    load_mass: 0.0                # true load on the wire [kg], 0..200: the empty hook, as the controllers assume (thesis preset 16 kg, Table 3.1 m_l); launch load_mass:=KG / crane up --load KG sets all three
     initial_positions: [0.0, 0.7853981633974483, -0.7853981633974483]  # start pose theta1..3 [rad]: App. A.2 q0 = [0, 45, -45] deg; read-only
     initial_wire_on_reel: 99.5    # wire on the reel at start L(0) [m]: 100 m reel (Table 6.4) minus 0.5 m below the tip (§6.2.2); read-only
     ground_height: 0.0            # z of the landing surface in the base frame [m] (z = 0 at the foot of the column, ERRATA 6); design choice
     seed: 0                       # seed of the sensor noise RNG [-]; read-only
     noise_scale: 1.0              # multiplier of the sensor noise stds of crane.yaml sensors.noise [-] (0 = noise free); read-only
+    base_gyro: false              # fit the base gyro the thesis planned (§5.1.3; the lab's was defective): io/adc also carries gyro_base [bool]; read-only; crane up --base-gyro / base_gyro:=true
     lockstep: false               # true: run as fast as possible in lockstep with /clock (others use_sim_time) [bool]; read-only
     paused: false                 # true: hold the simulation (no physics, no samples); lockstep runs start paused until every node is up [bool]
     physics_dt: 0.001             # physics integration step [s] (RK4 crane, exact winch step); 1/frequency must be a multiple

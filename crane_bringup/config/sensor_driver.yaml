@@ -23,6 +23,7 @@
       upper_arm: upper_arm_imu
     calibration:
       samples: 200                # standstill window of sensor_driver/calibrate [samples]: 2 s at 100 Hz; design choice
+    restart_tolerance: 1.0        # an io/adc stamp further back than this before the last one is a restart of the source (logged once, calibration window reset, samples used); less far back: out of order, rejected and counted [s]; 100 PLC cycles, design choice (crane_common/stamps.py)
     # ---- from crane.yaml `sensors` (defaults shown; uncomment to override) ----
     # lower_arm_gyro:              # same keys for base_gyro and upper_arm_gyro
     #   sensitivity_v_per_deg_s: 0.025   # [V/(deg/s)], Table 5.1 (crane.yaml sensors.gyro)

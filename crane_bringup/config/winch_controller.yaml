@@ -8,11 +8,12 @@
   ros__parameters:
     preset: lab                   # physical parameter preset and default set [-]: lab | thesis (ERRATA.md); read-only
     crane_parameters: ""          # crane-parameter YAML overriding the preset [path]; "" = the preset (DESIGN.md); read-only
-    load_mass: 0.0                # load mass the controller assumes [kg]: 0 = empty hook like the plant's default; thesis 16 kg (Table 3.1)
+    load_mass: 0.0                # load mass the controller assumes [kg]: 0 = empty hook like the plant's default; thesis 16 kg (Table 3.1); launch load_mass:=KG / crane up --load KG sets all three
     soft_landing_law: derived     # backstepping law [-]: derived (correct, ERRATA 41 lab) | thesis (App. A.3 code)
     voltage_limit: 24.0           # motor voltage limit of both laws [V]: Sec. 4.2.5 "a limit of +-24V" (max 24)
     feedback_timeout: 0.1         # io/winch older than this (node clock) -> brake, abort a landing [s]; design choice (10 PLC cycles)
-    watchdog_frequency: 20.0      # stale-feedback watchdog rate [Hz] (NODE_CONVENTIONS: slow timer); design choice
+    restart_tolerance: 1.0        # an io/winch stamp further back than this before the last one is a restart of the source: logged once, a landing aborted, brake, the new samples used; less far back: out of order, rejected and counted [s]; 100 PLC cycles, design choice (crane_common/stamps.py)
+    watchdog_frequency: 20.0      # stale-feedback watchdog rate [Hz] (CONTRIBUTING.md: slow timer); design choice
     control_period: 0.01          # nominal io/winch period [s]: the lab PLC's 10 ms cycle (Sec. 6.1); used when stamps give none
     feedback_period: 0.05         # soft_land action feedback period [s] (20 Hz, brief: >= 10 Hz)
     stop_deceleration: 0.5        # deceleration of a canceled landing [m/s^2]; design choice (0.1 m/s stops in 0.2 s)

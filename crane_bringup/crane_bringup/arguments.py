@@ -33,3 +33,43 @@ non_negative_float = _bounded(float, 0, False, 'A finite float >= 0 (a load [kg]
 positive_float = _bounded(float, 0, True, 'A finite float > 0 (a duration [s], a rate).')
 non_negative_int = _bounded(int, 0, False, 'An int >= 0 (a seed; a job count, 0 = automatic).')
 positive_int = _bounded(int, 1, False, 'An int >= 1 (a process count).')
+
+
+def _from_check(check, doc):
+    """Return an argparse type from ``check(text) -> value`` raising ValueError."""
+    def convert(text):
+        try:
+            return check(text)
+        except ValueError as error:
+            raise argparse.ArgumentTypeError(str(error)) from None
+
+    convert.__doc__ = doc
+    return convert
+
+
+def _load_mass(text):
+    from crane_bringup.graph import check_load_mass
+    return check_load_mass(text)
+
+
+def _namespace(text):
+    from crane_bringup.graph import check_namespace
+    return check_namespace(text)
+
+
+load_mass = _from_check(_load_mass, 'A load on the wire [kg] in [0, 200] (the nodes\' range).')
+namespace = _from_check(_namespace, 'A ROS namespace (crane_a -> /crane_a).')
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An ArgumentParser whose usage errors are one line: the command, the cause, the fix.
+
+    argparse prints the whole usage before its error; here the line names the command
+    (``crane up: error: argument --load: ...``) and points at its ``--help``.  Exit code 2
+    as argparse's.  Sub-parsers (``add_subparsers``) are of the same class.
+    """
+
+    def error(self, message):
+        """Print ``<prog>: error: <message>; see <prog> --help`` on stderr, exit 2."""
+        self.exit(2, '%s: error: %s; see %s --help\n' % (
+            self.prog, ' '.join(str(message).split()), self.prog))

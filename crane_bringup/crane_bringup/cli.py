@@ -2,7 +2,7 @@
 
 Sub-commands:
 
-``crane up [--preset lab|thesis] [--hardware] [--lockstep] [--composed] [--restart]``
+``crane up [--preset lab|thesis] [--load KG] [--namespace NS] [--base-gyro] [--hardware] ...``
     start every node of ``config/nodes.yaml`` as its own process (``--composed``: all in
     one container process), stream the logs with a ``[node]`` prefix, stop them all on
     Ctrl-C.
@@ -19,7 +19,6 @@ Sub-commands:
     in place of the plant (``crane <command> --help`` for the options).
 """
 
-import argparse
 import signal
 import sys
 
@@ -33,6 +32,25 @@ def _add_common(parser):
     parser.add_argument('--preset', choices=PRESETS, default='lab',
                         help='physical parameter preset (ERRATA: lab = physically consistent, '
                              'thesis = reproduces the appendix code); default lab')
+
+
+def _add_lab(parser):
+    """Add ``--load`` and ``--namespace``: what every command that starts the lab takes."""
+    parser.add_argument('--load', type=arguments.load_mass, default=None, metavar='KG',
+                        help="load on the wire [kg], 0..200: the plant's true load and the "
+                             "assumption of every controller (with --hardware: the "
+                             "controllers'); default: the preset's (lab 0, thesis 16)")
+    parser.add_argument('--namespace', type=arguments.namespace, default=None, metavar='NS',
+                        help="namespace of every node and topic (e.g. /crane_a: two labs in "
+                             "one domain do not hear each other); default: nodes.yaml's "
+                             "/crane")
+
+
+def _add_base_gyro(parser):
+    parser.add_argument('--base-gyro', action='store_true',
+                        help='fit the base gyro the thesis planned (Sec. 5.1.3): the plant '
+                             'emulates it, the driver wires it, the base is then controlled '
+                             'in closed loop (crane_control README)')
 
 
 def _add_feedback(parser):
@@ -71,12 +89,14 @@ def feedback_lines(preset, remaps):
 def cmd_up(args):
     """Start the lab and block until Ctrl-C (or --duration)."""
     from crane_bringup.launcher import Lab, print_line
-    graph = load_graph(args.graph)
+    graph = load_graph(args.graph, namespace=args.namespace)
     remaps = _feedback_remaps(args, graph)
     if remaps is None:
         return 2
     lab = Lab(graph, preset=args.preset, simulation=not args.hardware, lockstep=args.lockstep,
-              output=print_line, log_path=args.log, composed=args.composed, remaps=remaps)
+              output=print_line, log_path=args.log, composed=args.composed, remaps=remaps,
+              extra_parameters=graph.switch_parameters(args.load, args.base_gyro,
+                                                       not args.hardware))
     stopping = []
 
     def on_signal(signum, _frame):
@@ -88,8 +108,9 @@ def cmd_up(args):
     # `kill -INT` stops the lab as Ctrl-C does
     signal.signal(signal.SIGINT, on_signal)
     names = ', '.join(node.name for node in lab.nodes)
-    print_line('[crane] starting %d nodes in %s (preset %s%s%s): %s' % (
+    print_line('[crane] starting %d nodes in %s (preset %s, load %s%s%s): %s' % (
         len(lab.nodes), graph.namespace, args.preset,
+        "the preset's" if args.load is None else '%g kg' % args.load,
         ', lockstep' if args.lockstep else '',
         ', composed in one process' if args.composed else '', names))
     for line in feedback_lines(args.preset, remaps):
@@ -109,14 +130,15 @@ def cmd_up(args):
 def cmd_nodes(args):
     """Print the node graph."""
     from crane_bringup.graph import ros_arguments
-    graph = load_graph(args.graph)
+    graph = load_graph(args.graph, namespace=args.namespace)
     remaps = _feedback_remaps(args, graph)
     if remaps is None:
         return 2
+    switches = graph.switch_parameters(args.load, args.base_gyro, not args.hardware)
     for node in graph.select(simulation=not args.hardware):
         print('%s: ros2 run %s %s %s' % (node.name, node.package, node.executable, ' '.join(
             ros_arguments(node, graph.namespace, args.preset, args.lockstep,
-                          remaps=remaps.get(node.name)))))
+                          switches.get(node.name), remaps=remaps.get(node.name)))))
     return 0
 
 
@@ -144,12 +166,16 @@ def _run_one_load(args, output, scenario, progress):
           'in %s' % (scenario.name, args.preset, scenario.load_mass_kg,
                      scenario.duration_s, os.path.join(run_dir, 'nodes.log')), flush=True)
     return run_on_ros(scenario, run_dir, seed=args.seed, progress=progress,
-                      isolated=not args.environment_domain, composed=args.composed)
+                      isolated=not args.environment_domain, composed=args.composed,
+                      namespace=args.namespace)
 
 
 def _load_worker(args, output, load, index, sim_times, results):
     """Child process of a parallel ``crane scenario``: one load, its log to ``results``."""
     import traceback
+
+    from crane_bringup.supervision import bind_worker_to_supervisor
+    bind_worker_to_supervisor()      # ends with `crane scenario` (SIGKILL too), its nodes too
 
     def progress(t_s, _duration_s):
         sim_times[index] = t_s
@@ -315,8 +341,11 @@ def cmd_scenario(args):
 
 def build_parser():
     """Return the argument parser of ``crane``."""
-    parser = argparse.ArgumentParser(prog='crane', description=__doc__.split('\n\n')[0])
+    parser = arguments.OneLineParser(prog='crane', description=__doc__.split('\n\n')[0])
     parser.add_argument('--graph', help='node graph YAML (default: installed nodes.yaml)')
+    parser.add_argument('--debug', action='store_true',
+                        help='an error also prints its Python traceback (as %s=1 does)'
+                        % DEBUG_ENV)
     sub = parser.add_subparsers(dest='command', required=True)
 
     up = sub.add_parser('up', help='start the whole lab (Ctrl-C stops it)')
@@ -328,12 +357,14 @@ def build_parser():
     up.add_argument('--composed', action='store_true',
                     help='host every node in one process (crane_bringup container, as a '
                          'component container does): same names, parameters and topics, '
-                         'about a third of the CPU and latency (bench/README.md)')
+                         'less CPU and latency than a process per node (bench/README.md)')
     up.add_argument('--restart', action='store_true',
                     help='restart nodes that die (with --composed: the container)')
     up.add_argument('--duration', type=arguments.positive_float,
                     help='stop after this many seconds')
     up.add_argument('--log', help='also append all node output to this file')
+    _add_lab(up)
+    _add_base_gyro(up)
     _add_feedback(up)
     up.set_defaults(func=cmd_up)
 
@@ -341,6 +372,8 @@ def build_parser():
     _add_common(nodes)
     nodes.add_argument('--hardware', action='store_true')
     nodes.add_argument('--lockstep', action='store_true')
+    _add_lab(nodes)
+    _add_base_gyro(nodes)
     _add_feedback(nodes)
     nodes.set_defaults(func=cmd_nodes)
 
@@ -361,6 +394,9 @@ def build_parser():
     scenario.add_argument('--environment-domain', action='store_true',
                           help='run in the ROS_DOMAIN_ID of the environment (to watch it '
                                'with other tools) instead of a private leased domain')
+    scenario.add_argument('--namespace', type=arguments.namespace, default=None,
+                          metavar='NS', help="over ROS: the lab's namespace (default: "
+                          "nodes.yaml's /crane)")
     scenario.set_defaults(func=cmd_scenario)
     inprocess.add_sweep_arguments(sub.add_parser(
         'sweep', help='soft landings over a grid of load masses (in-process)'))
@@ -398,9 +434,38 @@ def main(argv=None):
         exit_on_sigterm(cleanup_s=WORKER_JOIN_S + SIGTERM_CLEANUP_S)
     try:
         return args.func(args)
-    except FileNotFoundError as error:
-        print('crane: %s' % error, file=sys.stderr)
-        return 2
+    except KeyboardInterrupt:
+        print('crane %s: interrupted' % args.command, file=sys.stderr)
+        return 130
+    except Exception as error:  # noqa: B902 - one line: the command, the cause, the fix
+        print(error_line(args, error), file=sys.stderr)
+        return 2 if isinstance(error, (ValueError, OSError)) else 1
+
+
+#: Environment variable: ``1`` = an error of ``crane`` also prints its traceback.
+DEBUG_ENV = 'CRANE_DEBUG'
+
+
+def error_line(args, error):
+    """Return the one line that reports ``error`` of the command ``args.command``.
+
+    ``crane <command>: <cause>; fix: <fix>``; with ``--debug`` (or ``CRANE_DEBUG=1``) the
+    traceback is printed first.
+    """
+    import os
+    if getattr(args, 'debug', False) or os.environ.get(DEBUG_ENV, '') not in ('', '0'):
+        import traceback
+        traceback.print_exc()
+    cause = ' '.join(str(error).split()) or type(error).__name__
+    fix = getattr(error, 'fix', None)
+    if fix is None:
+        if isinstance(error, (ValueError, OSError)):
+            fix = 'check the arguments and the files named (crane %s --help)' % args.command
+        else:
+            cause = '%s: %s' % (type(error).__name__, cause)
+            fix = ('an unexpected error: run crane --debug %s ... for the traceback and '
+                   'report it' % args.command)
+    return 'crane %s: %s; fix: %s' % (args.command, cause, fix)
 
 
 if __name__ == '__main__':

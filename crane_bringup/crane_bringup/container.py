@@ -15,7 +15,7 @@ takes every node of the process with it, and a node cannot be restarted alone
 Usage::
 
     ros2 run crane_bringup container [--preset lab|thesis] [--hardware] [--lockstep]
-                                     [--skip NAME ...]
+                                     [--load KG] [--namespace NS] [--skip NAME ...]
     crane up --composed              # the same, with crane up's log prefix and Ctrl-C
 
 ``--spec JSON`` (used by :class:`crane_bringup.launcher.Lab`) gives the nodes directly as
@@ -76,9 +76,10 @@ class Container:
                 node_class = load_plugin(plugin)
                 self.nodes.append(node_class(cli_args=list(ros_args)))
             except BaseException as exc:
+                from crane_common.ros_params import startup_error_parts
                 self.destroy()
-                raise RuntimeError('container: node %s (%s) failed to start: %s' % (
-                    name, plugin, exc)) from exc
+                raise RuntimeError('container: node %s (%s) failed to start: %s; fix: %s' % (
+                    (name, plugin) + startup_error_parts(exc))) from exc
         # the plant in lockstep waits for its answers between callbacks (plant_node.main)
         self.lockstep_nodes = [node for node in self.nodes
                                if getattr(node, 'lockstep', False)
@@ -122,6 +123,13 @@ def _parser():
     parser.add_argument('--feedback', choices=FEEDBACKS, default=None,
                         help="the position controller's feedback (default: the preset's, "
                              'nodes.yaml)')
+    parser.add_argument('--load', default=None, metavar='KG',
+                        help="load on the wire [kg]: the plant's true load and every "
+                             "controller's assumption (default: the preset's)")
+    parser.add_argument('--namespace', default=None, metavar='NS',
+                        help="namespace of every node (default: nodes.yaml's /crane)")
+    parser.add_argument('--base-gyro', action='store_true',
+                        help='fit the base gyro (plant) and wire it (sensor_driver)')
     parser.add_argument('--spec', default=None,
                         help='JSON [[name, plugin, [ros args]], ...] instead of the graph')
     return parser
@@ -133,10 +141,15 @@ def main(argv=None):
     from rclpy.executors import ExternalShutdownException
     from rclpy.utilities import remove_ros_args
 
-    from crane_description.ros_params import init_rclpy, make_executor, NodeProfiler
+    from crane_common.ros_params import make_executor, start_node
 
     argv = sys.argv if argv is None else argv
-    options = _parser().parse_args(remove_ros_args(argv)[1:])
+    try:
+        plain_argv = remove_ros_args(argv)
+    except Exception as exc:  # noqa: B902 - rcl refuses the --ros-args: one line, exit 1
+        from crane_common.ros_params import exit_on_startup_error, ros_arguments_error
+        exit_on_startup_error('container', ros_arguments_error(exc))
+    options = _parser().parse_args(plain_argv[1:])
     if options.spec is not None:
         try:
             specs = [(str(name), str(plugin), [str(a) for a in args])
@@ -147,20 +160,22 @@ def main(argv=None):
             return 2
     else:
         try:
-            graph = load_graph(options.graph)
+            graph = load_graph(options.graph, namespace=options.namespace)
             _, remaps = graph.feedback_remaps(options.preset, not options.hardware,
                                               options.feedback)
             specs = graph_specs(graph, options.preset,
                                 simulation=not options.hardware, lockstep=options.lockstep,
-                                skip=options.skip, remaps=remaps)
+                                skip=options.skip, remaps=remaps,
+                                extra_parameters=graph.switch_parameters(
+                                    options.load, options.base_gyro, not options.hardware))
         except ValueError as exc:
             print('container: %s' % exc, file=sys.stderr)
             return 2
     # global ROS arguments (e.g. --log-level) apply to every node; per-node ones are in specs
     ros_args = argv[argv.index('--ros-args'):] if '--ros-args' in argv else []
-    stop = init_rclpy([argv[0]] + ros_args)
+    # (rclpy only: the nodes come below; arguments rcl refuses end it with one line)
+    stop, _ = start_node(lambda: None, [argv[0]] + ros_args)
     container = None
-    profiler = NodeProfiler()
     code = 0
     try:
         container = Container(specs)
@@ -170,7 +185,6 @@ def main(argv=None):
         gc.collect()
         gc.freeze()
         executor = make_executor()
-        profiler.start()
         container.spin(executor, lambda: rclpy.ok() and not stop.requested)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -178,7 +192,6 @@ def main(argv=None):
         print(str(exc), file=sys.stderr)
         code = 1
     finally:
-        profiler.stop('container')
         if container is not None:
             container.destroy()
         rclpy.try_shutdown()

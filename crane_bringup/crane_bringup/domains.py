@@ -46,16 +46,12 @@ class DomainLease:
             self._handle = None
 
 
-#: Environment variables naming a Fast DDS XML profile file (Fast DDS 2.x reads the first,
-#: 3.x the second).
-PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
-
-
 def discovery_profile_path():
-    """Return the lab's Fast DDS profile (config/fastdds_discovery.xml) or None.
+    """Return config/fastdds_discovery.xml (the lab's profile under SUBNET) or None.
 
-    It sets the discovery timing and keeps user data on UDP 127.0.0.1 (its comment says
-    why).
+    The node processes do not read it: they generate the same profile
+    (:func:`crane_common.dds_transport.profile_xml`, a test keeps the two equal).  It
+    is there for a user's own Fast DDS tools on the lab network.
     """
     candidates = []
     try:
@@ -72,56 +68,98 @@ def discovery_profile_path():
     return None
 
 
-def with_discovery_profile(env):
-    """Add the lab's discovery profile to ``env`` unless it names a profile file already.
+def lab_child_environment(env):
+    """Return a copy of ``env`` for a lab node process: the user's own, as in a shell.
 
-    Fast DDS's default discovery timing let two lab nodes started a second apart find each
-    other only ~3 s later; the profile makes it tens of milliseconds, and keeps user data
-    off the shared-memory transport, whose channel set-up stalled the lab's publishers
-    for ~0.33 s when a participant joined (config/fastdds_discovery.xml).  A user's own
-    profile file wins.  Returns ``env``.
+    What this process applied to itself (:func:`use_lab_transport`) is undone, so each
+    node process takes the lab's Fast DDS settings itself at start-up
+    (``crane_common.dds_transport``; a profile file of the user's wins).
     """
-    if any(env.get(name) for name in PROFILE_VARIABLES):
-        return env
-    path = discovery_profile_path()
-    if path is not None:
-        for name in PROFILE_VARIABLES:
-            env[name] = path
-    return env
+    from crane_common.dds_transport import user_environment
+    return user_environment(env)
 
 
-def use_discovery_profile():
-    """Apply :func:`with_discovery_profile` to this process (before its first rclpy.init)."""
-    with_discovery_profile(os.environ)
+def use_lab_transport():
+    """Give this process's participant the lab's Fast DDS settings (before rclpy.init)."""
+    from crane_common.dds_transport import apply_lab_transport
+    apply_lab_transport()
 
 
 def ros_environment(domain_id, base=None):
     """Return an environment for ROS processes isolated in ``domain_id`` on this host.
 
-    It also carries the lab's Fast DDS discovery profile (:func:`with_discovery_profile`).
+    ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and no static peers; the node processes
+    take the lab's Fast DDS settings themselves (:func:`lab_child_environment`).
     """
-    env = with_discovery_profile(dict(os.environ if base is None else base))
+    env = lab_child_environment(os.environ if base is None else base)
     env['ROS_DOMAIN_ID'] = str(domain_id)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     env.pop('ROS_STATIC_PEERS', None)
+    env.pop('ROS_LOCALHOST_ONLY', None)
     env['PYTHONUNBUFFERED'] = '1'
     env['RCUTILS_COLORIZED_OUTPUT'] = '0'
     return env
 
 
-def write_profile_without_udp_locator(path, source=None):
-    """Write the lab profile (or ``source``) without its defaultUnicastLocatorList to ``path``.
+#: What a process needs to start Python with this workspace's rclpy; nothing of ROS or DDS.
+_BARE_VARIABLES = ('PATH', 'HOME', 'LANG', 'PYTHONPATH', 'LD_LIBRARY_PATH', 'AMENT_PREFIX_PATH',
+                   'VIRTUAL_ENV', 'TMPDIR')
 
-    That is Fast DDS's own data path, which under LOCALHOST includes the shared-memory
-    transport: for comparisons (bench/bench_join_stall.py) and the test that shows why the
-    locator is there.  Returns ``path``.
+
+def bare_environment(domain_id, base=None):
+    """Return the environment of a participant that joins with no settings in ``domain_id``.
+
+    Only ``ROS_DOMAIN_ID``, ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and what starting
+    Python needs: what ``ros2 topic echo`` in a plain shell on the lab's host has.
     """
-    import xml.etree.ElementTree as ElementTree
-    namespace = 'http://www.eprosima.com/XMLSchemas/fastRTPS_Profile'
-    ElementTree.register_namespace('', namespace)
-    tree = ElementTree.parse(source or discovery_profile_path())
-    for rtps in tree.getroot().iter('{%s}rtps' % namespace):
-        for element in rtps.findall('{%s}defaultUnicastLocatorList' % namespace):
-            rtps.remove(element)
-    tree.write(path, xml_declaration=True, encoding='UTF-8')
-    return path
+    base = lab_child_environment(os.environ if base is None else base)
+    env = {name: base[name] for name in _BARE_VARIABLES if name in base}
+    env['ROS_DOMAIN_ID'] = str(domain_id)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    return env
+
+
+#: A participant that joins as ``ros2 topic echo`` / ``ros2 param get`` do: it subscribes
+#: to ``io/actuator_currents`` and ``joint_states``, asks the position controller for a
+#: parameter, prints ``joined`` once it has both, and spins until argv[2] seconds are over.
+BARE_JOINER = '''
+import sys, time
+import rclpy
+from crane_msgs.msg import ActuatorCurrents
+from rcl_interfaces.srv import GetParameters
+from sensor_msgs.msg import JointState
+namespace = sys.argv[1]
+rclpy.init()
+node = rclpy.create_node('bare_joiner')
+received = [0]
+def count(msg):
+    received[0] += 1
+node.create_subscription(ActuatorCurrents, namespace + '/io/actuator_currents', count, 10)
+node.create_subscription(JointState, namespace + '/joint_states', count, 10)
+client = node.create_client(GetParameters, namespace + '/position_controller/get_parameters')
+future = None
+reported = False
+end = time.monotonic() + float(sys.argv[2])
+while time.monotonic() < end:
+    if future is None and client.service_is_ready():
+        future = client.call_async(GetParameters.Request(names=['state_timeout']))
+    rclpy.spin_once(node, timeout_sec=0.05)
+    if not reported and received[0] > 0 and future is not None and future.done():
+        print('joined', flush=True)
+        reported = True
+node.destroy_node()
+rclpy.shutdown()
+'''
+
+
+def start_bare_joiner(domain_id, namespace, seconds):
+    """Start :data:`BARE_JOINER` in :func:`bare_environment`, its own process group.
+
+    Returns the Popen (stdout a text pipe: ``joined`` once it has data and an answer).
+    """
+    import subprocess
+    import sys
+    return subprocess.Popen([sys.executable, '-c', BARE_JOINER, namespace.rstrip('/'),
+                             str(float(seconds))], env=bare_environment(domain_id),
+                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+                            start_new_session=True)

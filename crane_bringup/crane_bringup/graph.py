@@ -5,11 +5,48 @@ launcher (``crane up``) build their node list from :func:`load_graph`, so they
 cannot drift apart.
 """
 
+import math
 import os
+import re
 
 import yaml
 
 PRESETS = ('lab', 'thesis')
+
+MAX_LOAD_MASS_KG = 200.0
+"""Largest ``load_mass`` the nodes accept [kg] (their parameter range)."""
+
+_NAMESPACE_TOKEN = re.compile(r'^[A-Za-z_][A-Za-z0-9_]*$')
+
+
+def check_namespace(text):
+    """Return ``text`` as an absolute ROS namespace (``crane_a`` -> ``/crane_a``).
+
+    The lab's node and topic names are relative, so every one of them moves with it.
+    :raises ValueError: not a valid ROS namespace (tokens of letters, digits and ``_``,
+        not starting with a digit, separated by ``/``; ``~`` and ``{}`` are not allowed).
+    """
+    text = str(text).strip()
+    tokens = text.strip('/').split('/')
+    if not text.strip('/') or '//' in text or not all(_NAMESPACE_TOKEN.match(t) for t in tokens):
+        raise ValueError('namespace must be a ROS namespace such as /crane or /crane_a '
+                         '(letters, digits, _ and /; a token does not start with a '
+                         'digit), got %r' % (text,))
+    return '/' + '/'.join(tokens)
+
+
+def check_load_mass(value):
+    """Return ``value`` [kg] as a float in [0, :data:`MAX_LOAD_MASS_KG`].
+
+    :raises ValueError: not a number, not finite, or out of range.
+    """
+    try:
+        mass = float(value)
+    except (TypeError, ValueError):
+        raise ValueError('load mass must be a number of kg, got %r' % (value,)) from None
+    if not (math.isfinite(mass) and 0.0 <= mass <= MAX_LOAD_MASS_KG):
+        raise ValueError('load mass must be in [0, %g] kg, got %r' % (MAX_LOAD_MASS_KG, value))
+    return mass
 
 
 def share_directory():
@@ -33,6 +70,8 @@ class NodeEntry:
         self.model = bool(entry.get('model', False))
         self.simulation_only = bool(entry.get('simulation_only', False))
         self.optional = bool(entry.get('optional', False))
+        # the node has a `load_mass` parameter: the true load (plant) or the assumed one
+        self.load_mass = bool(entry.get('load_mass', False))
         self._config_dir = config_dir
 
     def parameter_files(self, preset):
@@ -69,6 +108,21 @@ plant's ground truth sim/joint_states (simulation only)."""
 TRUE_STATE_REMAPS = {'position_controller': {'joint_states': 'sim/joint_states'}}
 """The remapping that gives the position controller the plant's true state."""
 
+BASE_GYRO_PARAMETERS = {'plant': {'base_gyro': True},
+                        'sensor_driver': {'channels.base_gyro': 'gyro_base'}}
+"""The base gyro the thesis planned (Sec. 5.1.3), switched on as one: the plant emulates it
+on io/adc channel gyro_base, the driver wires that channel to imu/base.  The estimator
+publishes base_joint whenever imu/base reports, and the position controller then controls
+the base in closed loop (crane_control README, "Joints without feedback")."""
+
+
+def base_gyro_parameters(base_gyro, simulation=True):
+    """Return ``{node: {parameter: value}}`` of the base gyro switch (``{}`` when off)."""
+    if not base_gyro:
+        return {}
+    return {node: dict(values) for node, values in BASE_GYRO_PARAMETERS.items()
+            if simulation or node != 'plant'}
+
 
 class Graph:
     """The node list and namespace of the lab, and each preset's default feedback."""
@@ -102,21 +156,56 @@ class Graph:
             if feedback == 'true_state' else {}
         return feedback, remaps
 
+    def load_mass_parameters(self, load_mass_kg, simulation=True):
+        """Return ``{node: {'load_mass': kg}}`` for every node with a load (nodes.yaml).
+
+        One value for the plant's true load and each controller's assumption (None: {},
+        every node keeps its preset default, which agree).
+        """
+        if load_mass_kg is None:
+            return {}
+        mass = check_load_mass(load_mass_kg)
+        return {node.name: {'load_mass': mass} for node in self.select(simulation)
+                if node.load_mass}
+
+    def switch_parameters(self, load_mass_kg=None, base_gyro=False, simulation=True):
+        """Return ``{node: {parameter: value}}`` of the lab-wide switches, merged.
+
+        ``load_mass:=`` / ``--load`` (:meth:`load_mass_parameters`) and ``base_gyro:=`` /
+        ``--base-gyro`` (:func:`base_gyro_parameters`): what the launch files, ``crane up``,
+        ``crane nodes`` and the container set on top of each node's parameter files.
+        """
+        return merge_parameters(self.load_mass_parameters(load_mass_kg, simulation),
+                                base_gyro_parameters(base_gyro, simulation))
+
     def select(self, simulation=True, skip=()):
         """Return the nodes to start: all, or all but the plant (``simulation=False``)."""
         return [node for node in self.nodes
                 if (simulation or not node.simulation_only) and node.name not in skip]
 
 
-def load_graph(path=None):
-    """Read ``nodes.yaml`` (default: the installed one) into a :class:`Graph`."""
+def merge_parameters(*layers):
+    """Return the ``{node: {parameter: value}}`` dicts of ``layers`` merged, later ones win."""
+    merged = {}
+    for layer in layers:
+        for node, values in (layer or {}).items():
+            merged[node] = dict(merged.get(node, {}), **values)
+    return merged
+
+
+def load_graph(path=None, namespace=None):
+    """Read ``nodes.yaml`` (default: the installed one) into a :class:`Graph`.
+
+    ``namespace``: the lab's namespace instead of the file's (:func:`check_namespace`).
+    """
     config_dir = os.path.join(share_directory(), 'config')
     path = path or os.path.join(config_dir, 'nodes.yaml')
     with open(path) as stream:
         data = yaml.safe_load(stream)
     nodes = [NodeEntry(entry, os.path.dirname(os.path.abspath(path)))
              for entry in data['nodes']]
-    return Graph(data.get('namespace', '/crane'), nodes, config_dir, data.get('feedback'))
+    namespace = check_namespace(namespace or data.get('namespace', '/crane'))
+    return Graph(namespace, nodes, config_dir, data.get('feedback'))
 
 
 def format_parameter(value):

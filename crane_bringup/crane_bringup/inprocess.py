@@ -25,12 +25,9 @@ controller gets the joints the estimator node would publish (``EstimatorOutput.n
 during the estimator's ``warmup`` after start (0.5 s) the arm joints are withheld and
 the controller holds, as over ROS (``estimator_overrides={'warmup': 0.0}`` turns it off).
 
-Deliberate differences to the node defaults (both only speed):
-
-* ``kalman_backend='scalar'`` (the same Kalman equations on floats; the estimator node's
-  default is filterpy, set ``kalman_backend:=scalar`` in the ROS run for bit-identical
-  numbers);
-* nothing is converted to messages (the Imu sign round trip is lossless, pipeline.py).
+The estimator runs with the node's default ``kalman_backend='scalar'``; nothing is
+converted to messages (the Imu sign round trip is lossless, pipeline.py), so the runs over
+ROS give the same numbers.
 
 Units: SI, radians, seconds.
 """
@@ -230,7 +227,7 @@ class InProcessLab:
             once per simulated second.
         :param duration_s: run only the first ``duration_s`` seconds (None = all).
         """
-        from crane_description.ros_params import stamp_ns_to_seconds
+        from crane_common.ros_params import stamp_ns_to_seconds
         from crane_estimation.pipeline import EstimatorCore, run_chain
 
         if isinstance(scenario, str):
@@ -505,7 +502,10 @@ def sweep_soft_landing(preset='lab', masses=(0.0, 2.0, 6.0, 10.0, 16.0, 25.0), s
     else:
         # forkserver: forking a process that holds DDS threads (a test process, a node)
         # can crash the children; the fork server is a fresh process
-        with multiprocessing.get_context('forkserver').Pool(processes) as pool:
+        # (a worker ends with this process, however it ends: supervision module)
+        from crane_bringup.supervision import bind_worker_to_supervisor
+        with multiprocessing.get_context('forkserver').Pool(
+                processes, initializer=bind_worker_to_supervisor) as pool:
             rows = pool.map(_landing_case, cases)
     wall = time.perf_counter() - start
     if out is not None:

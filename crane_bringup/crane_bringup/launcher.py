@@ -213,10 +213,11 @@ class LabProcess:
         self.start()
 
     def start(self):
-        """(Re)start the process in a new process group."""
+        """(Re)start the process in a new process group; it ends when this process does."""
         if self.popen is not None and self.popen.poll() is not None:
             _started_groups.discard(self.popen.pid)
-        self.popen = subprocess.Popen(
+        from crane_bringup.supervision import popen   # ends with this process (SIGKILL too)
+        self.popen = popen(
             self.argv, env=self.env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT, start_new_session=True)
         track_process_group(self.popen.pid)   # its own session: its group id is its pid
@@ -279,8 +280,8 @@ class Lab:
         self.composed = composed
         self.preset = preset
         self.lockstep = lockstep
-        from crane_bringup.domains import with_discovery_profile
-        self.env = with_discovery_profile(dict(os.environ if env is None else env))
+        from crane_bringup.domains import lab_child_environment
+        self.env = lab_child_environment(os.environ if env is None else env)
         self.env.setdefault('PYTHONUNBUFFERED', '1')
         self.env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
         self.output = output
@@ -339,10 +340,14 @@ class Lab:
                     process.start()
                 elif process.node.name not in reported:
                     reported.add(process.node.name)
+                    # (the container takes the lab's namespace as its option --namespace)
+                    alone = ('%s --namespace %s' if process.node is CONTAINER
+                             else '%s --ros-args -r __ns:=%s') % (
+                                 process.node.executable, self.graph.namespace)
                     self._say('node %s exited with code %s (see its log lines above; start '
-                              'it alone with: ros2 run %s %s, or crane up --restart)' % (
-                                  process.node.name, code, process.node.package,
-                                  process.node.executable))
+                              'it alone with: ros2 run %s %s, its full command line in '
+                              'crane nodes; or crane up --restart)' % (
+                                  process.node.name, code, process.node.package, alone))
             time.sleep(poll)
 
     def _say(self, text):

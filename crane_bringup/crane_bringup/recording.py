@@ -644,7 +644,164 @@ def mcap_files(path):
     return files
 
 
+class RecordingError(ValueError):
+    """A recording with nothing readable (cut off inside its MCAP header, or no MCAP)."""
+
+
+#: MCAP record opcodes the cut-off scan needs (MCAP specification, "Records").
+_OP_HEADER, _OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK = 1, 2, 3, 4, 5, 6
+_MCAP_MAGIC = b'\x89MCAP0\r\n'
+#: The files a cut-off warning was printed for: (path, size, mtime) (one warning each).
+_WARNED = set()
+
+
+def _complete(file_path):
+    """Return True if ``file_path`` ends with a readable MCAP footer and summary."""
+    from mcap.reader import make_reader
+    try:
+        with open(file_path, 'rb') as stream:
+            reader = make_reader(stream)
+            reader.get_summary()
+        return True
+    except Exception:  # noqa: BLE001 - any failure to read the end: a cut-off file
+        return False
+
+
+def _split_records(data, start=0):
+    """Yield ``(opcode, body, end offset)`` of the whole records in ``data`` from ``start``.
+
+    Stops before a record that ``data`` holds only in part.
+    """
+    offset = start
+    while offset + 9 <= len(data):
+        opcode, length = struct.unpack_from('<BQ', data, offset)
+        end = offset + 9 + length
+        if end > len(data):
+            return
+        yield opcode, data[offset + 9:end], end
+        offset = end
+
+
+def _partial_chunk_records(body):
+    """Return the whole records at the start of a Chunk record cut off in ``body``.
+
+    The chunk's compressed data are decompressed as a stream (zstd and lz4 frames give
+    every byte they can from a prefix), then split into records: the messages written
+    before the cut are read, the one the cut went through is not.
+    """
+    try:
+        compression_length, = struct.unpack_from('<I', body, 28)
+        name_end = 32 + compression_length
+        compression = body[32:name_end].decode('utf-8')
+        data = body[name_end + 8:]
+        if compression == 'zstd':
+            import zstandard
+            data = zstandard.ZstdDecompressor().decompressobj().decompress(data)
+        elif compression == 'lz4':
+            import lz4.frame
+            data = lz4.frame.LZ4FrameDecompressor().decompress(data)
+        elif compression:
+            return []
+    except Exception:  # noqa: BLE001 - too little of the chunk to decode anything
+        return []
+    return [(opcode, record) for opcode, record, _ in _split_records(data)]
+
+
+def _scan_cut_off(file_path, topics):
+    """Yield ``(schema, channel, message)`` of a cut-off MCAP file in file order.
+
+    Reads record by record from the start (a cut-off file has no summary to seek by) up
+    to the last whole message, also from a chunk the cut went through; then prints one
+    warning naming the file, the messages read, the last log time and the bytes lost.
+    :raises RecordingError: the file is cut off inside its magic or header record.
+    """
+    from mcap.data_stream import ReadDataStream
+    from mcap.records import Channel, Chunk, Message, Schema
+    from mcap.stream_reader import breakup_chunk
+    import io
+
+    with open(file_path, 'rb') as stream:
+        data = stream.read()
+    records = _split_records(data, len(_MCAP_MAGIC))
+    header = next(records, None)
+    if not data.startswith(_MCAP_MAGIC) or header is None or header[0] != _OP_HEADER:
+        raise RecordingError(
+            '%s is cut off inside its MCAP header (%d bytes): nothing readable; record '
+            'it again' % (file_path, len(data)))
+    schemas, channels = {}, {}
+    counts = {'read': 0, 'last_ns': None}
+
+    def take(record):
+        """Note a schema / channel; return a message's (schema, channel, message) or None."""
+        if isinstance(record, Schema):
+            schemas[record.id] = record
+        elif isinstance(record, Channel):
+            channels[record.id] = record
+        elif isinstance(record, Message) and record.channel_id in channels:
+            channel = channels[record.channel_id]
+            counts['read'] += 1
+            counts['last_ns'] = record.log_time
+            if topics is None or channel.topic in topics:
+                return schemas.get(channel.schema_id), channel, record
+        return None
+
+    def parse(opcode, body):
+        stream = ReadDataStream(io.BytesIO(body))
+        if opcode == _OP_SCHEMA:
+            return [Schema.read(stream)]
+        if opcode == _OP_CHANNEL:
+            return [Channel.read(stream)]
+        if opcode == _OP_MESSAGE:
+            return [Message.read(stream, len(body))]
+        if opcode == _OP_CHUNK:
+            return breakup_chunk(Chunk.read(stream), validate_crc=True)
+        return []
+
+    good_end, ended = header[2], False
+    for opcode, body, end in records:
+        if opcode == _OP_FOOTER:
+            ended = True
+            break
+        try:
+            inner = parse(opcode, body)
+        except Exception:  # noqa: BLE001 - a damaged record: the scan ends before it
+            ended = True
+            break
+        for record in inner:
+            item = take(record)
+            if item is not None:
+                yield item
+        good_end = end
+    if not ended and good_end < len(data) and data[good_end] == _OP_CHUNK:
+        # the chunk the cut went through: its messages written before the cut
+        for opcode, body in _partial_chunk_records(data[good_end + 9:]):
+            try:
+                inner = parse(opcode, body)
+            except Exception:  # noqa: BLE001 - the last, cut-off record
+                break
+            for record in inner:
+                item = take(record)
+                if item is not None:
+                    yield item
+    key = (os.path.abspath(file_path), len(data), os.path.getmtime(file_path))
+    if key not in _WARNED:
+        _WARNED.add(key)
+        print('crane: warning: recording %s is cut off (truncated or still being written): '
+              'read %d whole message(s)%s; lost: what was recorded after that (the file '
+              'ends inside a record, at byte %d)' % (
+                  file_path, counts['read'], '' if counts['last_ns'] is None else
+                  ' up to log time %.9f s' % (counts['last_ns'] * 1e-9), len(data)),
+              file=sys.stderr, flush=True)
+
+
 def _iter_file(file_path, topics, time_order=True):
+    if not _complete(file_path):
+        messages = _scan_cut_off(file_path, topics)
+        if time_order:
+            messages = sorted(messages, key=lambda item: item[2].log_time)
+        for schema, channel, message in messages:
+            yield message.log_time, message.publish_time, channel.topic, schema, message.data
+        return
     from mcap.reader import make_reader
     with open(file_path, 'rb') as stream:
         reader = make_reader(stream)
@@ -663,9 +820,13 @@ def _iter_records(path, topics, time_order=True):
     return heapq.merge(*iterators, key=lambda record: record[0])
 
 
-def read_raw(path, topics=None):
-    """Yield :data:`RawMessage` (topic, type, log/publish time [ns], CDR bytes) in log time."""
-    for log_ns, publish_ns, topic, schema, data in _iter_records(path, topics):
+def read_raw(path, topics=None, time_order=True):
+    """Yield :data:`RawMessage` (topic, type, log/publish time [ns], CDR bytes) in log time.
+
+    ``time_order=False``: in file order.  A cut-off file (truncated, or still being
+    written) is read up to its last whole message, with a warning on stderr.
+    """
+    for log_ns, publish_ns, topic, schema, data in _iter_records(path, topics, time_order):
         yield RawMessage(topic, schema.name if schema else '', log_ns, publish_ns, data)
 
 
@@ -727,6 +888,17 @@ def recording_info(path):
     from mcap.reader import make_reader
     info = {'start_ns': None, 'end_ns': None, 'message_count': 0, 'topics': {}}
     for file_path in mcap_files(path):
+        if not _complete(file_path):    # cut off: count what can be read
+            for schema, channel, message in _scan_cut_off(file_path, None):
+                start, end = info['start_ns'], info['end_ns']
+                info['start_ns'] = message.log_time if start is None else min(
+                    start, message.log_time)
+                info['end_ns'] = message.log_time if end is None else max(end, message.log_time)
+                info['message_count'] += 1
+                old_type, old_count = info['topics'].get(channel.topic, (None, 0))
+                schema_name = schema.name if schema is not None else old_type
+                info['topics'][channel.topic] = (schema_name, old_count + 1)
+            continue
         with open(file_path, 'rb') as stream:
             summary = make_reader(stream).get_summary()
         if summary is None or summary.statistics is None:
@@ -913,6 +1085,8 @@ def run(args):
         print('crane record: --duration must be > 0', file=sys.stderr)
         return 2
     output = args.output or default_output_path()
+    from crane_bringup.domains import use_lab_transport
+    use_lab_transport()  # the lab's Fast DDS settings (UDP only), as the nodes
     rclpy.init(args=[])  # our argv is not for rcl (it would read FROM:=TO as a remap)
     signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
     recorder = None

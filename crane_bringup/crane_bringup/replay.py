@@ -2,7 +2,7 @@
 
 The recorded CDR bytes are re-published unchanged (``Publisher.publish`` of rclpy takes
 ``bytes`` and hands them to ``publish_raw``), on publishers of the recorded type with the
-project's sensor QoS (RELIABLE, KEEP_LAST 5: ``crane_description.ros_params.sensor_qos``),
+project's sensor QoS (RELIABLE, KEEP_LAST 5: ``crane_common.ros_params.sensor_qos``),
 at the recorded timing: message ``k`` goes out ``(log_time_k - log_time_0) / rate``
 seconds (steady clock) after the first one.  With ``clock=True`` a ``/clock``
 (rosgraph_msgs/Clock) carrying the message's recorded header stamp (MCAP publish_time)
@@ -12,7 +12,8 @@ with ``use_sim_time`` follow the recording's time.
 Default topics: every recorded topic named ``io/adc``, ``io/digital`` or ``io/winch``
 (any namespace, e.g. ``/crane/io/adc``).  Other names: exact or a ``/``-suffix of the
 recorded name.  Nothing that the recording does not hold on those topics is published
-(commands, ``/clock`` of the recording, ``sim/*``).
+(commands, ``/clock`` of the recording, ``sim/*``).  ``namespace`` (``--namespace NS``)
+publishes them under another lab's namespace: ``/crane/io/adc`` as ``NS/io/adc``.
 """
 
 import argparse
@@ -45,11 +46,31 @@ def select_topics(recorded, wanted=DEFAULT_TOPICS):
     return chosen
 
 
+def namespace_remap(chosen, wanted, namespace):
+    """Return ``{recorded topic: namespace/name}`` for the ``chosen`` topics (None: {}).
+
+    ``name`` is the entry of ``wanted`` a topic was chosen by (:func:`select_topics`),
+    relative: ``/crane/io/adc`` chosen by ``io/adc`` goes to ``/crane_b/io/adc``.
+    """
+    if namespace is None:
+        return {}
+    from crane_bringup.graph import check_namespace
+    namespace = check_namespace(namespace)
+    remap = {}
+    for topic in chosen:
+        for name in wanted:
+            relative = name.strip('/')
+            if topic == name or topic.endswith('/' + relative):
+                remap[topic] = namespace + '/' + relative
+                break
+    return remap
+
+
 def _sensor_qos():
     try:
-        from crane_description.ros_params import sensor_qos
+        from crane_common.ros_params import sensor_qos
         return sensor_qos()
-    except ImportError:  # the same profile, when crane_description is not installed
+    except ImportError:  # the same profile, when crane_common is not installed
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
         return QoSProfile(depth=5, history=HistoryPolicy.KEEP_LAST,
                           reliability=ReliabilityPolicy.RELIABLE)
@@ -63,11 +84,13 @@ class Replayer:
     :param node: rclpy node to publish from; None = create ``crane_replay`` in ``context``.
     :param rate: playback speed factor (2 = twice as fast), > 0.
     :param clock: also publish ``/clock`` from the recorded header stamps.
-    :param remap: ``{recorded topic: published topic}``.
+    :param remap: ``{recorded topic: published topic}`` (wins over ``namespace``).
+    :param namespace: publish each topic as ``namespace/<the name it was chosen by>``
+        (e.g. ``/crane_b/io/adc``); None = under its recorded name.
     """
 
     def __init__(self, path, topics=None, node=None, context=None, rate=1.0, clock=False,
-                 remap=None):
+                 remap=None, namespace=None):
         import math
 
         from crane_bringup.recording import import_message_type, recording_info
@@ -77,13 +100,14 @@ class Replayer:
         self.rate = float(rate)
         info = recording_info(path)
         recorded = info['topics']
-        self.topics = select_topics(recorded, DEFAULT_TOPICS if topics is None else topics)
+        wanted = DEFAULT_TOPICS if topics is None else topics
+        self.topics = select_topics(recorded, wanted)
         self._own_node = node is None
         if node is None:
             import rclpy
             node = rclpy.create_node('crane_replay', context=context)
         self.node = node
-        remap = dict(remap or {})
+        remap = dict(namespace_remap(self.topics, wanted, namespace), **(remap or {}))
         qos = _sensor_qos()
         self.publishers = {}
         for topic in self.topics:
@@ -190,14 +214,15 @@ class Replayer:
 
 
 def replay(path, topics=None, rate=1.0, clock=False, node=None, context=None, remap=None,
-           wait_for_subscribers_s=2.0, stop_event=None, start_s=0.0, end_s=None):
+           wait_for_subscribers_s=2.0, stop_event=None, start_s=0.0, end_s=None,
+           namespace=None):
     """Replay a recording (see :class:`Replayer`); return ``{topic: messages published}``.
 
     Waits up to ``wait_for_subscribers_s`` for a subscriber on every replayed topic first
     (plays anyway after the wait).  Runs in the calling thread; the node need not spin.
     """
     replayer = Replayer(path, topics=topics, node=node, context=context, rate=rate,
-                        clock=clock, remap=remap)
+                        clock=clock, remap=remap, namespace=namespace)
     try:
         if wait_for_subscribers_s > 0:
             replayer.wait_for_subscribers(wait_for_subscribers_s)
@@ -232,6 +257,9 @@ def add_arguments(parser):
                              '(for nodes with use_sim_time)')
     parser.add_argument('-r', '--remap', action='append', metavar='FROM:=TO',
                         help='publish recorded topic FROM on TO (repeatable)')
+    parser.add_argument('--namespace', type=arguments.namespace, default=None,
+                        metavar='NS', help='publish the topics under this lab namespace '
+                        '(/crane/io/adc as NS/io/adc); default: their recorded names')
     parser.add_argument('--wait-for-subscribers', type=arguments.non_negative_float,
                         default=3.0, metavar='S',
                         help='wait up to S seconds for a subscriber on every topic '
@@ -249,13 +277,16 @@ def run(args):
 
     import rclpy
     stop = threading.Event()
+    from crane_bringup.domains import use_lab_transport
+    use_lab_transport()  # the lab's Fast DDS settings (UDP only), as the nodes
     rclpy.init(args=[])  # our argv is not for rcl (it would read FROM:=TO as a remap)
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     replayer = None
     try:
         replayer = Replayer(args.recording, topics=args.topics, rate=args.rate,
-                            clock=args.clock, remap=_parse_remap(args.remap))
+                            clock=args.clock, remap=_parse_remap(args.remap),
+                            namespace=args.namespace)
         print('[crane replay] %s: %s at %gx%s' % (
             args.recording, ', '.join(replayer.topics), args.rate,
             ', with /clock' if args.clock else ''), flush=True)

@@ -75,8 +75,8 @@ class _Runner:
 
     def __init__(self, scenario, context, namespace, recording_path, progress):
         import rclpy
-        from crane_description.cdr_views import create_view_subscription
-        from crane_description.ros_params import command_qos, latched_qos, sensor_qos
+        from crane_common.cdr_views import create_view_subscription
+        from crane_common.ros_params import command_qos, latched_qos, sensor_qos
         from crane_msgs.action import SoftLand
         from crane_msgs.msg import AdcFrame, JointReference
         from rclpy.action import ActionClient
@@ -101,7 +101,7 @@ class _Runner:
         self._clock = Clock
         self.soft_land = ActionClient(self.node, SoftLand, 'winch/soft_land')
         # The runner's ticks: io/adc, one per sample (/clock goes out with every
-        # PLANT_CLOCK_PERIOD-th sample only); a view (crane_description.cdr_views), as the
+        # PLANT_CLOCK_PERIOD-th sample only); a view (crane_common.cdr_views), as the
         # nodes take their per-period topics
         create_view_subscription(self.node, AdcFrame, 'io/adc', self._on_sample, sensor_qos())
         self._msg = JointReference
@@ -352,7 +352,7 @@ def _subscription(entry):
 
 def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, output=None,
                startup_timeout_s=60.0, record=True, on_run_start=None, on_run_end=None,
-               node_parameters=None, composed=False):
+               node_parameters=None, composed=False, namespace=None):
     """Run ``scenario`` on the live graph in lockstep; return its :class:`ScenarioLog`.
 
     :param output_dir: the rosbag2 recording goes to ``<output_dir>/recording``, the node
@@ -370,17 +370,18 @@ def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, outpu
         (e.g. a study, a benchmark's fixed workload).
     :param composed: host every node in one ``container`` process (``crane up
         --composed``) instead of one process each.
+    :param namespace: the lab's namespace (None: nodes.yaml's ``/crane``).
     """
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    from crane_bringup.domains import DomainLease, ros_environment, use_discovery_profile
+    from crane_bringup.domains import DomainLease, ros_environment, use_lab_transport
     from crane_bringup.graph import load_graph
     from crane_bringup.launcher import Lab, stop_lab_then_ros
     from rclpy.parameter import Parameter
 
     os.makedirs(output_dir, exist_ok=True)
-    graph = load_graph()
+    graph = load_graph(namespace=namespace)
     lease = DomainLease() if isolated else None
     env = ros_environment(lease.domain_id) if lease else dict(os.environ)
     domain_id = lease.domain_id if lease else int(os.environ.get('ROS_DOMAIN_ID', '0'))
@@ -393,14 +394,14 @@ def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, outpu
               extra_parameters=parameters, skip=('teleop',), remaps=remaps,
               composed=composed)
     context = rclpy.Context()
-    use_discovery_profile()          # the runner's participant too (the Lab's nodes have it)
+    use_lab_transport()              # the runner's participant too (the nodes take their own)
     rclpy.init(context=context, domain_id=domain_id, args=[])
     recording_path = os.path.join(output_dir, 'recording')
     if os.path.exists(recording_path):
         import shutil
         shutil.rmtree(recording_path)
     runner = None
-    if record or os.environ.get('CRANE_EXECUTOR', 'events') == 'single':
+    if record:
         # the recorder's raw subscriptions lost messages under the EventsExecutor (seen
         # in test_scenarios_over_ros: periods missing from the recording)
         executor = SingleThreadedExecutor(context=context)

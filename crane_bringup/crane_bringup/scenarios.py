@@ -788,10 +788,9 @@ _AFTER_FAILED_LIFT = ('lab_day: starts from where a previous move that needs a l
                       'load ended (Sec. 6.2.2: the lower actuator cannot lift a load)')
 _HEAVE_AFTER_STALLED_LIFT = (
     "lab_day: 'move to heave' must lift the lower arm to 45 deg; with the load it stalls "
-    '1.8-3.9 deg short at the 7 A current limit (Sec. 6.2.2: the lower actuator cannot lift '
-    'a load) and stays there through the heave, so its error to the 45 deg reference is '
-    'the stall, not motion (measured in-process, 6 kg: the true lower angle stays at 41.10 deg '
-    'through the heave with the current at 5.2-7 A)')
+    'short of it at the 7 A current limit (Sec. 6.2.2: the lower actuator cannot lift a load) '
+    'and stays there through the heave, so its error to the 45 deg reference is the stall, '
+    'not motion')
 
 _HEAVE_STICK_SLIP = ('eq. 6.1 with friction: the self-locking upper actuator must reverse its '
                      'current every half period and moves in stick-slip, lagging the sine '
@@ -800,37 +799,30 @@ _HEAVE_STICK_SLIP = ('eq. 6.1 with friction: the self-locking upper actuator mus
 
 _THESIS_DAY_LOWER = (
     'lab_day: the ramp does not start with xi(0) = 0 (ERRATA 23) but with the gravity '
-    'estimate g_hat = K_i xi converged at the upper limits (10.96 at 16 kg); it falls to 5.3 '
-    'during the ramp and climbs back at the law\'s slow gravity-estimate mode (ERRATA 18: one '
-    'estimate for both arms): lower-arm error 1.02e-3 rad 5 s after the ramp, 0.83e-3 at '
-    '11 s (the lower scenario alone, from xi(0) = 0: 0.52e-3, settled in 2.8 s)')
+    'estimate g_hat = K_i xi converged at the upper limits; it falls during the ramp and '
+    'climbs back at the law\'s slow gravity-estimate mode (ERRATA 18: one estimate for '
+    'both arms)')
 _THESIS_DAY_LIFT = (
-    'lab_day: the ramp starts with g_hat = K_i xi where the lower ramp left it (6.76 at '
-    '16 kg, not xi(0) = 0 as in ERRATA 23), short of the 11-13 the lift needs: upper-arm '
-    'error 1.39e-2 rad at 1.05 s into the ramp (the lift scenario alone: 1.17e-2 at 0.4 s, '
-    'static sag of xi(0) = 0 plus the lag without feed-forward, ERRATA 16)')
+    'lab_day: the ramp starts with g_hat = K_i xi where the lower ramp left it, not '
+    'xi(0) = 0 as in ERRATA 23, short of what the lift needs; plus the lag without '
+    'feed-forward (ERRATA 16)')
 
 _BREAK_LOOSE = (
-    'the self-locking upper actuator breaks loose at the ramp start with a jerk (31 deg/s '
-    'at 3.27 s, seed 0), 4x the 8 deg/s the estimator bound is for; the estimate lags it by '
-    '2.04 deg (seeds 1 and 2: 1.27 and 1.49 deg, inside the bound)')
+    'the self-locking upper actuator breaks loose at the ramp start with a jerk faster than '
+    'the 8 deg/s the estimator bound is for, and the estimate lags it')
 _HEAVY_UPPER_STUCK = (
     'with 16 kg the upper actuator\'s static friction (proportional to its axial load) '
-    'holds the arm after its first move up: it stays at -50.5..-51 deg, 4 deg above the '
-    'heave mean, while the law\'s -1.4..-2.5 A cannot break it loose downwards (seed 0)')
+    'holds the arm above the heave mean after its first move up; the law\'s current cannot '
+    'break it loose downwards')
 _HEAVY_LOWER_STUCK = (
-    'with 16 kg both self-locking actuators stick short of their references: 10 s after '
-    'the ramp the lower arm 0.91 deg above, the upper 0.57 deg below (seed 0), and the '
+    'with 16 kg both self-locking actuators stick short of their references, and the '
     'scalar xi cannot remove both offsets (it drives both arms the same way, crane_control '
-    'README).  The lower arm\'s offset is at the 1 deg bar: where a self-locking arm sticks '
-    'depends on the last bits of the model (1.06 deg, a miss, with the rounding before '
-    '2026-12-23)')
+    'README); the lower arm\'s offset is at the 1 deg bar, so it may pass')
 
 _HEAVE_AFTER_STUCK_SINE = (
     'lab_day without a load: the sine\'s stick-slip (STICK_SLIP) leaves the lower arm stuck '
-    'short of 45 deg (43.3 deg at its end); it enters the heave 1.46 deg low and creeps back '
-    'in slips (43.54 -> 44.81 deg, seed 0) while the scalar xi winds up on both arms\' '
-    'errors')
+    'short of 45 deg; it enters the heave low and creeps back in slips while the scalar xi '
+    'winds up on both arms\' errors')
 
 KNOWN_MISSES = {
     ('lab', 'lift', 0.0, 'max estimator error'): _BREAK_LOOSE,
@@ -851,8 +843,9 @@ KNOWN_MISSES = {
     ('lab', 'lab_day', 6.0, 'heave: lower arm excursion'): _HEAVE_AFTER_STALLED_LIFT,
     ('lab', 'lab_day', 6.0, 'lower: final error by 10 s after the ramp'): _AFTER_FAILED_LIFT,
 }
-"""(preset, scenario, load kg, metric) -> reason: misses measured with the cores of this
-revision (seed 0) and documented instead of loosening the bound."""
+"""(preset, scenario, load kg, metric) -> cause: misses documented instead of loosening the
+bound.  The measured values (seed 0, in-process) are test data:
+crane_bringup/test/data/known_misses.yaml, checked by test_inprocess.py."""
 
 
 def _apply_known_misses(scenario):

@@ -2,6 +2,7 @@
 
 A hardware driver must serve the io/* topics (README: "Running on the lab hardware").
 ros2 launch crane_bringup hardware.launch.py [preset:=lab|thesis] [composed:=true]
+    [load_mass:=KG] [namespace:=/crane]
 """
 
 import os

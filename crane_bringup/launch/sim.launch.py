@@ -1,6 +1,7 @@
 """Launch the whole simulated crane lab (every node of config/nodes.yaml, with the plant).
 
 ros2 launch crane_bringup sim.launch.py [preset:=lab|thesis] [lockstep:=true] [composed:=true]
+    [load_mass:=KG] [namespace:=/crane]
 """
 
 import os

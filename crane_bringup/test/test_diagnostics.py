@@ -13,7 +13,7 @@ be observed; a node must be up (discovered) within :data:`STARTUP_LIMIT_S`.
 
 import time
 
-from crane_bringup.fuzzing import DiagnosticsMonitor, LAB_NODES, lab_entries, start_entry
+from crane_bringup.testing.fuzzing import DiagnosticsMonitor, LAB_NODES, lab_entries, start_entry
 from diagnostic_msgs.msg import DiagnosticArray
 import pytest
 

@@ -2,7 +2,7 @@
 
 from types import SimpleNamespace
 
-from crane_bringup import faults
+from crane_bringup.testing import faults
 
 
 def _currents(*values):

@@ -1,14 +1,14 @@
 """Fault injection on the full simulated lab (the ``crane up`` graph, real time).
 
-The scenarios of :mod:`crane_bringup.faults` run once per module on one
-:class:`~crane_bringup.faults.FaultLab` (starting the lab costs seconds); each
+The scenarios of :mod:`crane_bringup.testing.faults` run once per module on one
+:class:`~crane_bringup.testing.faults.FaultLab` (starting the lab costs seconds); each
 reaction is then one test case asserting the reaction and its deadline.  The table
-is printed (and ``python -m crane_bringup.faults --report docs/RELIABILITY.md``
-keeps it in the docs).
+is printed (``python -m crane_bringup.testing.faults --report output/reliability.md`` writes it
+as a report).
 """
 
-from crane_bringup import faults
 from crane_bringup.graph import load_graph
+from crane_bringup.testing import faults
 import pytest
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.realtime]
@@ -54,8 +54,8 @@ def fault_results(tmp_path_factory):
 #: so it may come back: its report line names true, estimated and reference approach);
 #: the plant restart (failed 3-5 of 17 runs: Fast DDS's shared-memory transport stalled
 #: every publisher for ~0.33 s when the new plant joined, the controller held on the
-#: stale joint_states and the check counted the drop as a jump; since the lab profile
-#: keeps user data on UDP and the check tells a hold from a jump: 14 of 14 isolated
+#: stale joint_states and the check counted the drop as a jump; with user data on UDP
+#: and the check telling a hold from a jump: 14 of 14 isolated
 #: restarts without a hold and 4 of 4 module runs passed on 2026-12-14 23:45-00:00, faults.py doc).
 UNRELIABLE = {}
 

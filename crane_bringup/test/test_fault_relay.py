@@ -2,8 +2,9 @@
 
 from array import array
 
-from crane_bringup.fault_relay import (ADC_MAX_COUNTS, ADC_MIN_COUNTS, format_stuck,
-                                       FrameCorruptor, parse_stuck_adc, parse_stuck_digital)
+from crane_bringup.test_nodes.fault_relay import (ADC_MAX_COUNTS, ADC_MIN_COUNTS,
+                                                  format_stuck, FrameCorruptor,
+                                                  parse_stuck_adc, parse_stuck_digital)
 import pytest
 
 ADC_CHANNELS = ('accel_lower_arm', 'gyro_lower_arm', 'accel_upper_arm', 'gyro_upper_arm')
@@ -133,7 +134,7 @@ def test_malformed_frame_raises():
 # ----------------------------------------------------------------------------- node
 @pytest.mark.ros
 def test_node_forwards_corrupts_on_parameter_and_rejects_bad_sets(ros_graph):
-    from crane_description.ros_params import publisher_qos, sensor_qos
+    from crane_common.ros_params import publisher_qos, sensor_qos
     from crane_msgs.msg import AdcFrame, DigitalInputs
     ros_graph.start('crane_bringup', 'fault_relay', namespace='/crane')
     adc_out = ros_graph.collect(AdcFrame, '/crane/io/adc', sensor_qos())

@@ -109,16 +109,25 @@ def fake_launch(monkeypatch):
     monkeypatch.delitem(sys.modules, 'lab_launch_common', raising=False)
 
 
+def _launch_actions(launch_file, **values):
+    """Evaluate ``launch_file`` (fake launch modules) with ``values``; return its actions.
+
+    Every declared argument not in ``values`` has its declared default, as in ros2 launch.
+    """
+    module = runpy.run_path(os.path.join(LAUNCH_DIR, launch_file))
+    description = module['generate_launch_description']()
+    context = {action.args[0]: action.kwargs['default_value']
+               for action in description.args[0] if action.args}
+    context.update(values)
+    opaque = [a for a in description.args[0] if 'function' in a.kwargs][0]
+    return opaque.kwargs['function'](context, *opaque.kwargs['args'])
+
+
 @pytest.mark.parametrize('launch_file, simulation', [
     ('sim.launch.py', True), ('hardware.launch.py', False)])
 def test_launch_files_start_the_graph_nodes(fake_launch, launch_file, simulation):
     """One Node action per graph node, with its files and overrides."""
-    module = runpy.run_path(os.path.join(LAUNCH_DIR, launch_file))
-    description = module['generate_launch_description']()
-    opaque = [a for a in description.args[0] if 'function' in a.kwargs][0]
-    nodes = opaque.kwargs['function']({'preset': 'thesis', 'lockstep': 'true',
-                                       'composed': 'false', 'feedback': ''},
-                                      *opaque.kwargs['args'])
+    nodes = _launch_actions(launch_file, preset='thesis', lockstep='true')
     expected = load_graph().select(simulation=simulation)
     assert [n.kwargs['name'] for n in nodes] == [e.name for e in expected]
     for node, entry in zip(nodes, expected):
@@ -143,10 +152,7 @@ def test_launch_files_composed_start_one_container(fake_launch, launch_file, sim
     description = module['generate_launch_description']()
     declared = [a.args[0] for a in description.args[0] if a.args]
     assert 'composed' in declared
-    opaque = [a for a in description.args[0] if 'function' in a.kwargs][0]
-    actions = opaque.kwargs['function']({'preset': 'thesis', 'lockstep': 'true',
-                                         'composed': 'true', 'feedback': ''},
-                                        *opaque.kwargs['args'])
+    actions = _launch_actions(launch_file, preset='thesis', lockstep='true', composed='true')
     assert len(actions) == 1
     container = actions[0].kwargs
     assert (container['package'], container['executable']) == ('crane_bringup', 'container')
@@ -216,3 +222,92 @@ def test_crane_up_says_what_the_controller_runs_on_and_warns_for_thesis_on_the_e
     _, hardware = graph.feedback_remaps('thesis', simulation=False)
     assert 'WARNING' in cli.feedback_lines('thesis', hardware)[0]
     assert cli.feedback_lines('lab', graph.feedback_remaps('lab')[1]) == []
+
+
+LOADED = ('plant', 'position_controller', 'winch_controller')
+"""The nodes with a load_mass parameter: the plant's true load, the controllers' assumed."""
+
+
+@pytest.mark.parametrize('launch_file, simulation', [
+    ('sim.launch.py', True), ('hardware.launch.py', False)])
+def test_launch_files_declare_load_mass_and_namespace(fake_launch, launch_file, simulation):
+    module = runpy.run_path(os.path.join(LAUNCH_DIR, launch_file))
+    declared = [a.args[0] for a in module['generate_launch_description']().args[0] if a.args]
+    assert 'load_mass' in declared and 'namespace' in declared
+
+
+@pytest.mark.parametrize('launch_file, simulation', [
+    ('sim.launch.py', True), ('hardware.launch.py', False)])
+def test_launch_load_mass_sets_the_true_load_and_every_assumption(
+        fake_launch, launch_file, simulation):
+    """load_mass:=6.5: the plant (simulation) and both controllers get 6.5 kg, last."""
+    nodes = _launch_actions(launch_file, load_mass='6.5')
+    got = {n.kwargs['name']: n.kwargs['parameters'][-1].get('load_mass') for n in nodes}
+    expected = {name: (6.5 if name in LOADED else None) for name in got}
+    assert got == expected
+    assert ('plant' in got) is simulation
+    # without the argument no node is given one: each keeps its preset default
+    nodes = _launch_actions(launch_file)
+    assert not any('load_mass' in n.kwargs['parameters'][-1] for n in nodes)
+
+
+@pytest.mark.parametrize('launch_file, simulation', [
+    ('sim.launch.py', True), ('hardware.launch.py', False)])
+def test_launch_namespace_moves_every_node(fake_launch, launch_file, simulation):
+    nodes = _launch_actions(launch_file, namespace='crane_a')
+    assert nodes and all(n.kwargs['namespace'] == '/crane_a' for n in nodes)
+    nodes = _launch_actions(launch_file, namespace='/ship/crane_b')
+    assert all(n.kwargs['namespace'] == '/ship/crane_b' for n in nodes)
+
+
+@pytest.mark.parametrize('values, message', [
+    (dict(namespace='1crane'), 'namespace must be a ROS namespace'),
+    (dict(namespace='/crane a'), 'namespace must be a ROS namespace'),
+    (dict(load_mass='heavy'), 'load mass must be a number'),
+    (dict(load_mass='-1'), r'load mass must be in \[0, 200\]'),
+    (dict(load_mass='nan'), r'load mass must be in \[0, 200\]'),
+])
+def test_launch_rejects_a_bad_namespace_or_load(fake_launch, values, message):
+    with pytest.raises(ValueError, match=message):
+        _launch_actions('sim.launch.py', **values)
+
+
+@pytest.mark.parametrize('launch_file, simulation', [
+    ('sim.launch.py', True), ('hardware.launch.py', False)])
+def test_launch_composed_passes_load_and_namespace_to_the_container(
+        fake_launch, launch_file, simulation):
+    """The container's own graph branch gives the same nodes the same load and namespace."""
+    from crane_bringup.container import _parser, graph_specs
+    actions = _launch_actions(launch_file, composed='true', load_mass='16',
+                              namespace='/crane_b')
+    options = _parser().parse_args(actions[0].kwargs['arguments'])
+    assert options.namespace == '/crane_b' and float(options.load) == 16.0
+    graph = load_graph(namespace=options.namespace)
+    specs = graph_specs(graph, options.preset, simulation=not options.hardware,
+                        extra_parameters=graph.load_mass_parameters(options.load,
+                                                                    not options.hardware))
+    for name, _, args in specs:
+        assert '__ns:=/crane_b' in args
+        assert ('load_mass:=16.0' in args) is (name in LOADED), (name, args)
+
+
+def test_namespace_names_are_checked_and_made_absolute():
+    from crane_bringup.graph import check_namespace
+    assert check_namespace('crane_a') == '/crane_a'
+    assert check_namespace('/ship/crane_b/') == '/ship/crane_b'
+    for bad in ('', '/', '1crane', 'crane a', '/a//b', '~/crane', 'crane-a'):
+        with pytest.raises(ValueError, match='namespace must be a ROS namespace'):
+            check_namespace(bad)
+    assert load_graph(namespace='crane_b').namespace == '/crane_b'
+    assert load_graph().namespace == '/crane'
+
+
+def test_replay_namespace_moves_each_chosen_topic_under_it():
+    from crane_bringup.replay import DEFAULT_TOPICS, namespace_remap
+    chosen = ['/crane/io/adc', '/crane/io/winch', '/crane/io/digital']
+    assert namespace_remap(chosen, DEFAULT_TOPICS, 'crane_b') == {
+        '/crane/io/adc': '/crane_b/io/adc', '/crane/io/winch': '/crane_b/io/winch',
+        '/crane/io/digital': '/crane_b/io/digital'}
+    assert namespace_remap(['/crane/sim/joint_states'], ['sim/joint_states'], '/b') == {
+        '/crane/sim/joint_states': '/b/sim/joint_states'}
+    assert namespace_remap(chosen, DEFAULT_TOPICS, None) == {}

@@ -2,18 +2,33 @@
 
 "As documented" = each metric passes its bound, or it is a documented known miss
 (scenarios.py: MetricSpec.known_miss / KNOWN_MISSES) and misses, asserted with the value
-it misses by.  lab_day runs once (16 kg); other scenarios are run at full length once.
+it misses by: a KNOWN_MISSES entry has its measured value in data/known_misses.yaml.
+Each scenario and load is run at full length once.
 """
 
 import math
+import os
 
 import numpy as np
 import pytest
+import yaml
 
 from crane_bringup import metrics, scenarios
 from crane_bringup.inprocess import InProcessLab, sweep_soft_landing
 
 DEG = math.pi / 180.0
+KNOWN_MISS_DATA = os.path.join(os.path.dirname(__file__), 'data', 'known_misses.yaml')
+
+
+def measured_known_misses():
+    """Return (preset, scenario, load kg, metric) -> measured value (seed 0, in-process)."""
+    with open(KNOWN_MISS_DATA) as stream:
+        entries = yaml.safe_load(stream)
+    return {(e['preset'], e['scenario'], float(e['load_kg']), e['metric']): float(e['value'])
+            for e in entries}
+
+
+MEASURED = measured_known_misses()
 
 
 def run(name, preset, load=None, **kwargs):
@@ -22,10 +37,19 @@ def run(name, preset, load=None, **kwargs):
     return scenario, log, {r.name: r for r in metrics.evaluate(scenario, log)}
 
 
-def assert_as_documented(results):
+def assert_as_documented(results, scenario):
     bad = ['%s: %s (%s, bound %s)' % (r.name, r.status, r.value, r.bound)
            for r in results.values() if not r.ok]
     assert not bad, 'metrics not as documented:\n' + '\n'.join(bad)
+    # a KNOWN_MISSES entry misses (or passes) by its measured value (seed 0)
+    for name, result in results.items():
+        key = (scenario.preset, scenario.name, scenario.load_mass_kg, name)
+        if key in scenarios.KNOWN_MISSES:
+            assert result.value == pytest.approx(MEASURED[key], rel=1e-3), key
+
+
+def test_every_known_miss_has_its_measured_value():
+    assert set(MEASURED) == set(scenarios.KNOWN_MISSES)
 
 
 @pytest.fixture(scope='module')
@@ -42,12 +66,12 @@ def lab_runs():
 
 @pytest.mark.parametrize('name', ['lift', 'lower', 'sine', 'heave', 'soft_landing', 'filters'])
 def test_thesis_scenarios_as_documented(thesis_runs, name):
-    assert_as_documented(thesis_runs[name][2])
+    assert_as_documented(thesis_runs[name][2], thesis_runs[name][0])
 
 
 @pytest.mark.parametrize('name', ['lift', 'lower', 'sine', 'heave', 'soft_landing', 'filters'])
 def test_lab_scenarios_as_documented(lab_runs, name):
-    assert_as_documented(lab_runs[name][2])
+    assert_as_documented(lab_runs[name][2], lab_runs[name][0])
 
 
 def test_thesis_sine_reproduces_the_thesis_numbers(thesis_runs):
@@ -134,7 +158,7 @@ def test_filters_compare_raw_and_filtered(lab_runs):
 def test_lab_day_16kg_as_documented():
     scenario, log, r = run('lab_day', 'lab', 16.0)
     assert log.duration_s == pytest.approx(scenario.duration_s)
-    assert_as_documented(r)
+    assert_as_documented(r, scenario)
     # one bring-up: the soft landing touched down softly and the load was reeled back in
     # by the landed (planned) distance; the winch pays out a few cm more than that while
     # the load is lifted off again (the hardest-touchdown known miss), hence 0.1 m
@@ -152,7 +176,7 @@ def test_lab_day_16kg_as_documented():
 def test_lab_scenarios_at_the_other_loads_as_documented(name, load):
     """The lab preset without a load (Sec. 6.2.1) and with the thesis' 16 kg."""
     scenario, _, r = run(name, 'lab', load)
-    assert_as_documented(r)
+    assert_as_documented(r, scenario)
     misses = {m.name for m in scenario.metrics if m.known_miss}
     if (name, load) == ('soft_landing', 16.0):
         # parked arms (position_control park rule): one soft contact.  Without the park
@@ -161,8 +185,7 @@ def test_lab_scenarios_at_the_other_loads_as_documented(name, load):
         assert r['hardest touchdown'].value < 0.02
         assert not misses
     if (name, load) == ('lower', 16.0):
-        # stuck short by about the 1 deg bar (0.91 deg; 1.06 deg with the model's rounding
-        # before 2026-12-23): a known miss that may pass
+        # stuck short by about the 1 deg bar: a known miss that may pass
         assert 0.5 * DEG < r['final error by 10 s after the ramp'].value < 1.5 * DEG
     if name in ('lift', 'lower', 'heave', 'filters') and load == 0.0:
         # the thesis' no-load lab runs: only the documented estimator miss of the lift
@@ -170,9 +193,15 @@ def test_lab_scenarios_at_the_other_loads_as_documented(name, load):
 
 
 def test_lab_day_without_a_load_as_documented():
-    _, _, r = run('lab_day', 'lab', 0.0)
-    assert_as_documented(r)
+    scenario, _, r = run('lab_day', 'lab', 0.0)
+    assert_as_documented(r, scenario)
     assert 1.0 * DEG < r['heave: lower arm excursion'].value < 2.0 * DEG
+
+
+def test_lab_day_6kg_as_documented():
+    """`crane scenario lab_day --inprocess --load 6` (README): every row as documented."""
+    scenario, _, r = run('lab_day', 'lab', 6.0)
+    assert_as_documented(r, scenario)
 
 
 @pytest.fixture(scope='module')
@@ -183,8 +212,8 @@ def thesis_lab_days():
 @pytest.mark.parametrize('load', [16.0, 6.0])
 def test_thesis_lab_day_as_documented(thesis_lab_days, load):
     """`crane scenario lab_day --preset thesis`: every row as documented, both loads."""
-    _, _, r = thesis_lab_days[load]
-    assert_as_documented(r)
+    scenario, _, r = thesis_lab_days[load]
+    assert_as_documented(r, scenario)
     currents = [name for name in r if 'current' in name]
     assert len(currents) == 6                      # sine mean, lower and lift peaks
     if load == 16.0:

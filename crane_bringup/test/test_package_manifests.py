@@ -16,8 +16,8 @@ import xml.etree.ElementTree as ElementTree
 import pytest
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..', '..'))
-PYTHON_PACKAGES = ('crane_description', 'crane_sim', 'crane_estimation', 'crane_control',
-                   'crane_winch', 'crane_bringup')
+PYTHON_PACKAGES = ('crane_common', 'crane_description', 'crane_sim', 'crane_estimation',
+                   'crane_control', 'crane_winch', 'crane_bringup')
 ROSDEP_KEYS = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml',
                'matplotlib': 'python3-matplotlib', 'sympy': 'python3-sympy',
                'pytest': 'python3-pytest'}

@@ -6,10 +6,10 @@ the test lists its parameters (rcl_interfaces ListParameters), describes them
 ``AsyncParameterClient``, then for every parameter that is not read-only (and not
 ``use_sim_time`` / rclpy's own ``qos_overrides.*`` / ``start_type_description_service``):
 
-* every invalid value from :func:`crane_bringup.fuzzing.invalid_parameter_values`
+* every invalid value from :func:`crane_bringup.testing.fuzzing.invalid_parameter_values`
   (wrong type, array for scalar and back, NaN/+-Inf, just outside the descriptor's
   range) is rejected with a non-empty reason and the value read back is the old one;
-* random valid values (:func:`~crane_bringup.fuzzing.valid_parameter_values`: same
+* random valid values (:func:`~crane_bringup.testing.fuzzing.valid_parameter_values`: same
   type, within the range) are tried; at least one must be accepted (a value may be
   refused with a reason by a cross-parameter constraint, e.g. the plant's
   frequency / physics_dt) and every accepted one reads back; then the original
@@ -23,9 +23,10 @@ import random
 import time
 import zlib
 
-from crane_bringup.fuzzing import (invalid_parameter_values, lab_entries, LAB_NODES,
-                                   start_entry, valid_parameter_values, values_equal)
 from crane_bringup.testing import RosTestGraph
+from crane_bringup.testing.fuzzing import (invalid_parameter_values, lab_entries,
+                                           LAB_NODES, start_entry, valid_parameter_values,
+                                           values_equal)
 import pytest
 from rclpy.parameter import Parameter, parameter_value_to_python
 

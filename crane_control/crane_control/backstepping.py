@@ -34,7 +34,7 @@ feed-forward is on, or the reference is constant.  Without feed-forward
 (``thesis`` preset, ERRATA 16) a moving reference leaves a lag error of about
 (A1 + A2)/(1 + A1 A2) x_d'.
 
-Implementation choices (the thesis is silent; see README_cores.md):
+Implementation choices (the thesis is silent; crane_control README, design notes):
 
 * The integral state is stored as the gravity estimate g_hat = K_i xi [m/s^2];
   ``xi = g_hat / K_i`` is reported.  Changing K_i therefore keeps K_i xi (and
@@ -52,16 +52,6 @@ Implementation choices (the thesis is silent; see README_cores.md):
 * Optional integral reset when an arm joint crosses its reference (the remedy
   proposed in Sec. 6.2): g_hat is set back to the model's g (the wind-up is
   removed, the nominal gravity compensation stays).
-* Optional dead zone of the integral law (``integral_deadband_rad``, off by default
-  in both presets; the dead-zone modification of robust adaptive control): a joint
-  whose reference is at rest (x_d' = x_d'' = 0) and whose |z1| is within its band
-  adds nothing to xi'.  Outside the band V' is as above; inside, the dropped term is
-  bounded by the band, so the errors converge to a set of about the band's size.
-  It stops the wind-up on estimate noise of arms that stiction holds at their
-  reference (lab soft landing: g_hat 9.8 -> 34 m/s^2 in 30 s without it, 10.4 with
-  0.5 deg), but an arm that stiction holds just *inside* the band stays there half
-  wound, and the lab_day 6 kg landing then failed (in-process, seed 0: a second
-  contact at 0.060 m/s; 0.010 without the band), so it is not a default (README).
 * The integration of xi is forward Euler at the controller rate, the command
   uses the value at the start of the step.
 * ``lab`` default gains (``LAB_GAINS``) keep Table 6.3's P1, P2, K_i and the
@@ -361,18 +351,6 @@ class BacksteppingController:
     :param reset_joints: joint indices watched for the crossing reset.
     :param initial_gravity_estimate_m_s2: g_hat = K_i xi at start/reset
         (0 in the thesis runs, ERRATA 23).
-    :param gravity_estimate_bounds_m_s2: ``(low, high)`` or None: projection of the
-        gravity estimate g_hat = K_i xi onto [low, high] (the integration stops at a
-        bound; the initial / reset value is clipped too).  With the true g inside the
-        bounds the clamp never increases (g - K_i xi)^2, so V stays non-increasing; it
-        keeps the scalar integral from winding up to physically meaningless values
-        (e.g. -2.5 g) against stiction.  Off by default: [0, 2 g] made the 16 kg
-        lab_day's second touchdown soft but left the lab lower ramp 1.31 deg short
-        (driving the self-locking actuator down needs a negative estimate); the
-        position control core's stall guard is what the lab uses against that wind-up.
-    :param integral_deadband_rad: dead zone of the integral law per joint (3 values
-        >= 0) [rad]: joint i adds nothing to xi' while its reference is at rest and
-        |z1_i| <= band_i (0 = always integrate); see the module docstring.
     :param gain_transition_s: blending time of :meth:`set_gains` [s], >= 0.
     :param control_period_s: if given, gains that are unstable when sampled
         at this period (:func:`sampled_spectral_radius`) are rejected.
@@ -382,8 +360,7 @@ class BacksteppingController:
                  current_limit_a=None, saturate=True, anti_windup=True,
                  integral_reset_on_crossing=False, reset_joints=(1, 2),
                  initial_gravity_estimate_m_s2=0.0, gain_transition_s=0.5,
-                 control_period_s=None, gravity_estimate_bounds_m_s2=None,
-                 integral_deadband_rad=(0.0, 0.0, 0.0)):
+                 control_period_s=None):
         self.model = model
         self.actuators = actuators
         self.g = float(model.g)
@@ -420,10 +397,6 @@ class BacksteppingController:
         if not math.isfinite(initial):
             raise ValueError('initial_gravity_estimate_m_s2 must be finite')
         self.initial_gravity_estimate_m_s2 = initial
-        self.gravity_estimate_bounds_m_s2 = None
-        self.set_gravity_estimate_bounds(gravity_estimate_bounds_m_s2)
-        self.integral_deadband_rad = (0.0, 0.0, 0.0)
-        self.set_integral_deadband(integral_deadband_rad)
         # Current per unit force of each actuator (integral clamp; scalar hot path if linear).
         unit = np.asarray(actuators.force_to_current(np.ones(NUM_JOINTS)), dtype=float)
         zero = np.asarray(actuators.force_to_current(np.zeros(NUM_JOINTS)), dtype=float)
@@ -543,43 +516,8 @@ class BacksteppingController:
         value = float(gravity_estimate_m_s2)
         if not math.isfinite(value):
             raise ValueError('gravity_estimate_m_s2 must be finite, got %r' % value)
-        bounds = getattr(self, 'gravity_estimate_bounds_m_s2', None)
-        if bounds is not None:
-            value = min(max(value, bounds[0]), bounds[1])
         self.gravity_estimate_m_s2 = value
         self._previous_z1 = None
-
-    def set_integral_deadband(self, deadband_rad):
-        """Set the dead zone of the integral law per joint [rad] (3 values >= 0)."""
-        try:
-            values = tuple(float(v) for v in deadband_rad)
-        except (TypeError, ValueError):
-            raise ValueError('integral_deadband_rad must be 3 values, got %r' % (deadband_rad,))
-        if len(values) != NUM_JOINTS or any(not (v >= 0.0 and math.isfinite(v)) for v in values):
-            raise ValueError('integral_deadband_rad must be 3 finite values >= 0, got %r'
-                             % (deadband_rad,))
-        self.integral_deadband_rad = values
-
-    def set_gravity_estimate_bounds(self, bounds_m_s2):
-        """Set the projection bounds ``(low, high)`` of g_hat [m/s^2] (None = unbounded).
-
-        :raises ValueError: not two finite numbers with low < high.
-        """
-        if bounds_m_s2 is None:
-            self.gravity_estimate_bounds_m_s2 = None
-            return
-        try:
-            low, high = (float(v) for v in bounds_m_s2)
-        except (TypeError, ValueError):
-            raise ValueError('gravity_estimate_bounds_m_s2 must be (low, high), got %r'
-                             % (bounds_m_s2,)) from None
-        if not (math.isfinite(low) and math.isfinite(high) and low < high):
-            raise ValueError('gravity_estimate_bounds_m_s2 must be finite with low < high, '
-                             'got %r' % (bounds_m_s2,))
-        self.gravity_estimate_bounds_m_s2 = (low, high)
-        g_hat = getattr(self, 'gravity_estimate_m_s2', None)
-        if g_hat is not None:
-            self.gravity_estimate_m_s2 = min(max(g_hat, low), high)
 
     @property
     def xi(self):
@@ -599,13 +537,15 @@ class BacksteppingController:
         return value
 
     # ------------------------------------------------------------ the law
-    def step(self, dt, q, dq, ref):
+    def step(self, dt, q, dq, ref, hold_integral=False):
         """Compute the command for the state ``(q, dq)`` and advance xi by ``dt`` [s].
 
         :param q: joint positions (3,) [rad]; ``dq`` velocities (3,) [rad/s].
         :param ref: a ``JointReference`` (``position``, ``velocity``,
             ``acceleration``) or a (position, velocity, acceleration) tuple;
             velocity / acceleration may be None (zero).
+        :param hold_integral: keep xi as it is (xi' = 0; ``integral_frozen`` True), e.g.
+            while a caller fades the command in (PositionControlCore.set_estop).
         :returns: :class:`ControlResult`.
         :raises ValueError: non-finite or badly sized input, or a state / reference so
             large that the law's forces overflow to inf or NaN (xi is then not advanced).
@@ -752,14 +692,7 @@ class BacksteppingController:
         d_phi0 = n00 * phi0 + n01 * phi1 + n02 * phi2
         d_phi1 = n10 * phi0 + n11 * phi1 + n12 * phi2
         d_phi2 = n20 * phi0 + n21 * phi1 + n22 * phi2
-        # Dead zone (set_integral_deadband): a joint at rest within its band adds nothing.
-        b0, b1, b2 = self.integral_deadband_rad
-        xi_dot = ((0.0 if (abs(z10) <= b0 and b0 > 0.0 and rv0 == 0.0 and ra0 == 0.0)
-                   else d_phi0 * pb0 * z20)
-                  + (0.0 if (abs(z11) <= b1 and b1 > 0.0 and rv1 == 0.0 and ra1 == 0.0)
-                     else d_phi1 * pb1 * z21)
-                  + (0.0 if (abs(z12) <= b2 and b2 > 0.0 and rv2 == 0.0 and ra2 == 0.0)
-                     else d_phi2 * pb2 * z22))
+        xi_dot = d_phi0 * pb0 * z20 + d_phi1 * pb1 * z21 + d_phi2 * pb2 * z22
         g_hat_dot = k_i * xi_dot
         frozen = False
         if self.anti_windup and any_saturated:
@@ -770,14 +703,6 @@ class BacksteppingController:
             if frozen:
                 g_hat_dot = 0.0
         new_g_hat = g_hat + g_hat_dot * dt
-        bounds = self.gravity_estimate_bounds_m_s2
-        if bounds is not None:
-            if new_g_hat < bounds[0]:
-                new_g_hat = bounds[0]
-                frozen = True
-            elif new_g_hat > bounds[1]:
-                new_g_hat = bounds[1]
-                frozen = True
         if self.anti_windup:
             # The integral term alone may not demand more than the current limit.
             amps_per_force = self._amps_per_force
@@ -786,6 +711,9 @@ class BacksteppingController:
                 if amps > 0.0 and abs(new_g_hat) * amps > limit:
                     new_g_hat = math.copysign(limit / amps, new_g_hat)
                     frozen = True
+        if hold_integral:
+            new_g_hat = g_hat
+            frozen = True
         self.gravity_estimate_m_s2 = new_g_hat
 
         value = 0.5 * (pa0 * z10 ** 2 + pa1 * z11 ** 2 + pa2 * z12 ** 2

@@ -45,7 +45,9 @@ driven, the node calls it on each ``joint_states`` message):
    Leaving a hold (and the very first sample) re-holds the reference at the
    measured position (:meth:`ReferenceGenerator.hold`), so the position error is
    zero and the command returns to the holding (gravity compensation) level
-   without a step of the reference; the integral state xi is kept.
+   without a step of the reference; the integral state xi is kept, except after an
+   estop release (:meth:`PositionControlCore.set_estop`: g_hat back to g, held through
+   the fade-in).
 
 2. Reference (Sec. 4.1, Table 4.3): :class:`crane_control.reference.ReferenceGenerator`
    shapes position-only targets (speed / acceleration limited), follows
@@ -58,9 +60,28 @@ driven, the node calls it on each ``joint_states`` message):
    (the nominal ``control_period_s`` for the first one and after a hold),
    at most ``max_step_s``.
 
-The base joint (theta1) is controlled only when its state is measured: the lab's
-base gyro is defective (Sec. 5.1.3), so the estimator may publish only the two
-arm joints; then the base current is 0 A and the base reference is held.
+Joints without feedback (crane_control README, "Joints without feedback"): the
+lower and upper arm must be measured; the base joint (theta1) may not be, the lab's
+base gyro was defective (Sec. 5.1.3).  "Feedback" = the joint is in the sample.
+
+* A position reference (target or stream) for a joint without feedback is refused
+  (:class:`NoFeedbackError`, counted in :attr:`PositionControlCore.
+  references_without_feedback`).  Before the first sample it is not known which joints
+  have feedback: a target is kept and judged at the first sample (dropped and counted
+  there if its joint is missing), a stream sample is ignored as for any joint.
+* Such a joint is driven open loop instead (:meth:`PositionControlCore.
+  set_open_loop_rate`): a rate request becomes a current through the model's
+  inverse dynamics of the slew, ``tau_1 = D11(q) theta1'' + (C q')_1`` (eq. 3.19; D is
+  block diagonal, so the base row needs no arm acceleration), with the rate shaped by
+  the joint's speed and acceleration limits and braked to rest when the request is
+  older than the stream timeout.  No angle is known, so no joint limit applies; the
+  holds (estop, stale data, stall, park) give it zero current like every joint.
+  Without a request its current is 0 A and its reference follows the last known angle.
+* A joint with feedback that the controller has never been asked to move is not
+  engaged either (0 A, reference at the measured angle) until a reference names it:
+  for the base that leaves the standstill for a gyro calibration (a base held on a
+  dead-reckoned angle turns at minus the gyro bias, and its gyro then reads zero).
+  The arms are engaged from the first sample.
 
 Units: SI, rad; times in s (sample stamps and node clock, the caller's).
 """
@@ -69,6 +90,7 @@ import math
 
 from crane_control.backstepping import BacksteppingController
 from crane_control.reference import JointReference, ReferenceGenerator
+import numpy as np
 
 JOINT_NAMES = ('base_joint', 'lower_arm_joint', 'upper_arm_joint')
 NUM_JOINTS = 3
@@ -78,6 +100,18 @@ HOLD_ESTOP = 'estop'
 HOLD_STALE = 'joint_states stale'
 HOLD_STALLED = 'stalled'
 HOLD_PARKED = 'parked'
+
+#: Largest |angle| [rad] and |rate| [rad/s] a joint_states sample may report: every joint
+#: range lies within +-pi (crane.yaml); 1000 rad/s is far beyond any motion of the crane
+#: (the plant's true state reaches ~12 rad/s when an arm without friction hits its end
+#: stop) and keeps the law's squares far from overflow.  A sample beyond is rejected.
+MAX_STATE_ANGLE_RAD = 2.0 * math.pi
+MAX_STATE_RATE_RAD_S = 1000.0
+
+
+class NoFeedbackError(ValueError):
+    """A reference names a joint whose state the samples do not contain."""
+
 
 #: A taut wire must stay taut this long before the law assumes the load hangs again [s]
 #: (:meth:`PositionControlCore.set_load_resting`; our choice: 50 control periods).
@@ -264,6 +298,8 @@ class PositionControlCore:
             raise ValueError('resume_ramp_s must be finite and >= 0, got %r' % resume_ramp_s)
         self._controlled = False
         self._resume_weight = None     # fade-in weight after a hold (None = not fading)
+        self._released = False         # an estop was released since the last sample
+        self._fade_frozen = False      # xi held through the fade after an estop release
         self.stall_timeout_s = stall_timeout_s
         self.stall_travel_rad = stall_travel_rad
         self.stall_error_rad = stall_error_rad
@@ -291,6 +327,15 @@ class PositionControlCore:
         self._pending_target = {}
         self._resume_target = {}         # a move in flight when the data went stale
         self._base_position = None
+        # joints without feedback: which joints the samples contain (None = no sample
+        # yet), references refused for it, the open-loop rate request (t, rad/s) and
+        # the shaped rate it drives; joints engaged for closed-loop control
+        self.feedback = None
+        self.references_without_feedback = 0
+        self.last_without_feedback = ''
+        self._open_loop_request = {}
+        self._open_loop_rate = [0.0] * NUM_JOINTS
+        self._engaged = [False, True, True]
         self.assumed_load_mass_kg = float(controller.load_mass_kg)
         self.load_resting = False
         self.load_hang_confirm_s = LOAD_HANG_CONFIRM_S
@@ -468,12 +513,65 @@ class PositionControlCore:
         self.controller.set_load_mass(mass)
 
     def set_estop(self, active):
-        """Engage (True) or release (False) the estop; release re-holds at the next sample."""
+        """Engage (True) or release (False) the estop; release re-holds at the next sample.
+
+        The release rule (at the first sample after the release, when the core had
+        controlled before the estop; the very first start keeps the initial state):
+
+        * the reference is re-held at the measured position (z1 = 0; the arm stands, so
+          z2 = q' - A1 z1 ~ 0), a move in flight was dropped at the engagement, a target
+          sent during the estop is planned from there;
+        * g_hat = K_i xi is set back to the model's g, as the stall and park rules do.  At
+          z = 0, q' = 0 the law's command is its static part u = -Q^-1 Phi g_hat
+          (ERRATA 18/19), the holding current scaled by g_hat / g.  The g_hat of before the
+          estop was adapted to the motion it interrupted (friction, a stuck arm); the arm
+          then stood at 0 A on its self-locking actuators, which says nothing about g, so
+          resuming it scaled the holding current by that factor (test_estop_release: g_hat
+          wound to 2.6 g against a stuck lower arm, then 2.4 A into the standing arm over
+          4 s, 1.0 A with g, holding current 0.86 A).  K_i xi = g is the minimum of the
+          adaptation term (g - K_i xi)^2 / (2 K_i) of V (ERRATA 19);
+        * the currents fade in from 0 A over ``resume_ramp_s`` (as after every hold), and
+          xi is held (xi' = 0) until the fade is complete: during the fade the arm gets
+          w u (w < 1), the deficit (1 - w) u shows in z2, and the integral law
+          xi' = (D^-1 Phi)^T P2 z2 would take the fade itself for a gravity error and
+          wind g_hat up by it.  Afterwards the integral adapts as usual (and the park
+          rule parks arms that stand in position).
+        """
         active = bool(active)
         if active:
             self._rehold = True
             self._resume_target = {}     # an estop drops a move in flight
+        elif self.estop:
+            self._released = True        # the release rule runs at the next sample
         self.estop = active
+
+    def restart(self):
+        """Take the sample source as started again (its stamps went back in time).
+
+        Called by the node when the joint_states stamps jump back by more than the
+        restart tolerance (:mod:`crane_common.stamps`: a replay played again, a
+        driver or simulator restarted with its clock from zero).  Everything timed on the
+        old stamps is dropped: the stamp bookkeeping, a shaped move or stream in flight,
+        targets sent for the old source, the stall and park timers, the load-hang
+        confirmation, and the integral state (g_hat back to g, as after a stall).  Until
+        the next valid sample the core holds at zero current (reason
+        ``'no joint_states yet'``); that sample re-holds the reference at the measured
+        position and the currents fade in over ``resume_ramp_s``, as after stale data,
+        so the command has no step.
+        """
+        self.started = False
+        self.stale = False
+        self.last_sample_s = None
+        self.last_valid_now_s = None
+        self._rehold = True
+        self._resume_target = {}
+        self._pending_target = {}
+        self.stalled = self.parked = False
+        self._stall_candidate = _StillTimer()
+        self._park_candidate = _StillTimer()
+        self._taut_since_s = None
+        self.controller.reset(self.controller.g)
+        self._released = True        # and the estop release rule: xi held through the fade
 
     def set_stop_sensors(self, lower_active, upper_active):
         """Set the stop-sensor states per joint (3 bools each, True = active)."""
@@ -491,13 +589,15 @@ class PositionControlCore:
         move in flight is not dropped: after the re-hold at the measured position it is
         planned again from there, from rest, to its target (a data gap of a few periods
         in the middle of a move left the arm where the gap caught it).  An estop, a stall
-        or a park does drop it.
+        or a park does drop it (a target sent while parked or stalled is kept).
         """
         if (self.started and not self.stale and self.last_valid_now_s is not None
                 and float(now_s) - self.last_valid_now_s > self.state_timeout_s):
             self.stale = True
             self._rehold = True
-            if not (self.estop or self.stalled):
+            if not self.estop:
+                # parked or stalled: the trip dropped the move, so a move here is a
+                # target sent since (it would end the park at the next sample)
                 self._resume_target = self.generator.move_targets()
         return self.hold_reason
 
@@ -518,17 +618,24 @@ class PositionControlCore:
         Before the first sample, and while holding (stale data, estop), the target is
         kept and applied after the (re)hold.  The trapezoid starts at the latest sample
         time.
+        :raises NoFeedbackError: after applying the others, if it asks a joint without
+            feedback to move (module docstring).
         """
         positions = self._check_joint_dict('positions_rad', positions_rad, MAX_ABS_POSITION_RAD)
-        if not self.started or (self.holding and not self.stalled):
+        refused = self._without_feedback(positions)
+        self._engage(positions)
+        if not self.started or self._rehold or (self.holding and not self.stalled):
             # applied after the (re)hold at the next valid sample, which would otherwise
-            # replace it with the measured position
+            # replace it with the measured position (also parked or stalled: a re-hold
+            # is due after stale data there too)
             self._pending_target.update(positions)
-            return
-        target = list(self.generator.active_target)
-        for i, p in positions.items():
-            target[i] = p
-        self.generator.set_target(self._reference_time(None), target)
+        elif positions:
+            target = list(self.generator.active_target)
+            for i, p in positions.items():
+                target[i] = p
+            self.generator.set_target(self._reference_time(None), target)
+        if refused:
+            raise NoFeedbackError(self.last_without_feedback)
 
     def set_stream(self, t, positions_rad, velocities_rad_s=None, accelerations_rad_s2=None):
         """Follow a stream sample given at ``t`` (None = latest sample time).
@@ -536,6 +643,8 @@ class PositionControlCore:
         The dicts map joint index -> value; velocities / accelerations default to 0.
         Joints not named are frozen at their present reference position.  Ignored
         (returns False) before the first sample.
+        :raises NoFeedbackError: after applying the others, if it asks a joint without
+            feedback to move (module docstring).
         """
         positions = self._check_joint_dict('positions_rad', positions_rad, MAX_ABS_POSITION_RAD)
         velocities = self._check_joint_dict('velocities_rad_s', velocities_rad_s or {},
@@ -545,15 +654,148 @@ class PositionControlCore:
                                                MAX_ABS_ACCELERATION_RAD_S2)
         if not self.started:
             return False
-        p = self._current_reference_position()
-        v = [0.0] * NUM_JOINTS
-        a = [0.0] * NUM_JOINTS
-        for i, value in positions.items():
-            p[i] = value
-            v[i] = velocities.get(i, 0.0)
-            a[i] = accelerations.get(i, 0.0)
-        self.generator.set_stream(self._reference_time(t), p, v, a)
+        refused = self._without_feedback(positions, velocities, accelerations)
+        self._engage(positions)
+        if positions:
+            p = self._current_reference_position()
+            v = [0.0] * NUM_JOINTS
+            a = [0.0] * NUM_JOINTS
+            for i, value in positions.items():
+                p[i] = value
+                v[i] = velocities.get(i, 0.0)
+                a[i] = accelerations.get(i, 0.0)
+            self.generator.set_stream(self._reference_time(t), p, v, a)
+        if refused:
+            raise NoFeedbackError(self.last_without_feedback)
         return True
+
+    def set_feedback(self, present):
+        """Say which joints the newest sample contains (3 bools); :meth:`update` does too.
+
+        A node calls it before it applies the references due at that sample, so that
+        they are judged against it (the first sample included).
+        """
+        present = tuple(bool(v) for v in present)
+        if len(present) != NUM_JOINTS:
+            raise ValueError('present needs 3 entries, got %d' % len(present))
+        if not present[0]:
+            self._engaged[0] = False     # taken over again by a reference once it is back
+        self.feedback = present
+
+    def _without_feedback(self, positions, velocities=None, accelerations=None,
+                          present=None, held=None):
+        """Take the joints without feedback out of the reference dicts (in place).
+
+        An entry that asks such a joint to stay where its reference is, at rest (within
+        1e-9 rad; a scenario that names all three joints with the base at its start), is
+        no motion and goes silently; any other is refused: counted in
+        :attr:`references_without_feedback` with the reason in
+        :attr:`last_without_feedback`.  Returns the refused joint names.
+        ``present`` / ``held``: the feedback and reference positions to judge against
+        (default :attr:`feedback`, the present reference).
+        """
+        present = self.feedback if present is None else present
+        if present is None:
+            return []
+        velocities = {} if velocities is None else velocities
+        accelerations = {} if accelerations is None else accelerations
+        held = self._current_reference_position() if held is None else held
+        refused = []
+        for i in sorted(positions):
+            if present[i]:
+                continue
+            still = (abs(positions.pop(i) - held[i]) <= 1e-9
+                     and not velocities.pop(i, 0.0) and not accelerations.pop(i, 0.0))
+            if not still:
+                refused.append(JOINT_NAMES[i])
+        if refused:
+            self.references_without_feedback += 1
+            self.last_without_feedback = (
+                'no feedback for %s (not in joint_states): a position reference needs the '
+                'measured state; the other joints apply; send a velocity-only (open-loop) '
+                'reference to drive it' % ', '.join(refused))
+        return refused
+
+    def _engage(self, joints):
+        """Take the named joints over for closed-loop control (from their measured angle)."""
+        if self.feedback is None:
+            return
+        for i in joints:
+            if not self._engaged[i] and self.feedback[i]:
+                self._engaged[i] = True
+                if self.started and self._base_position is not None and i == 0:
+                    self.generator.hold_joint(0, self._base_position)
+
+    def set_open_loop_rate(self, t, rates_rad_s):
+        """Drive joints without feedback open loop at ``rates_rad_s`` ({index: rad/s}).
+
+        The request holds until the next one; older than the stream timeout (from ``t``,
+        None = the latest sample time) the joint brakes to rest.  Returns False (ignored)
+        before the first sample, when it is not known which joints have feedback.
+        :raises ValueError: a joint with feedback (use a position reference), a bad
+            index or |rate| > 20 rad/s (nothing changes).
+        """
+        rates = self._check_joint_dict('rates_rad_s', rates_rad_s, MAX_ABS_VELOCITY_RAD_S)
+        if self.feedback is None:
+            return False
+        measured = [JOINT_NAMES[i] for i in sorted(rates) if self.feedback[i]]
+        if measured:
+            raise ValueError('%s has feedback: send a position (+ velocity) reference; '
+                             'open-loop rate commands are for joints without feedback'
+                             % ', '.join(measured))
+        t = self._reference_time(t)
+        for i, rate in rates.items():
+            self._open_loop_request[i] = (t, rate)
+        return True
+
+    def _open_loop_active(self):
+        """Return True while an open-loop joint moves or a fresh request asks it to."""
+        now = self._reference_time(None)
+        timeout = self.generator.stream_timeout_s
+        return any(self._open_loop_rate) or any(
+            rate != 0.0 and now - t <= timeout for t, rate in self._open_loop_request.values())
+
+    def _drop_open_loop(self):
+        self._open_loop_request = {}
+        self._open_loop_rate = [0.0] * NUM_JOINTS
+
+    def _open_loop_current(self, t, dt, q, dq, i=0):
+        """Return (current [A], effort, saturated, rate, acceleration) of joint ``i`` open loop.
+
+        The requested rate (zero once older than the stream timeout) is approached at the
+        joint's acceleration limit and capped at its speed limit; the effort is the
+        model's inverse dynamics of that motion, D_ii theta_i'' + (C q')_i (eq. 3.19, the
+        base row: D is block diagonal), with the shaped rate in q'.
+        """
+        generator = self.generator
+        request = self._open_loop_request.get(i)
+        target = 0.0
+        if request is not None and t - request[0] <= generator.stream_timeout_s:
+            vmax = generator.max_velocity_rad_s[i]
+            target = min(max(request[1], -vmax), vmax)
+        rate = self._open_loop_rate[i]
+        step = generator.max_acceleration_rad_s2[i] * dt
+        new_rate = rate + min(max(target - rate, -step), step)
+        accel = (new_rate - rate) / dt
+        self._open_loop_rate[i] = new_rate
+        if rate == 0.0 and new_rate == 0.0:
+            return 0.0, 0.0, False, 0.0, 0.0
+        controller = self.controller
+        state_rate = list(dq)
+        state_rate[i] = rate
+        dyn = controller.model.dynamics_terms(q, state_rate, controller.load_mass_kg)
+        effort = float(dyn[0][i][i]) * accel + float(dyn[1][i])
+        efforts = [0.0] * NUM_JOINTS
+        efforts[i] = effort
+        current = float(controller.actuators.force_to_current(np.array(efforts))[i])
+        limit = controller.current_limit_a
+        saturated = abs(current) > limit
+        if saturated:
+            current = math.copysign(limit, current)
+            efforts = [0.0] * NUM_JOINTS
+            efforts[i] = current
+            effort = float(controller.actuators.current_to_force(np.array(efforts))[i])
+        return current, effort, saturated, new_rate, accel
 
     @staticmethod
     def _check_joint_dict(name, values, bound):
@@ -639,12 +881,16 @@ class PositionControlCore:
             raise ValueError('q, dq and present need 3 entries each')
         if not (present[1] and present[2]):
             raise ValueError('the lower and upper arm joint states are required')
-        if not (present[0] and math.isfinite(q[0] + q[1] + q[2] + dq[0] + dq[1] + dq[2])):
-            # a joint not finite, the base not measured (its entries are ignored) or an
-            # overflow of the sum: look at each joint
-            for i in range(NUM_JOINTS):
-                if present[i] and not (math.isfinite(q[i]) and math.isfinite(dq[i])):
+        for i in range(NUM_JOINTS):
+            # a joint not measured: its entries are ignored; NaN fails the comparisons too
+            if present[i] and not (abs(q[i]) <= MAX_STATE_ANGLE_RAD
+                                   and abs(dq[i]) <= MAX_STATE_RATE_RAD_S):
+                if not (math.isfinite(q[i]) and math.isfinite(dq[i])):
                     raise ValueError('joint %d: q %r / dq %r not finite' % (i, q[i], dq[i]))
+                # finite but no state of this crane (a forged sample): the law's squares
+                # would overflow (MAX_STATE_ANGLE_RAD, MAX_STATE_RATE_RAD_S)
+                raise ValueError('joint %d: q %r rad / dq %r rad/s beyond +-%g rad / +-%g rad/s'
+                                 % (i, q[i], dq[i], MAX_STATE_ANGLE_RAD, MAX_STATE_RATE_RAD_S))
         if not math.isfinite(t):
             raise ValueError('sample time must be finite, got %r' % t)
         if self.last_sample_s is not None and not t > self.last_sample_s:
@@ -659,12 +905,14 @@ class PositionControlCore:
         self.last_sample_s = t
         self.last_valid_now_s = now_s
         self.stale = False
+        self.set_feedback(present)
         if present[0]:
             self._base_position = q[0]
         if not self.started:
             self.started = True
             self._rehold = True
         if self.estop:
+            self._drop_open_loop()
             out = self._hold_output(t, HOLD_ESTOP, present, q)
             self.last_output = out
             return out
@@ -678,12 +926,26 @@ class PositionControlCore:
             moves = dict(self._resume_target)
             moves.update(self._pending_target)
             self._resume_target, self._pending_target = {}, {}
+            self._drop_open_loop()       # a rate request from before the hold is not resumed
+            # a target sent before the first sample may name a joint this one lacks
+            self._without_feedback(moves, present=present, held=q)
+            self._engage(moves)
             if moves:
                 target = list(self.generator.active_target)
                 for i, p in moves.items():
                     target[i] = p
                 self.generator.set_target(t, target)
             self._rehold = False
+        if self._released:
+            self._released = False
+            if self._controlled:
+                # estop release rule (set_estop): g_hat back to g, held through the fade
+                self.controller.reset(self.controller.g)
+                self._fade_frozen = self.resume_ramp_s > 0.0
+        base_closed = present[0] and self._engaged[0]
+        if not base_closed:
+            # not controlled: the reference follows the (last) measured angle
+            self.generator.hold_joint(0, q[0])
         if previous_t is None or was_holding:
             dt = self.control_period_s
             if self._controlled and self.resume_ramp_s > 0.0:
@@ -699,34 +961,46 @@ class PositionControlCore:
                 drift = max(abs(q[i] - self._parked_q[i]) for i in (1, 2))
                 keep = (moved <= self._park_band_rad and drift <= self._stall_travel_rad
                         and self._park_timeout_s > 0.0)
+                moved = max(moved, abs(ref.position[0] - self._stall_reference[0])
+                            if base_closed else 0.0)
+                keep = keep and moved <= self._park_band_rad and not (
+                    not present[0] and self._open_loop_active())
             else:
                 keep = moved <= self._stall_error_rad and self._stall_timeout_s > 0.0
             if keep:
+                self._drop_open_loop()
                 out = self._hold_output(t, self._stall_reason, present)
                 self.last_output = out
                 return out
             self.stalled = self.parked = False   # a new reference: control, faded in
         self._controlled = True
-        if not present[0]:
-            # Unmeasured base: no error, no current.
+        if not base_closed:
+            # base not controlled in closed loop: no error; its current below
             q[0] = ref.position[0]
         self._advance_load_mass(dt)
-        res = self.controller.step(dt, q, dq, ref)
+        # after an estop release xi is held through the fade (set_estop)
+        res = self.controller.step(dt, q, dq, ref, hold_integral=self._fade_frozen)
         currents = list(res.currents_a)
         forces = list(res.forces)
         requested = list(res.forces_requested)
         saturated = list(res.saturated)
-        if not present[0]:
-            currents[0] = 0.0
-            forces[0] = requested[0] = 0.0
+        if not base_closed:
+            currents[0] = forces[0] = requested[0] = 0.0
             saturated[0] = False
+            if not present[0] and self._open_loop_active():
+                currents[0], forces[0], saturated[0], rate, accel = self._open_loop_current(
+                    t, dt, q, dq)
+                requested[0] = forces[0]
+                ref = JointReference(ref.position, (rate,) + tuple(ref.velocity[1:]),
+                                     (accel,) + tuple(ref.acceleration[1:]))
         reason = self._stall_tripped(t, q, res.z1, saturated) if self._stall_timeout_s > 0.0 \
             else None
         parked = False
         if reason is None and self._park_timeout_s > 0.0:
-            reason = self._park_tripped(t, q, res.z1, ref)
+            reason = self._park_tripped(t, q, res.z1, ref, base_closed)
             parked = reason is not None
         if reason is not None:
+            self._drop_open_loop()
             self.stalled = True
             self.parked = parked
             self._parked_q = tuple(q) if parked else None
@@ -734,6 +1008,7 @@ class PositionControlCore:
             self.generator.hold(t, list(ref.position))   # drop the rest of a shaped move
             self._stall_reference = tuple(ref.position)
             self.controller.reset(self.controller.g)    # the wind-up against friction
+            self._fade_frozen = False
             out = self._hold_output(t, self._stall_reason, present)
             self.last_output = out
             return out
@@ -746,6 +1021,7 @@ class PositionControlCore:
             self._resume_weight = weight
             if weight >= 1.0:
                 self._resume_weight = None
+                self._fade_frozen = False
             else:
                 currents = [c * weight for c in currents]
                 forces = [f * weight for f in forces]
@@ -797,11 +1073,18 @@ class PositionControlCore:
             self.stop_limited_cycles += 1
         return cut
 
-    def _park_tripped(self, t, q, z1, ref):
-        """Advance the park candidate; return the hold reason when it trips, else None."""
-        at_rest = all(ref.velocity[i] == 0.0 and ref.acceleration[i] == 0.0 for i in (1, 2))
+    def _park_tripped(self, t, q, z1, ref, base_closed=False):
+        """Advance the park candidate; return the hold reason when it trips, else None.
+
+        A base in closed loop parks with the arms (its reference at rest and within the
+        band too); an open-loop base that moves keeps the arms from parking.
+        """
+        joints = (0, 1, 2) if base_closed else (1, 2)
+        at_rest = all(ref.velocity[i] == 0.0 and ref.acceleration[i] == 0.0 for i in joints)
+        if self._open_loop_active():
+            at_rest = False
         if not self._park_candidate.tripped(
-                t, q, at_rest and max(abs(z1[1]), abs(z1[2])) <= self._park_band_rad,
+                t, q, at_rest and max(abs(z1[i]) for i in joints) <= self._park_band_rad,
                 self._park_timeout_s, self._stall_travel_rad):
             return None
         return ('%s: in position (within %.2f deg) and still for %.3g s; zero current '

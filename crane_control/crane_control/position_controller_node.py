@@ -5,7 +5,8 @@ A thin ROS wrapper around :class:`crane_control.position_control.PositionControl
 off in ``thesis``, ERRATA 16).  Event driven: each ``joint_states`` message runs one
 cycle and publishes ``io/actuator_currents`` stamped with the joint_states stamp
 (the lockstep contract) and ``position_controller/status``.  A watchdog timer on
-the node clock detects stale joint_states; ``estop`` (latched Bool) and stale
+the node clock detects stale joint_states; ``estop`` (Bool, any publisher QoS:
+:func:`crane_common.ros_params.subscribe_estop`) and stale
 input give zero current (the self-locking actuators hold the arms), and so does a stall
 (``stall_timeout``: an arm at the current limit that does not move).
 
@@ -15,6 +16,17 @@ Parameters, topics and the safety behaviour: crane_control/README.md.
 from array import array
 import math
 
+from crane_common.cdr_views import create_view_subscription
+from crane_common.ros_diagnostics import NodeDiagnostics, OK, WARN
+from crane_common.ros_params import (command_publisher_qos, declare_parameters,
+                                     ParameterSpec, run_node, sensor_qos, stamp_to_seconds)
+from crane_common.ros_params import check_parameter_file as _check_parameter_file
+from crane_common.ros_params import publisher_qos
+from crane_common.ros_params import check_preset as _check_preset
+from crane_common.ros_params import NodeTime
+from crane_common.ros_params import subscribe_estop
+from crane_common.stamps import (IN_ORDER, RESTART, restart_tolerance_spec,
+                                 SourceRestartDetector)
 from crane_control.backstepping import (BacksteppingGains, check_sampled_stability,
                                         default_gains)
 from crane_control.position_control import (DEFAULT_LIMIT_MARGIN_RAD,
@@ -24,22 +36,15 @@ from crane_control.position_control import (DEFAULT_LIMIT_MARGIN_RAD,
                                             DEFAULT_STALL_TRAVEL_RAD, default_park_timeout_s,
                                             default_stall_timeout_s, HOLD_PARKED, JOINT_NAMES,
                                             LOAD_HANG_CONFIRM_S, LOAD_TRANSITION_S,
-                                            parse_joint_state, PositionControlCore)
-from crane_description.cdr_views import create_view_subscription
-from crane_description.parameters import load_parameters
-from crane_description.ros_diagnostics import NodeDiagnostics, OK, WARN
-from crane_description.ros_params import (command_publisher_qos, declare_parameters, latched_qos,
-                                          ParameterSpec, run_node, sensor_qos, stamp_to_seconds)
-from crane_description.ros_params import check_parameter_file as _check_parameter_file
-from crane_description.ros_params import publisher_qos
-from crane_description.ros_params import check_preset as _check_preset
+                                            NoFeedbackError, parse_joint_state,
+                                            PositionControlCore)
+from crane_description.parameters import default_load_mass, load_parameters
 from crane_msgs.msg import (ActuatorCurrents, ControllerStatus, DigitalInputs, JointReference,
                             WinchFeedback)
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool
 
-GAIN_KEYS = ('p1', 'p2', 'q1', 'q2', 'a1', 'a2', 'k_i')
+GAIN_KEYS = ('p1', 'p2', 'q1', 'q2', 'k_i')
 
 
 #: Reference samples for future control instants the node keeps at most.
@@ -74,16 +79,6 @@ def _range_list(low, high):
     return check
 
 
-def _lyapunov_or_hurwitz(value):
-    reason = _three(value)
-    if reason is not None:
-        return reason
-    if all(v == 0.0 for v in value) or all(v < 0.0 for v in value):
-        return None
-    return ('must be all 0 (A from the Lyapunov equation with P and Q) or all < 0 '
-            '(A given directly), got %s' % list(value))
-
-
 def preset_specs():
     """Return the parameters declared first: their values select the other defaults."""
     return [
@@ -103,7 +98,8 @@ def parameter_specs(preset):
         ParameterSpec('control_period', 0.01, 'nominal joint_states period: dt of the first '
                       'step, and gains unstable when sampled at it are rejected [s]',
                       1e-4, 1.0),
-        ParameterSpec('load_mass', 0.0, 'load mass the controller assumes [kg]', 0.0, 200.0),
+        ParameterSpec('load_mass', default_load_mass(preset), 'load mass the controller '
+                      'assumes [kg]', 0.0, 200.0),
         ParameterSpec('load_follows_slack_wire', True, 'assume no load while io/winch reports '
                       'slack_wire (the load rests on the ground; back to load_mass when the '
                       'wire has been taut for %g s or io/winch is older than state_timeout) '
@@ -121,11 +117,6 @@ def parameter_specs(preset):
                       '= -Q1 (eq. 2.30, ERRATA 20) [-]', length=3, check=_positive_list),
         ParameterSpec('gains.q2', list(gains['q2']), 'diagonal of Q2: A2 from P2, Q2 [-]',
                       length=3, check=_positive_list),
-        ParameterSpec('gains.a1', [0.0, 0.0, 0.0], 'diagonal of A1 given directly (all < 0; '
-                      'gains.q1 is then ignored), all 0 = from the Lyapunov equation [1/s]',
-                      length=3, check=_lyapunov_or_hurwitz),
-        ParameterSpec('gains.a2', [0.0, 0.0, 0.0], 'diagonal of A2 given directly, all 0 = '
-                      'from the Lyapunov equation [1/s]', length=3, check=_lyapunov_or_hurwitz),
         ParameterSpec('gains.k_i', float(gains['k_i']), 'integral gain K_i; K_i xi estimates '
                       'g (ERRATA 18) [(m/s^2) per unit xi]', 0.0, 1.0e6),
         ParameterSpec('gain_transition', 0.5, 'new gains are blended in over this time (no '
@@ -134,11 +125,6 @@ def parameter_specs(preset):
                       'driven further into its current limit (Sec. 6.2) [bool]'),
         ParameterSpec('integral_reset_on_crossing', False, 'reset K_i xi to g when an arm '
                       'joint crosses its reference (Sec. 6.2 remedy) [bool]'),
-        ParameterSpec('integral_deadband', [0.0, 0.0, 0.0],
-                      'dead zone of the integral law: a joint at a resting reference with '
-                      '|z1| within its band adds nothing to xi (0 = off, the default), '
-                      'base/lower/upper [rad]',
-                      0.0, 0.2, length=3, check=_range_list(0.0, 0.2)),
         ParameterSpec('max_joint_speed', list(DEFAULT_MAX_JOINT_SPEED_RAD_S), 'speed limit of '
                       'shaped (position-only) references, base/lower/upper [rad/s]',
                       1e-6, 10.0, length=3, check=_range_list(1e-6, 10.0)),
@@ -152,6 +138,7 @@ def parameter_specs(preset):
                       'rest [s]', 1e-3, 60.0),
         ParameterSpec('state_timeout', 0.1, 'no valid joint_states for this long (node clock) '
                       '-> zero current [s]', 1e-3, 60.0),
+        restart_tolerance_spec(streams='joint_states and io/winch'),
         ParameterSpec('resume_ramp', 0.5, 'after a hold (stale data, estop) the currents fade '
                       'in over this time (0 = at once) [s]', 0.0, 10.0),
         ParameterSpec('stall_timeout', default_stall_timeout_s(preset), 'stall guard: an arm '
@@ -178,15 +165,13 @@ def parameter_specs(preset):
 
 
 def gains_from_values(values):
-    """Return :class:`BacksteppingGains` from the node's parameter values (ValueError if bad)."""
-    a1 = values['gains.a1']
-    a2 = values['gains.a2']
-    direct1 = any(v != 0.0 for v in a1)
-    direct2 = any(v != 0.0 for v in a2)
+    """Return :class:`BacksteppingGains` from the node's parameter values (ValueError if bad).
+
+    A1, A2 solve the Lyapunov equation with P and Q (eq. 2.30, ERRATA 20).
+    """
     return BacksteppingGains.from_values(
         p1=values['gains.p1'], p2=values['gains.p2'], k_i=values['gains.k_i'],
-        q1=None if direct1 else values['gains.q1'], a1=a1 if direct1 else None,
-        q2=None if direct2 else values['gains.q2'], a2=a2 if direct2 else None)
+        q1=values['gains.q1'], q2=values['gains.q2'])
 
 
 def _check_all(values):
@@ -204,12 +189,18 @@ class PositionControllerNode(Node):
     def __init__(self, **kwargs):
         super().__init__('position_controller', **kwargs)
         self.diagnostics = NodeDiagnostics(self)
+        self._time = NodeTime(self)
+        # a jump back of the joint_states / io/winch stamps: the source restarted
+        self._joint_stamps = SourceRestartDetector()
+        self._winch_stamps = SourceRestartDetector()
         first = declare_parameters(self, preset_specs())
         self.preset = first['preset']
         source = first['crane_parameters'] or self.preset
         self.params = declare_parameters(self, parameter_specs(self.preset),
                                          on_change=self._on_change, check_all=_check_all)
         p = self.params
+        for detector in (self._joint_stamps, self._winch_stamps):
+            detector.tolerance_s = p['restart_tolerance']
         gains = gains_from_values(p)
         self.core = PositionControlCore.from_preset(
             self.preset, params=load_parameters(source), load_mass_kg=p['load_mass'],
@@ -225,13 +216,13 @@ class PositionControllerNode(Node):
             gains=gains, feedforward=p['reference_feedforward'],
             anti_windup=p['anti_windup'],
             integral_reset_on_crossing=p['integral_reset_on_crossing'],
-            integral_deadband_rad=p['integral_deadband'],
             gain_transition_s=p['gain_transition'])
         self.core.load_transition_s = float(p['load_transition'])
         self.controller = self.core.controller
         self._sample_since_tick = False
         self._last_answer_stamp = None
         self._early_stream_logged = False
+        self._reported_without_feedback = 0   # core.references_without_feedback reported
         # reference samples stamped for later control instants, sorted by stamp
         self._pending_references = []
         self._saturated = (False,) * 3
@@ -253,11 +244,11 @@ class PositionControllerNode(Node):
                                  self._on_reference, sensor_qos(), on_undecodable=reject)
         create_view_subscription(self, DigitalInputs, 'io/digital', self._on_digital,
                                  sensor_qos(), on_undecodable=reject)
-        self.create_subscription(Bool, 'estop', self._on_estop, latched_qos())
+        # every estop writer reaches it, whatever its QoS (ros2 topic pub included)
+        self.estop_subscription = subscribe_estop(self, self._on_estop)
         create_view_subscription(self, WinchFeedback, 'io/winch', self._on_winch,
                                  sensor_qos(), on_undecodable=reject)
         self._last_winch_s = None
-        self._last_winch_stamp_s = None
         self._watchdog = None
         self._start_watchdog()
         self.diagnostics.set_status(WARN, 'holding: %s' % self.core.hold_reason)
@@ -300,8 +291,6 @@ class PositionControllerNode(Node):
                 controller.anti_windup = bool(p['anti_windup'])
             if 'integral_reset_on_crossing' in changed:
                 controller.integral_reset_on_crossing = bool(p['integral_reset_on_crossing'])
-            if 'integral_deadband' in changed:
-                controller.set_integral_deadband(p['integral_deadband'])
             if 'gain_transition' in changed:
                 controller.gain_transition_s = float(p['gain_transition'])
             reference_keys = ('limit_margin', 'max_joint_speed', 'max_joint_acceleration',
@@ -326,18 +315,35 @@ class PositionControllerNode(Node):
             if 'state_timeout' in changed:
                 self.core.state_timeout_s = p['state_timeout']
                 self._start_watchdog()
+            if 'restart_tolerance' in changed:
+                for detector in (self._joint_stamps, self._winch_stamps):
+                    detector.tolerance_s = p['restart_tolerance']
         except ValueError as error:  # validated before; never raise out of a callback
             self.get_logger().error('could not apply parameters %s: %s' % (sorted(changed),
                                                                            error))
 
     # ------------------------------------------------------------------ inputs
     def _now_s(self):
-        return self.get_clock().now().nanoseconds * 1e-9
+        # never goes back, also when /clock does (use_sim_time): timeouts run on
+        return self._time.now_s()
+
+    def _restart_source(self):
+        """Start a new time base: the joint_states source started again (core.restart)."""
+        self.core.restart()
+        self._last_answer_stamp = None
+        self._pending_references = []       # stamped on the old time base
+        self.diagnostics.count('source_restarts')
+        self.get_logger().warn(self._joint_stamps.describe_restart('joint_states') +
+                               ' (zero current until the next valid sample; then the '
+                               'measured position is held and the currents fade in over '
+                               'resume_ramp)')
 
     def _on_joint_states(self, msg):
         now = self._now_s()
         stamp_s = stamp_to_seconds(msg.header.stamp)
         t = stamp_s if stamp_s > 0.0 else now
+        if stamp_s > 0.0 and self._joint_stamps.classify_s(stamp_s) == RESTART:
+            self._restart_source()
         if not msg.name and not msg.position and not msg.velocity:
             # an empty sample: the estimator has no valid joint (warmup, sensor timeout);
             # not bad input - answer it with the hold command (lockstep) and let the
@@ -346,12 +352,16 @@ class PositionControllerNode(Node):
             return
         try:
             q, dq, present = parse_joint_state(msg.name, msg.position, msg.velocity)
+            # the references due now are judged against this sample's joints
+            self.core.set_feedback(present)
             self._apply_due_references(t)
             out = self.core.update(t, q, dq, present, now_s=now)
-        except ValueError as error:
+        except (ValueError, ArithmeticError) as error:
+            # ArithmeticError: a last guard (the core's range checks keep the law finite)
             self.diagnostics.reject('joint_states', str(error))
             self._answer_rejected(msg.header.stamp, t)
             return
+        self._report_without_feedback()     # a target kept from before the first sample
         self._sample_since_tick = True
         self._last_answer_stamp = t
         self._publish(out, msg.header.stamp)
@@ -379,11 +389,15 @@ class PositionControllerNode(Node):
         velocities = list(msg.velocity)
         accelerations = list(msg.acceleration)
         reason = None
+        # velocity only: an open-loop rate command for joints without feedback
+        open_loop = bool(names) and not positions and bool(velocities)
         if not names:
             reason = 'no joint names'
         elif len(set(names)) != len(names):
             reason = 'duplicate joint names %s' % names
-        elif len(positions) != len(names):
+        elif open_loop and accelerations:
+            reason = 'a velocity-only (open-loop) reference takes no acceleration'
+        elif len(positions) != len(names) and not open_loop:
             reason = '%d names but %d positions' % (len(names), len(positions))
         elif velocities and len(velocities) != len(names):
             reason = '%d names but %d velocities' % (len(names), len(velocities))
@@ -424,9 +438,22 @@ class PositionControllerNode(Node):
         while pending and pending[0][0] <= t + 1e-9:
             self._apply_reference(*pending.pop(0))
 
+    def _report_without_feedback(self):
+        """Count and warn (throttled) for references the core refused: joint without feedback."""
+        refused = self.core.references_without_feedback - self._reported_without_feedback
+        if refused > 0:
+            self._reported_without_feedback = self.core.references_without_feedback
+            self.diagnostics.count('references_without_feedback', refused)
+            self.diagnostics.reject('position_controller/reference',
+                                    self.core.last_without_feedback)
+
     def _apply_reference(self, stamp_s, index, positions, velocities, accelerations):
         try:
-            if not velocities:
+            if not positions:
+                if not self.core.set_open_loop_rate(stamp_s if stamp_s > 0.0 else None,
+                                                    dict(zip(index, velocities))):
+                    self.diagnostics.count('stream_samples_before_first_state')
+            elif not velocities:
                 self.core.set_target(dict(zip(index, positions)))
             else:
                 accepted = self.core.set_stream(
@@ -443,6 +470,8 @@ class PositionControllerNode(Node):
                         self.get_logger().info(
                             'stream samples before the first joint_states are dropped: the '
                             'first control period holds the measured pose')
+        except NoFeedbackError:
+            self._report_without_feedback()
         except ValueError as error:
             self.diagnostics.reject('position_controller/reference', str(error))
 
@@ -491,12 +520,17 @@ class PositionControllerNode(Node):
             # a corrupt sample: its slack flag is not trusted either (stale -> load_mass)
             self.diagnostics.reject('io/winch', 'non-finite value(s) %s' % (values,))
             return
-        if self._last_winch_stamp_s is not None and 0.0 < stamp_s <= self._last_winch_stamp_s:
-            self.diagnostics.reject('io/winch', 'stamp %.9f s not after the previous %.9f s'
-                                    % (stamp_s, self._last_winch_stamp_s))
-            return
         if stamp_s > 0.0:
-            self._last_winch_stamp_s = stamp_s
+            previous_ns = self._winch_stamps.last_ns
+            kind = self._winch_stamps.classify_s(stamp_s)
+            if kind == RESTART:
+                # the io/winch source started again: its stamps are the new time base
+                self.diagnostics.count('source_restarts_io_winch')
+                self.get_logger().warn(self._winch_stamps.describe_restart('io/winch'))
+            elif kind != IN_ORDER:
+                self.diagnostics.reject('io/winch', 'stamp %.9f s not after the previous '
+                                        '%.9f s' % (stamp_s, previous_ns * 1e-9))
+                return
         self._last_winch_s = self._now_s()
         if self.params['load_follows_slack_wire']:
             # the hang confirmation runs on the sample times (as in-process), not on the

@@ -232,6 +232,14 @@ class ReferenceGenerator:
         self._stream_time = None
         self._last = None
 
+    def hold_joint(self, i, position_rad):
+        """Hold joint ``i`` alone at ``position_rad`` (clamped), at rest; the others go on.
+
+        For a joint the controller does not control (no feedback, or not yet engaged):
+        its reference follows the measurement, so taking it over later starts from there.
+        """
+        self._plans[i] = _Hold(self._clamp_joint(i, float(position_rad)))
+
     def set_target(self, t, position_rad):
         """Move to ``position_rad`` (3,) along trapezoidal profiles from the current reference.
 

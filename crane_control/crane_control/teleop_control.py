@@ -15,6 +15,12 @@ position references):
   measured position (no jump).  When it stops being active, one *hold* is
   returned: a position-only reference at the measured position (the position
   controller shapes the stop) and winch speed 0, once.
+* A joint that has a stick axis but no feedback (not in ``joint_states``: the lab's
+  base without its gyro, Sec. 5.1.3) is driven open loop, as the lab's joysticks
+  drive the motors: while active each tick also returns an *open-loop* command, a
+  velocity-only reference with the stick rate, which the position controller turns
+  into a current (crane_control README, "Joints without feedback"); when it stops
+  being active, rate 0 once.  A joint with feedback is in the position stream.
 
 Units: rad, rad/s, rad/s^2, m/s, s.
 """
@@ -26,10 +32,13 @@ from crane_control.teleop_mapping import JointRateIntegrator, TeleopMapping
 
 JOINT_NAMES = ('base_joint', 'lower_arm_joint', 'upper_arm_joint')
 
-TeleopOutput = namedtuple('TeleopOutput', ['reference', 'winch_speed_m_s', 'reason'])
+TeleopOutput = namedtuple('TeleopOutput', ['reference', 'winch_speed_m_s', 'reason',
+                                           'open_loop'], defaults=(None,))
 TeleopOutput.__doc__ = """Result of :meth:`TeleopCore.tick`.
 
 ``reference``: None (publish nothing) or a :data:`ReferenceCommand`;
+``open_loop``: None or a velocity-only :data:`ReferenceCommand` for the joints with a
+stick axis and no feedback;
 ``winch_speed_m_s``: None (publish nothing) or the wire speed [m/s, + = paying out];
 ``reason``: why nothing is commanded ('' when active), e.g. 'joy timeout'.
 """
@@ -38,7 +47,8 @@ ReferenceCommand = namedtuple('ReferenceCommand', ['names', 'position', 'velocit
                                                    'acceleration'])
 ReferenceCommand.__doc__ = """A JointReference to publish (lists per named joint).
 
-``velocity`` / ``acceleration`` empty = position-only (the hold).
+``velocity`` / ``acceleration`` empty = position-only (the hold); ``position`` and
+``acceleration`` empty = velocity-only (open loop, a joint without feedback).
 """
 
 JoyEvents = namedtuple('JoyEvents', ['rejected', 'reason', 'estop_toggled', 'estop_active',
@@ -66,6 +76,7 @@ class TeleopCore:
         self.present = (False, False, False)
         self.active = False
         self._last_tick_s = None
+        self._open_loop_names = []    # joints driven open loop while active
 
     @classmethod
     def from_limits(cls, lower_limits_rad, upper_limits_rad, margin_rad=0.0,
@@ -128,7 +139,12 @@ class TeleopCore:
                 if self.measured is not None and names:
                     hold = ReferenceCommand(names, [self.measured[JOINT_NAMES.index(n)]
                                                     for n in names], [], [])
-                return TeleopOutput(hold, 0.0, reason)
+                stop = None
+                if self._open_loop_names:
+                    stop = ReferenceCommand(list(self._open_loop_names), [],
+                                            [0.0] * len(self._open_loop_names), [])
+                    self._open_loop_names = []
+                return TeleopOutput(hold, 0.0, reason, stop)
             return TeleopOutput(None, None, reason)
         if not self.active:
             self.integrator.reset(self.measured)
@@ -147,7 +163,18 @@ class TeleopCore:
         reference = ReferenceCommand(names, [position[i] for i in index],
                                      [velocity[i] for i in index],
                                      [acceleration[i] for i in index])
-        return TeleopOutput(reference, float(self.command.winch_speed_m_s), '')
+        # joints with a stick axis and no feedback: their stick rate, open loop
+        axes = self.mapping.axis
+        self._open_loop_names = [n for n, p, dof in zip(JOINT_NAMES, self.present,
+                                                        ('base', 'lower', 'upper'))
+                                 if not p and axes.get(dof, -1) >= 0]
+        open_loop = None
+        if self._open_loop_names:
+            rates = self.command.joint_rates_rad_s
+            open_loop = ReferenceCommand(
+                list(self._open_loop_names), [],
+                [float(rates[JOINT_NAMES.index(n)]) for n in self._open_loop_names], [])
+        return TeleopOutput(reference, float(self.command.winch_speed_m_s), '', open_loop)
 
 
 def _positive(name, value):

@@ -5,7 +5,9 @@ A thin ROS wrapper around :class:`crane_control.teleop_control.TeleopCore`
 ``scale_*`` factors as parameters, ``-1`` disables a mapping).  While the deadman
 is held, a timer at ``frequency`` (node clock) integrates the stick rates into a
 position + velocity + acceleration stream on ``position_controller/reference``
-and publishes the winch speed on ``winch/speed_reference``.  Releasing the
+and publishes the winch speed on ``winch/speed_reference``; a joint without feedback
+(the base without its gyro) gets its stick rate as a velocity-only (open-loop)
+reference on the same topic.  Releasing the
 deadman, a Joy timeout, a rejected Joy message or an estop hold the measured
 position (one position-only reference) and send winch speed 0 once.  Buttons
 toggle the latched ``estop`` and send / cancel a SoftLand goal
@@ -16,16 +18,18 @@ Parameters and topics: crane_control/README.md.
 
 import math
 
+from crane_common.cdr_views import create_view_subscription
+from crane_common.ros_diagnostics import NodeDiagnostics, OK, WARN
+from crane_common.ros_params import (command_publisher_qos, declare_parameters, latched_qos,
+                                     ParameterSpec, run_node, sensor_qos)
+from crane_common.ros_params import check_parameter_file as _check_parameter_file
+from crane_common.ros_params import check_preset as _check_preset
+from crane_common.ros_params import NodeTime
+from crane_common.ros_params import subscribe_estop
 from crane_control.position_control import parse_joint_state
 from crane_control.teleop_control import TeleopCore
 from crane_control.teleop_mapping import JointRateIntegrator, TeleopMapping
-from crane_description.cdr_views import create_view_subscription
 from crane_description.parameters import load_parameters
-from crane_description.ros_diagnostics import NodeDiagnostics, OK, WARN
-from crane_description.ros_params import (command_publisher_qos, declare_parameters, latched_qos,
-                                          ParameterSpec, run_node, sensor_qos)
-from crane_description.ros_params import check_parameter_file as _check_parameter_file
-from crane_description.ros_params import check_preset as _check_preset
 from crane_msgs.action import SoftLand
 from crane_msgs.msg import JointReference
 from rclpy.action import ActionClient
@@ -111,6 +115,7 @@ class TeleopNode(Node):
     def __init__(self, **kwargs):
         super().__init__('teleop', **kwargs)
         self.diagnostics = NodeDiagnostics(self)
+        self._time = NodeTime(self)
         self.params = declare_parameters(self, parameter_specs(), on_change=self._on_change,
                                          check_all=_check_all)
         p = self.params
@@ -130,7 +135,8 @@ class TeleopNode(Node):
         self.create_subscription(Joy, 'joy', self._on_joy, sensor_qos())
         create_view_subscription(self, JointState, 'joint_states', self._on_joint_states,
                                  sensor_qos(), on_undecodable=self.diagnostics.reject)
-        self.create_subscription(Bool, 'estop', self._on_estop, latched_qos())
+        # every estop writer, whatever its QoS: the toggle follows them all
+        self.estop_subscription = subscribe_estop(self, self._on_estop)
         self.soft_land = ActionClient(self, SoftLand, 'winch/soft_land')
         self._timer = self.create_timer(1.0 / p['frequency'], self._on_timer)
         self.diagnostics.set_status(OK, 'idle')
@@ -161,7 +167,8 @@ class TeleopNode(Node):
             self.get_logger().error('could not apply %s: %s' % (sorted(changed), error))
 
     def _now_s(self):
-        return self.get_clock().now().nanoseconds * 1e-9
+        # never goes back, also when /clock does (use_sim_time): the Joy timeout runs on
+        return self._time.now_s()
 
     # ------------------------------------------------------------------ inputs
     def _on_joy(self, msg):
@@ -179,6 +186,12 @@ class TeleopNode(Node):
             self._cancel_soft_land()
 
     def _on_joint_states(self, msg):
+        if not msg.name:
+            # the estimator's sample without a valid joint (its warm-up; a sensor failure
+            # it warns about itself): nothing to hold, not a bad message (no rejection)
+            self.get_logger().info('joint_states carries no joint (the estimator has no valid '
+                                   'estimate yet): waiting', throttle_duration_sec=5.0)
+            return
         positions = list(msg.position)
         velocities = list(msg.velocity) or [0.0] * len(positions)
         try:
@@ -242,6 +255,13 @@ class TeleopNode(Node):
     # ------------------------------------------------------------------ output
     def _on_timer(self):
         out = self.core.tick(self._now_s())
+        if out.open_loop is not None:
+            # joints without feedback (the base without its gyro): velocity only, open
+            # loop; sent before the position reference of the same tick
+            msg = JointReference(name=list(out.open_loop.names),
+                                 velocity=[float(v) for v in out.open_loop.velocity])
+            msg.header.stamp = self.get_clock().now().to_msg()
+            self.pub_reference.publish(msg)
         if out.reference is not None:
             ref = out.reference
             msg = JointReference(name=list(ref.names), position=[float(v) for v in ref.position],

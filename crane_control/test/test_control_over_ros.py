@@ -20,9 +20,9 @@ import math
 import os
 import time
 
+from crane_common.ros_params import command_qos
 from crane_description.crane_model import CraneModel
 from crane_description.parameters import load_parameters
-from crane_description.ros_params import command_qos
 from crane_msgs.msg import ActuatorCurrents, JointReference, WinchCommand
 import numpy as np
 import pytest

@@ -473,3 +473,81 @@ def test_at_a_lower_stop_no_current_pushes_down():
     # with the sensor released the same law pushes down
     core.set_stop_sensors((False,) * 3, (False,) * 3)
     assert core.update(0.3, q, (0.0, 0.0, 0.0)).currents_a[2] < 0.0
+
+
+def test_source_restart_rehold_and_fade_in_without_a_step():
+    """Issue 24.8: the joint_states stamps start again from 0 (a replay played again).
+
+    The old time base is dropped (a sample at t = 0 no longer raises "not after the
+    previous"), the core holds at zero current until the next valid sample, re-holds the
+    measured position there and fades the currents in over resume_ramp_s: no step.
+    """
+    core = PositionControlCore.from_preset('lab', load_mass_kg=16.0, resume_ramp_s=0.5)
+    q = (0.0, math.radians(45.0), math.radians(-45.0))
+    for k in range(200):
+        steady = core.update(10.0 + 0.01 * k, q, (0.0,) * 3)
+    assert not steady.holding and abs(steady.currents_a[1]) > 1.0
+    core.set_target({1: math.radians(60.0)})          # a move in flight, on the old stamps
+    core.update(12.0, q, (0.0,) * 3)
+    with pytest.raises(ValueError, match='not after the previous'):
+        core.update(0.0, q, (0.0,) * 3)               # without the restart: rejected
+    core.restart()
+    assert core.holding and core.hold_reason == HOLD_NO_DATA
+    assert core.hold_output(0.0).currents_a == (0.0,) * 3
+    q2 = (0.0, math.radians(40.0), math.radians(-40.0))   # the new source's pose
+    resumed = [core.update(0.01 * k, q2, (0.0,) * 3) for k in range(80)]
+    assert not any(out.holding for out in resumed)
+    # re-held at the measured position: the move of the old source is gone
+    assert resumed[-1].reference.position[1] == pytest.approx(q2[1], abs=1e-9)
+    lower = [out.currents_a[1] for out in resumed]
+    steps = [abs(b - a) for a, b in zip([0.0] + lower, lower)]
+    full = abs(lower[-1])
+    assert full > 1.0
+    assert abs(lower[0]) <= 0.03 * full, 'the first command after the restart is faded in'
+    assert max(steps) <= 0.03 * full, 'the current must not jump'
+    # a sample out of order by 2 periods is still rejected after the restart
+    with pytest.raises(ValueError, match='not after the previous'):
+        core.update(0.01 * 77, q2, (0.0,) * 3)
+
+
+def test_source_restart_resets_the_wound_up_integral():
+    """After a restart g_hat starts again from g (the integral belongs to the old source)."""
+    core = PositionControlCore.from_preset('lab', load_mass_kg=16.0, resume_ramp_s=0.5)
+    q = (0.0, math.radians(45.0), math.radians(-45.0))
+    core.update(0.0, q, (0.0,) * 3)
+    off = (0.0, math.radians(44.0), math.radians(-46.0))   # 1 deg below: xi winds up
+    for k in range(1, 300):
+        out = core.update(0.01 * k, off, (0.0,) * 3)
+    g = core.controller.g
+    assert abs(out.gravity_estimate_m_s2 - g) > 0.05 * g
+    core.restart()
+    first = core.update(0.0, q, (0.0,) * 3)
+    assert first.gravity_estimate_m_s2 == pytest.approx(g, rel=1e-3)
+
+
+def test_a_finite_but_impossible_state_is_rejected_not_a_crash():
+    """joint_states of 1e308 rad/s: a ValueError the node counts, never an OverflowError.
+
+    The law squares the errors (backstepping.py); without the range check a forged finite
+    sample raised OverflowError out of the node's callback.  Random samples mixing states
+    inside the range with extreme ones: each extreme one is rejected, every output is
+    finite and within the 7 A limit.
+    """
+    import random
+    core = PositionControlCore.from_preset('lab')
+    rng = random.Random(0)
+    extreme = [1e308, -1e308, 1e200, 1e10, -1e10, 1e5]
+    rejected = 0
+    t = 0.0
+    for _ in range(2000):
+        t += 0.01
+        q = [rng.choice(extreme + [rng.uniform(-1.0, 1.0)] * 6) for _ in range(3)]
+        dq = [rng.choice(extreme + [rng.uniform(-1.0, 1.0)] * 6) for _ in range(3)]
+        try:
+            out = core.update(t, q, dq)
+        except ValueError as error:
+            assert 'beyond' in str(error)
+            rejected += 1
+            continue
+        assert all(math.isfinite(c) and abs(c) <= 7.0 + 1e-9 for c in out.currents_a)
+    assert rejected > 500

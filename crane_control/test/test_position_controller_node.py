@@ -10,9 +10,9 @@ import os
 import re
 import time
 
+from crane_common.ros_params import command_qos, latched_qos, sensor_qos
 from crane_control.backstepping import BacksteppingGains, default_gains
 from crane_control.position_controller_node import parameter_specs
-from crane_description.ros_params import command_qos, latched_qos, sensor_qos
 from crane_msgs.msg import ActuatorCurrents, ControllerStatus, DigitalInputs, JointReference
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import pytest
@@ -239,12 +239,9 @@ def test_invalid_gains_rejected_with_reason(ros_graph):
         ({'gains.p2': [0.1, 0.1]}, '3 (entries|elements)'),
         ({'max_joint_speed': [0.1, float('nan'), 0.1]}, 'finite'),
         ({'limit_margin': [0.1, -0.1, 0.1]}, r'in \[0, 0.5\]|>= 0'),
-        # Table 6.3 verbatim: unstable at the 10 ms period (README, backstepping.py)
-        ({'gains.a1': [-5.0, -50.0, -500.0], 'gains.a2': [-5.0, -5.0, -5.0]}, 'unstable'),
-        ({'gains.a1': [-5.0, 0.0, -100.0]}, 'all 0'),
-        ({'integral_deadband': [0.0, -0.01, 0.0]}, r'in \[0, 0.2\]|>= 0'),
-        ({'integral_deadband': [0.0, float('inf'), 0.0]}, 'finite'),
-        ({'integral_deadband': [0.01, 0.01]}, '3 (entries|elements)'),
+        # Table 6.3's A1 = diag(-5, -50, -500) (lab P1 with Q1 = I): unstable at the 10 ms
+        # period (README, backstepping.py)
+        ({'gains.q1': [1.0, 1.0, 1.0]}, 'unstable'),
         ({'stall_timeout': -1.0}, 'range'),
         ({'stall_travel': 0.0}, 'range'),
     ]
@@ -252,11 +249,11 @@ def test_invalid_gains_rejected_with_reason(ros_graph):
         results = ros_graph.set_parameters(NODE, values)
         assert not all(r.successful for r in results), values
         assert any(re.search(reason, r.reason) for r in results), [r.reason for r in results]
-    got = ros_graph.get_parameters(NODE, ['gains.p1', 'gains.k_i', 'gains.a1',
-                                          'integral_deadband'])
-    assert got['integral_deadband'] == pytest.approx([0.0] * 3)
+    got = ros_graph.get_parameters(NODE, ['gains.p1', 'gains.k_i', 'gains.q1', 'gains.q2'])
     assert got['gains.p1'] == pytest.approx([0.1, 0.01, 0.001])
-    assert got['gains.k_i'] == 50.0 and got['gains.a1'] == pytest.approx([0.0, 0.0, 0.0])
+    assert got['gains.k_i'] == 50.0
+    assert got['gains.q1'] == pytest.approx([1.0, 1.0, 0.1])
+    assert got['gains.q2'] == pytest.approx([1.0, 4.0, 10.0])
 
 
 def hold_lower_arm_above(graph, est, offset_rad):
@@ -285,23 +282,6 @@ def test_gain_change_takes_effect_without_jump(ros_graph):
     assert change > 0.05  # stiffer A1 (-100 instead of -50): more lifting current
     assert max(steps) < 0.25 * change  # blended over 20 samples, no jump
     assert ros_graph.get_parameters(NODE, ['gains.q1'])['gains.q1'] == [1.0, 2.0, 0.2]
-
-
-def test_integral_dead_zone_is_a_live_parameter(ros_graph):
-    """Set at run time, the dead zone takes effect on the next sample.
-
-    A 0.3 deg error inside a 0.5 deg band: the integral (K_i 50) stands still; with the
-    band set to 0 (the default) it integrates and the lower current drifts.
-    """
-    est = start(ros_graph, state_timeout=5.0, gain_transition=0.0,
-                integral_deadband=[0.5 * DEG] * 3)
-    hold_lower_arm_above(ros_graph, est, 0.3 * DEG)
-    inside = [est.send()[0].current[1] for _ in range(20)]
-    assert inside[-1] == pytest.approx(inside[1], abs=1e-12)
-    results = ros_graph.set_parameters(NODE, {'integral_deadband': [0.0, 0.0, 0.0]})
-    assert all(r.successful for r in results)
-    plain = [est.send()[0].current[1] for _ in range(20)]
-    assert abs(plain[-1] - plain[1]) > 1e-4
 
 
 def test_load_is_dropped_while_io_winch_reports_a_slack_wire(ros_graph):
@@ -472,9 +452,9 @@ def test_position_target_is_clamped_to_limits_minus_margin(ros_graph):
 def test_thesis_preset_defaults(ros_graph):
     start(ros_graph, preset='thesis')
     got = ros_graph.get_parameters(NODE, ['gains.p1', 'gains.q1', 'gains.k_i',
-                                          'reference_feedforward', 'integral_deadband'])
+                                          'reference_feedforward'])
     assert got == {'gains.p1': [0.01] * 3, 'gains.q1': [1.0] * 3, 'gains.k_i': 400.0,
-                   'reference_feedforward': False, 'integral_deadband': [0.0] * 3}
+                   'reference_feedforward': False}
 
 
 @pytest.mark.parametrize('preset, path', [

@@ -6,7 +6,7 @@ autorepeat), the estimator (joint_states) and a SoftLand action server.
 
 import math
 
-from crane_description.ros_params import command_qos, latched_qos, sensor_qos
+from crane_common.ros_params import command_qos, latched_qos, sensor_qos
 from crane_msgs.action import SoftLand
 from crane_msgs.msg import JointReference
 import pytest
@@ -56,6 +56,11 @@ class Rig:
         self.graph.spin_for(hold_s)
 
 
+def stream_last(rig):
+    """Return the newest position reference (not an open-loop, velocity-only one)."""
+    return [m for m in rig.references.messages if m.position][-1]
+
+
 def test_deadman_drives_and_release_holds(ros_graph):
     rig = Rig(ros_graph)
     ros_graph.spin_for(0.3)
@@ -64,7 +69,12 @@ def test_deadman_drives_and_release_holds(ros_graph):
     rig.axes[3] = -1.0   # winch: full stick negative = hauling in
     rig.buttons[4] = 1   # deadman
     ros_graph.wait_for_messages(rig.references, 40, timeout=10.0)
-    stream = list(rig.references.messages)
+    # the base (axis 0) is not in joint_states: open loop, velocity only, at stick 0 (sent
+    # just before each stream sample, so this depth-1 reader keeps only some of them)
+    open_loop = [m for m in rig.references.messages if not m.position]
+    stream = [m for m in rig.references.messages if m.position]
+    assert all(list(m.name) == ['base_joint'] and list(m.velocity) == [0.0]
+               and not m.acceleration for m in open_loop)
     assert all(list(m.name) == ARMS and len(m.velocity) == 2 and len(m.acceleration) == 2
                for m in stream)
     assert stream[0].position[0] == pytest.approx(Q0[0], abs=0.2 * DEG)  # starts measured
@@ -107,13 +117,14 @@ def test_axis_mapping_and_scales_are_parameters(ros_graph):
     assert len(rig.references) == 0
     rig.buttons[5] = 1
     ros_graph.wait_for_messages(rig.references, 10, timeout=10.0)
-    last = rig.references.last
+    # the stream (the base axis 0 at full stick also sends its open-loop rate, just before)
+    last = stream_last(rig)
     assert last.velocity[0] == pytest.approx(-0.05 * 0.6)
     assert last.velocity[1] == 0.0           # upper axis disabled
     assert rig.winch.last.data == 0.0        # winch axis disabled
     # a change at run time
     assert all(r.successful for r in ros_graph.set_parameters(NODE, {'scale_joint.lower': 0.1}))
-    ros_graph.spin_until(lambda: rig.references.last.velocity[0] == pytest.approx(0.06), 5.0,
+    ros_graph.spin_until(lambda: stream_last(rig).velocity[0] == pytest.approx(0.06), 5.0,
                          'the new scale')
     bad = ros_graph.set_parameters(NODE, {'axis_winch': -2})
     assert not bad[0].successful and bad[0].reason
@@ -207,3 +218,55 @@ def test_config_yaml_equals_code_defaults():
     assert set(values) == set(defaults)
     for key, value in values.items():
         assert value == pytest.approx(defaults[key]), key
+
+
+class BaseRig(Rig):
+    """A rig whose joint_states carry the base too (a base gyro fitted)."""
+
+    def _tick(self):
+        msg = JointState(name=['base_joint'] + ARMS, position=[0.1] + list(self.q),
+                         velocity=[0.0, 0.0, 0.0])
+        msg.header.stamp = self.graph.node.get_clock().now().to_msg()
+        self.state_pub.publish(msg)
+        if self.joy_on:
+            self.joy_pub.publish(Joy(axes=list(self.axes), buttons=list(self.buttons)))
+
+
+def test_base_axis_without_base_feedback_is_open_loop(ros_graph):
+    """No base_joint in joint_states: the base stick rate goes out velocity-only."""
+    rig = Rig(ros_graph, {'scale_joint.base': 0.2})
+    # the position controller's depth (sensor QoS, 5): two messages per tick both arrive
+    references = ros_graph.collect(JointReference, 'position_controller/reference',
+                                   sensor_qos())
+    ros_graph.spin_until(lambda: references.subscription.get_publisher_count() > 0, 10.0,
+                         'the teleop writer')
+    rig.axes[0] = -0.5   # base stick half left
+    rig.buttons[4] = 1
+    ros_graph.spin_until(lambda: sum(1 for m in references.messages if not m.position)
+                         >= 10, 10.0, 'open-loop base commands')
+    open_loop = [m for m in references.messages if not m.position]
+    # the stick rate itself (not integrated, not slewed): the controller shapes it
+    assert all(list(m.name) == ['base_joint'] and list(m.velocity) == [pytest.approx(-0.1)]
+               and not m.acceleration for m in open_loop)
+    assert all('base_joint' not in m.name for m in references.messages if m.position)
+    rig.buttons[4] = 0   # release: rate 0 once, then the arms' hold
+    ros_graph.spin_until(lambda: references.messages and not references.last.velocity, 5.0,
+                         'the hold')
+    assert list(references.messages[-2].name) == ['base_joint']
+    assert list(references.messages[-2].velocity) == [0.0]
+    n = len(references)
+    ros_graph.spin_for(0.4)
+    assert len(references) == n
+
+
+def test_base_axis_with_base_feedback_is_in_the_stream(ros_graph):
+    """base_joint in joint_states: the base is integrated into the stream like the arms."""
+    rig = BaseRig(ros_graph, {'scale_joint.base': 0.2, 'max_joint_acceleration': 100.0})
+    rig.axes[0] = -0.5
+    rig.buttons[4] = 1
+    ros_graph.wait_for_messages(rig.references, 20, timeout=10.0)
+    assert all(m.position for m in rig.references.messages)      # no open-loop command
+    last = rig.references.last
+    assert list(last.name) == ['base_joint'] + ARMS
+    assert last.velocity[0] == pytest.approx(-0.1)
+    assert last.position[0] < 0.1

@@ -22,6 +22,17 @@ import yaml
 
 PRESETS = ('lab', 'thesis')
 
+DEFAULT_LOAD_MASS_KG = {'lab': 0.0, 'thesis': 16.0}
+"""Load on the wire per preset [kg]: the default of the plant's true ``load_mass`` and of
+the controllers' assumed ``load_mass`` alike (one value, so the nodes of a preset agree).
+lab: the empty hook; thesis: Table 3.1 m_l, the load of the thesis' simulations (Sec.
+4.1.4, 4.2.5)."""
+
+
+def default_load_mass(preset):
+    """Return :data:`DEFAULT_LOAD_MASS_KG` of ``preset`` (a crane-parameter file: lab's)."""
+    return DEFAULT_LOAD_MASS_KG.get(preset, DEFAULT_LOAD_MASS_KG['lab'])
+
 
 def default_parameter_file():
     """Return the path of the installed (or source-tree) ``crane.yaml``."""
@@ -50,6 +61,75 @@ def deep_merge(base, override):
     return merged
 
 
+#: What to do about a :class:`ParameterFileError` in the file itself.
+LAYOUT_FIX = ('correct the file: the layout of crane.yaml, or base_preset: lab|thesis and '
+              'only the sections to override')
+
+
+class ParameterFileError(ValueError):
+    """A crane-parameter file that cannot be used: the message says why, ``fix`` what to do."""
+
+    def __init__(self, cause, fix=LAYOUT_FIX):
+        """Keep ``cause`` (the message) and ``fix``."""
+        super().__init__(cause)
+        self.fix = fix
+
+
+def read_parameter_file(path):
+    """Return the mapping of the crane-parameter YAML ``path``.
+
+    :raises ParameterFileError: (one line) the file cannot be read, is no valid YAML or
+        holds no mapping; the message names the file, the line and column.
+    """
+    try:
+        with open(path) as stream:
+            data = yaml.safe_load(stream)
+    except yaml.YAMLError as error:
+        mark = getattr(error, 'problem_mark', None)
+        where = '' if mark is None else ' at line %d, column %d' % (
+            mark.line + 1, mark.column + 1)
+        problem = getattr(error, 'problem', None) or str(error)
+        raise ParameterFileError('crane-parameter file %s is no valid YAML%s: %s' % (
+            path, where, ' '.join(str(problem).split()))) from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise ParameterFileError('crane-parameter file %s cannot be read: %s' % (
+            path, ' '.join(str(error).split())), 'give a readable YAML file') from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ParameterFileError('crane-parameter file %s holds a %s, not a mapping of '
+                                 'sections' % (path, type(data).__name__))
+    return data
+
+
+def _is_number(value):
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def check_layout(base, override, source, prefix=''):
+    """Raise an error (one line) where ``override`` does not fit the layout of ``base``.
+
+    Every key must exist in ``base`` (a misspelt key would be ignored silently), a section
+    (mapping) stays a section and a number stays a number (:class:`ParameterFileError`).
+    """
+    for key, value in override.items():
+        name = prefix + str(key)
+        if key not in base:
+            raise ParameterFileError('crane-parameter file %s: unknown key %s' % (
+                source, name), 'correct its spelling (known there: %s)' % ', '.join(
+                    sorted(str(k) for k in base)))
+        known = base[key]
+        if isinstance(known, dict):
+            if not isinstance(value, dict):
+                raise ParameterFileError('crane-parameter file %s: %s must be a section '
+                                         '(mapping) as in crane.yaml, got %r' % (
+                                             source, name, value))
+            check_layout(known, value, source, name + '.')
+        elif _is_number(known) and not _is_number(value):
+            raise ParameterFileError('crane-parameter file %s: %s must be a number, got %r'
+                                     % (source, name, value))
+
+
 def load_parameters(preset='lab', overrides=None):
     """Load the physical parameters of one preset.
 
@@ -59,7 +139,9 @@ def load_parameters(preset='lab', overrides=None):
         key naming the base preset (default ``lab``) plus overriding sections.
     :param overrides: optional dict deep-merged on top of the result.
     :returns: nested dict of SI values, with ``'preset'`` naming the preset.
-    :raises ValueError: unknown preset name.
+    :raises ValueError: unknown preset name; a file that is no valid YAML, or whose
+        layout is not that of ``crane.yaml`` (the message names the file, the place
+        and what to correct: one line).
     """
     with open(default_parameter_file()) as stream:
         data = yaml.safe_load(stream)
@@ -67,14 +149,16 @@ def load_parameters(preset='lab', overrides=None):
         params = deep_merge(data['common'], data['presets'][preset] or {})
         params['preset'] = preset
     elif isinstance(preset, str) and os.path.isfile(preset):
-        with open(preset) as stream:
-            user = yaml.safe_load(stream) or {}
+        user = read_parameter_file(preset)
+        base_name = user.pop('base_preset', 'lab')
+        if base_name not in PRESETS:
+            raise ParameterFileError('crane-parameter file %s: base_preset must be one of '
+                                     '%s, got %r' % (preset, ', '.join(PRESETS), base_name))
         if 'common' in user:
-            base_name = user.get('base_preset', 'lab')
             params = deep_merge(user['common'], (user.get('presets') or {}).get(base_name) or {})
         else:
-            base_name = user.pop('base_preset', 'lab')
             params = load_parameters(base_name)
+            check_layout(params, user, preset)
             params = deep_merge(params, user)
         params['preset'] = base_name
         params['source_file'] = os.path.abspath(preset)

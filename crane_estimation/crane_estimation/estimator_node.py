@@ -20,10 +20,11 @@ from array import array
 import math
 
 from builtin_interfaces.msg import Time
-from crane_description.cdr_views import create_view_subscription
+from crane_common.cdr_views import create_view_subscription
+from crane_common.ros_diagnostics import ERROR, NodeDiagnostics, OK, WARN
+from crane_common.ros_params import (declare_parameters, NodeTime, publisher_qos,
+                                     sensor_qos)
 from crane_description.parameters import load_parameters
-from crane_description.ros_diagnostics import ERROR, NodeDiagnostics, OK, WARN
-from crane_description.ros_params import declare_parameters, publisher_qos, sensor_qos
 from crane_msgs.msg import EstimatorState
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
@@ -48,6 +49,7 @@ class EstimatorNode(Node):
     def __init__(self, **kwargs):
         super().__init__('estimator', **kwargs)
         self.diagnostics = NodeDiagnostics(self)
+        self._time = NodeTime(self)
         model = declare_parameters(self, model_specs())
         self.crane = load_parameters(model['crane_parameters'] or model['preset'])
         self.params = declare_parameters(self, estimator_parameter_specs(),
@@ -78,7 +80,9 @@ class EstimatorNode(Node):
             model['preset'], self.params['kalman_backend'], self.params['warmup']))
 
     def _now_s(self):
-        return self.get_clock().now().nanoseconds * 1e-9
+        # timeouts and the pairing run on a node time that a /clock jumping back
+        # (use_sim_time, its publisher restarted) does not send back
+        return self._time.now_s()
 
     # ------------------------------------------------------------------ parameters
     def _on_change(self, changed):
@@ -123,20 +127,31 @@ class EstimatorNode(Node):
             gyro = IMU_PITCH_SIGN * raw_gyro if gyro_cov[0] != NOT_AVAILABLE else None
             accel = raw_accel if accel_cov[0] != NOT_AVAILABLE else None
         now = self._now_s()
-        if stamp_ns * 1e-9 > now + self.params['future_stamp_tolerance']:
+        clock = self.get_clock().now().nanoseconds * 1e-9
+        if stamp_ns * 1e-9 > clock + self.params['future_stamp_tolerance']:
             # one sample from the future would make every real (older) sample "late"
             self.diagnostics.reject(topic, 'stamp %.3f s is %.3f s ahead of the node clock'
-                                    % (stamp_ns * 1e-9, stamp_ns * 1e-9 - now))
+                                    % (stamp_ns * 1e-9, stamp_ns * 1e-9 - clock))
             return
         self._last_arrival_s = now
         counters = self.core.counters
         late_before = counters['late_samples']
         frequent_before = counters['too_frequent_samples']
+        restarts_before = counters['source_restarts']
         try:
             outputs = self.core.add(part, stamp_ns, gyro, accel, now)
         except ValueError as error:
             self.diagnostics.reject(topic, str(error))
             return
+        if counters['source_restarts'] != restarts_before:
+            last_ns, new_ns = self.core.last_restart
+            self._invalid = {}
+            self.diagnostics.count('source_restarts')
+            self.get_logger().warn(
+                '%s: stamps went back by %.3f s (> %.3g s) to %.3f s: the source restarted; '
+                'filters re-initialised (warm-up %g s), carrying on from the new samples'
+                % (topic, (last_ns - new_ns) * 1e-9, self.core.restart_tolerance_s,
+                   new_ns * 1e-9, self.params['warmup']))
         if counters['late_samples'] != late_before:
             self.diagnostics.reject(topic, 'stamp %.6f s not after the last processed '
                                     'sample' % (stamp_ns * 1e-9))
@@ -192,11 +207,19 @@ class EstimatorNode(Node):
         if invalid != self._invalid:
             for joint, reason in sorted(invalid.items()):
                 if self._invalid.get(joint) is None:
-                    self.get_logger().warn('%s not valid, left out of joint_states: %s' % (
-                        joint, reason))
+                    # the warm-up (pipeline: 'initialising: ...') is the normal start: INFO
+                    # one call site per severity: rclpy refuses a second severity at a
+                    # call site ("Logger severity cannot be changed between calls")
+                    text = '%s not valid, left out of joint_states: %s' % (joint, reason)
+                    if _warming_up(reason):
+                        self.get_logger().info(text)
+                    else:
+                        self.get_logger().warn(text)
             for joint in sorted(set(self._invalid) - set(invalid)):
                 self.get_logger().info('%s valid again' % joint)
-            if len(invalid) > len(self._invalid):
+            failed = [joint for joint, reason in invalid.items()
+                      if not _warming_up(reason) and joint not in self._invalid]
+            if failed:
                 self.diagnostics.count('timeouts')
             self._invalid = dict(invalid)
         if invalid:
@@ -222,6 +245,11 @@ class EstimatorNode(Node):
 
 def _stamp(stamp_ns):
     return Time(sec=stamp_ns // 1000000000, nanosec=stamp_ns % 1000000000)
+
+
+def _warming_up(reason):
+    """Return True if ``reason`` (EstimatorCore's) is the warm-up after start / reset."""
+    return reason.startswith('initialising:')
 
 
 def main(args=None):

@@ -35,7 +35,9 @@ Units: SI, radians; counts [-], volts [V].
 
 import math
 
-from crane_description.ros_params import ParameterSpec
+from crane_common.ros_params import ParameterSpec
+from crane_common.stamps import (classify_stamp, DEFAULT_RESTART_TOLERANCE_S, NANOSECONDS,
+                                 RESTART, restart_tolerance_spec)
 from crane_estimation import adc
 from crane_estimation.joint_estimator import (DEFAULT_SENSOR_TIMEOUT_S, JointEstimator,
                                               KALMAN_GYRO_INPUTS)
@@ -135,6 +137,7 @@ def driver_defaults(sensor_params=None):
     for arm, frame in DEFAULT_FRAME_IDS.items():
         values['frame_id.' + arm] = frame
     values['calibration.samples'] = DEFAULT_CALIBRATION_SAMPLES
+    values['restart_tolerance'] = DEFAULT_RESTART_TOLERANCE_S
     for slot in SLOTS:
         channel = SLOT_STANDARD_CHANNEL[slot]
         sign = float(signs.get(channel, 1.0))
@@ -171,6 +174,7 @@ def driver_parameter_specs(sensor_params=None):
                       'false: ignore such channels [bool]'),
         ParameterSpec('calibration.samples', d['calibration.samples'],
                       'standstill window of sensor_driver/calibrate [samples]', 10, 100000),
+        restart_tolerance_spec(d['restart_tolerance'], 'io/adc'),
     ]
     for arm in ('base', 'lower_arm', 'upper_arm'):
         specs.append(ParameterSpec('frame_id.' + arm, d['frame_id.' + arm],
@@ -367,6 +371,15 @@ class SensorDriverCore:
                 self.calibration.add({}, saturated=True)
         return readings, unknown
 
+    def reset(self):
+        """Forget what depends on the source's time base: the standstill window.
+
+        Called when the io/adc source restarted (:mod:`crane_common.stamps`): the
+        window's samples belong to the old source.  The conversions are stateless.
+        """
+        if self.calibration is not None:
+            self.calibration.reset()
+
     def calibrate(self):
         """Return the gyros' zero-rate offsets from the standstill window.
 
@@ -406,6 +419,8 @@ ESTIMATOR_DEFAULTS = {
     'tilt_gate_rate': 0.5,
     'missing_gyro_rate_std': 5.0,
     'max_gyro_bias': 5.0 * DEG_TO_RAD,
+    'max_angular_rate': 10.0,
+    'max_specific_force': 250.0,
     'lower_arm.measurement_variance': DEFAULT_R_RAD2,
     'upper_arm.measurement_variance': DEFAULT_R_RAD2,
     'lower_arm.process_noise': list(DEFAULT_Q_RAD2),
@@ -418,6 +433,7 @@ ESTIMATOR_DEFAULTS = {
     'min_sample_interval': 0.005,
     'future_stamp_tolerance': 0.1,
     'warmup': 0.5,
+    'restart_tolerance': DEFAULT_RESTART_TOLERANCE_S,
     'base.gyro_bias': 0.0,
     'base.initial_angle': 0.0,
 }
@@ -516,6 +532,16 @@ def estimator_parameter_specs():
         ParameterSpec('max_gyro_bias', d['max_gyro_bias'],
                       'the gyro-bias estimate of each arm is clipped to +-this after every '
                       'step (Fig. 6.1 bias: 0.5 deg/s); 0 = unbounded [rad/s]', 0.0, 10.0),
+        ParameterSpec('max_angular_rate', d['max_angular_rate'],
+                      'an imu angular rate beyond +-this is no reading of the gyros and the '
+                      'sample is rejected (ADXRS624 at 25 mV/(deg/s) on the +-10 V ADC: '
+                      '-500..+300 deg/s, Table 5.1) [rad/s]', 0.0, 1000.0,
+                      check=_check_positive('max_angular_rate')),
+        ParameterSpec('max_specific_force', d['max_specific_force'],
+                      'an imu specific force beyond +-this is no reading of the '
+                      'accelerometers and the sample is rejected (MXR9500G/M at 500 mV/g '
+                      'on the +-10 V ADC: -23..+17 g, Table 5.2) [m/s^2]', 0.0, 1.0e4,
+                      check=_check_positive('max_specific_force')),
     ]
     for arm in ARMS:
         specs += [
@@ -548,6 +574,7 @@ def estimator_parameter_specs():
         ParameterSpec('warmup', d['warmup'],
                       'after start and estimator/reset the arm joints are withheld from '
                       'joint_states for this long while the filters converge [s]', 0.0, 60.0),
+        restart_tolerance_spec(d['restart_tolerance'], 'imu/*'),
         ParameterSpec('sync_tolerance', d['sync_tolerance'],
                       'wait this long (node clock) for the other arm sample of a stamp '
                       'before treating it as missing [s]', 0.0, 10.0,
@@ -636,7 +663,12 @@ class EstimatorCore:
         self.values.update(values or {})
         self.gravity_m_s2 = float(gravity_m_s2)
         self.counters = {'late_samples': 0, 'duplicate_samples': 0, 'incomplete_samples': 0,
-                         'too_frequent_samples': 0}
+                         'too_frequent_samples': 0, 'source_restarts': 0}
+        #: a stamp further back than this before the last processed one is a restart of
+        #: the source (:mod:`crane_common.stamps`) [s]
+        self.restart_tolerance_s = self.values['restart_tolerance']
+        #: (last processed stamp, new stamp) [ns] of the last restart, None before one
+        self.last_restart = None
         self._build()
 
     @classmethod
@@ -740,6 +772,8 @@ class EstimatorCore:
             joint.base.bias_rad_s = changed['base.gyro_bias']
         if 'sensor_timeout' in changed:
             joint.sensor_timeout_s = changed['sensor_timeout']
+        if 'restart_tolerance' in changed:
+            self.restart_tolerance_s = changed['restart_tolerance']
 
     def reset(self):
         """Re-initialise every filter (next valid accelerometer sample sets the angles)."""
@@ -831,10 +865,26 @@ class EstimatorCore:
         """
         if part not in PARTS:
             raise ValueError('unknown sample part %r (known: %s)' % (part, ', '.join(PARTS)))
+        # a finite but impossible reading (a corrupt or forged sample) would overflow the
+        # filters to inf / NaN: rejected before it touches any state
+        if gyro_rad_s is not None and not abs(gyro_rad_s) <= self.values['max_angular_rate']:
+            raise ValueError('%s angular rate %r rad/s beyond max_angular_rate %g rad/s'
+                             % (part, gyro_rad_s, self.values['max_angular_rate']))
+        if accel_m_s2 is not None and not abs(accel_m_s2) <= self.values['max_specific_force']:
+            raise ValueError('%s specific force %r m/s^2 beyond max_specific_force %g m/s^2'
+                             % (part, accel_m_s2, self.values['max_specific_force']))
         stamp_ns = int(stamp_ns)
-        if self._last_processed_ns is not None and stamp_ns <= self._last_processed_ns:
-            self.counters['late_samples'] += 1
-            return []
+        last = self._last_processed_ns
+        if last is not None and stamp_ns <= last:
+            if classify_stamp(stamp_ns, last, self.restart_tolerance_s * NANOSECONDS) \
+                    != RESTART:
+                self.counters['late_samples'] += 1
+                return []
+            # the source started again (stamps from an earlier time base): the filters,
+            # the pairing and the warm-up start over from this sample
+            self.reset()
+            self.counters['source_restarts'] += 1
+            self.last_restart = (last, stamp_ns)
         latest = self._latest_ns[part]
         interval_ns = self.values['min_sample_interval'] * 1e9
         if interval_ns > 0.0:

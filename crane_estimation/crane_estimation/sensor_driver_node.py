@@ -16,13 +16,15 @@ of the last ``calibration.samples`` frames, if they show a standstill, as the ne
 """
 
 
-from crane_description.cdr_views import create_view_subscription
+from crane_common.cdr_views import create_view_subscription
+from crane_common.ros_diagnostics import NodeDiagnostics, OK, WARN
+from crane_common.ros_params import (declare_parameters, ParameterSpec, publisher_qos,
+                                     run_node, sensor_qos)
+from crane_common.ros_params import check_parameter_file as _check_parameter_file
+from crane_common.ros_params import check_preset as _check_preset
+from crane_common.stamps import (DUPLICATE, OUT_OF_ORDER, RESTART,
+                                 SourceRestartDetector)
 from crane_description.parameters import load_parameters
-from crane_description.ros_diagnostics import NodeDiagnostics, OK, WARN
-from crane_description.ros_params import (declare_parameters, ParameterSpec, publisher_qos,
-                                          run_node, sensor_qos)
-from crane_description.ros_params import check_parameter_file as _check_parameter_file
-from crane_description.ros_params import check_preset as _check_preset
 from crane_msgs.msg import AdcFrame
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -88,7 +90,7 @@ class SensorDriverNode(Node):
                                                 on_undecodable=self.diagnostics.reject)
         self.srv_calibrate = self.create_service(Trigger, 'sensor_driver/calibrate',
                                                  self._on_calibrate)
-        self._last_stamp_ns = None
+        self._stamps = SourceRestartDetector(self.params['restart_tolerance'])
         self.frames = 0
         self.diagnostics.set_status(OK, 'waiting for io/adc')
         self.get_logger().info('sensor_driver up: wired %s' % ', '.join(
@@ -117,6 +119,8 @@ class SensorDriverNode(Node):
         except ValueError as error:  # cannot happen after check_all; keep the node alive
             self.get_logger().error('parameter change not applied: %s' % error)
             return
+        if 'restart_tolerance' in changed:
+            self._stamps.tolerance_s = changed['restart_tolerance']
         self._update_covariances()
         self._ensure_base_publisher()
 
@@ -124,17 +128,27 @@ class SensorDriverNode(Node):
     def _on_adc(self, msg):
         stamp = msg.header.stamp
         stamp_ns = stamp.sec * 1000000000 + stamp.nanosec
-        if self._last_stamp_ns is not None and stamp_ns <= self._last_stamp_ns:
+        stamps = self._stamps
+        last_ns = stamps.last_ns
+        kind = stamps.classify(stamp_ns)
+        if kind in (DUPLICATE, OUT_OF_ORDER):
+            self.diagnostics.count('out_of_order_samples')
             self.diagnostics.reject('io/adc', 'stamp %d ns not after the previous %d ns'
-                                    % (stamp_ns, self._last_stamp_ns))
+                                    % (stamp_ns, last_ns))
             return
+        if kind == RESTART:
+            # the source started again (a replay, a restarted driver): new time base
+            self.core.reset()
+            self.diagnostics.count('source_restarts')
+            self.get_logger().warn(stamps.describe_restart('io/adc'))
         try:
             readings, ignored = self.core.process(list(msg.channels), list(msg.counts))
         except ValueError as error:
+            # a frame that cannot be decoded does not count as the newest sample
+            stamps.last_ns = last_ns if kind != RESTART else None
             self.diagnostics.reject('io/adc', str(error))
             self.diagnostics.set_status(WARN, 'rejecting io/adc: %s' % error)
             return
-        self._last_stamp_ns = stamp_ns
         self.frames += 1
         if ignored:
             self.diagnostics.count('ignored_channels', len(ignored))

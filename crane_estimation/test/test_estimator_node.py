@@ -13,7 +13,7 @@ import pytest
 from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 
-from crane_description.ros_params import sensor_qos
+from crane_common.ros_params import sensor_qos
 from crane_estimation.pipeline import (ESTIMATOR_DEFAULTS, EstimatorCore, IMU_PITCH_SIGN,
                                        NOT_AVAILABLE, UNMEASURED_AXIS_VARIANCE)
 
@@ -63,6 +63,14 @@ class EstimatorHarness:
         ros_graph.wait_for_subscribers(self.pub_lower)
         ros_graph.wait_for_subscribers(self.pub_upper)
         ros_graph.wait_for_node('estimator')
+        # Our readers seeing the node's writers does not mean its writers see our readers
+        # yet (each side matches on the other's announcement): the answer to a sample sent
+        # in between is lost (VOLATILE), and send() waits for it.  Let the writer side
+        # match too.
+        ros_graph.spin_until(lambda: self.joints.subscription.get_publisher_count() > 0
+                             and self.state.subscription.get_publisher_count() > 0,
+                             10.0, "the estimator's joint_states and estimator/state writers")
+        ros_graph.spin_for(0.5)
         self.reference = EstimatorCore(parameters and {
             k: v for k, v in parameters.items() if k != 'preset'})
         self.stamp_ns = 50_000_000_000

@@ -233,3 +233,110 @@ def test_lone_forged_stamps_between_the_frames_are_rejected_across_streams():
     assert len(outputs) == 2 * len(frames)
     assert core.counters['too_frequent_samples'] == 2 * len(frames)
     assert core.counters['incomplete_samples'] == len(frames)
+
+
+def _frame(k, core, stamp0, tilt, parts=('lower_arm', 'upper_arm')):
+    """Both arm samples of frame ``k`` (stamp stamp0 + k periods); return the outputs."""
+    outputs = []
+    for part in parts:
+        outputs += core.add(part, stamp0 + k * 10_000_000, 0.0, 9.81 * math.sin(tilt),
+                            100.0 + k * 0.01)
+    return outputs
+
+
+def test_estimator_source_restart_reinitialises_and_carries_on():
+    """Issue 24.8: imu stamps 0..12 s, then from 0 again (a replay played a second time).
+
+    The jump back beyond the tolerance re-initialises the filters (the new source's tilt,
+    not the old estimate) and the warm-up, and the new samples give joint_states again;
+    a sample late by two periods is still dropped and counted.
+    """
+    core = EstimatorCore({'warmup': 0.5})
+    first = []
+    for k in range(1201):
+        first += _frame(k, core, 0, 0.7)
+    assert len(first) == 1201 and first[-1].names == ['lower_arm_joint', 'upper_arm_joint']
+    assert first[-1].positions[0] == pytest.approx(0.7, abs=0.01)
+    assert _frame(1199, core, 0, 0.7) == [] and core.counters['late_samples'] == 2
+    assert core.counters['source_restarts'] == 0
+    second = []
+    for k in range(100):
+        second += _frame(k, core, 0, 0.3)
+    assert core.counters['source_restarts'] == 1
+    assert core.last_restart == (1200 * 10_000_000, 0)
+    assert len(second) == 100 and [out.stamp_ns for out in second[:2]] == [0, 10_000_000]
+    assert not second[0].names and 'initialising' in second[0].invalid['lower_arm_joint']
+    assert second[60].names == ['lower_arm_joint', 'upper_arm_joint']
+    # re-initialised from the new tilt at once, not converging from the old 0.7 rad
+    assert second[60].positions[0] == pytest.approx(0.3, abs=0.005)
+    assert core.counters['late_samples'] == 2
+    assert _frame(97, core, 0, 0.3) == [] and core.counters['late_samples'] == 4
+
+
+def test_estimator_stamps_back_within_the_tolerance_are_late_not_a_restart():
+    core = EstimatorCore(NO_WARMUP)
+    for k in range(300):
+        _frame(k, core, 0, 0.7)
+    # 0.99 s back: late (out of order), the stream goes on with newer samples
+    assert _frame(200, core, 0, 0.7) == []
+    assert core.counters['source_restarts'] == 0 and core.counters['late_samples'] == 2
+    assert len(_frame(300, core, 0, 0.7)) == 1
+
+
+def test_driver_reset_empties_the_calibration_window():
+    """A restarted io/adc source: the standstill window of the old source is dropped."""
+    core = SensorDriverCore.from_parameters(SENSORS, {'calibration.samples': 20})
+    base = [adc.volts_to_counts(v) for v in (2.51, 2.49, 1.8, 1.4)]
+    for _ in range(30):
+        core.process(CHANNELS, base)
+    assert core.calibrate()
+    core.reset()
+    with pytest.raises(ValueError, match='only 0 of 20'):
+        core.calibrate()
+
+
+def test_restart_tolerance_is_a_parameter():
+    """restart_tolerance (s): a jump back within it is late, beyond it a restart."""
+    core = EstimatorCore(NO_WARMUP)
+    core.apply({'restart_tolerance': 5.0})
+    for k in range(300):
+        _frame(k, core, 0, 0.7)
+    assert _frame(0, core, 0, 0.7) == []                 # 2.99 s back < 5 s: late
+    assert core.counters['source_restarts'] == 0
+    core.apply({'restart_tolerance': 1.0})
+    assert len(_frame(0, core, 0, 0.7)) == 1              # now beyond: a restart
+    assert core.counters['source_restarts'] == 1
+    with pytest.raises(ValueError):
+        core.apply({'restart_tolerance': -1.0})
+
+
+def test_impossible_readings_are_rejected_and_outputs_stay_finite():
+    """Finite but impossible imu values (1e308 rad/s) never reach the filters.
+
+    Without the range check such a sample overflowed the angle and rate to inf / NaN in
+    joint_states.  Random samples mixing readings inside the sensors' range with extreme
+    ones: every extreme one raises, and every output stays finite.
+    """
+    import random
+    core = EstimatorCore({})
+    rng = random.Random(1)
+    extreme = [1e308, -1e308, 1e300, 1e10, -1e10, 20.0 * core.values['max_angular_rate']]
+    stamp = 50_000_000_000
+    rejected = 0
+    for _ in range(2000):
+        stamp += 10_000_000
+        for part in ('lower_arm', 'upper_arm'):
+            gyro = rng.choice(extreme + [rng.uniform(-1.0, 1.0)] * 4)
+            accel = rng.choice(extreme + [rng.uniform(-9.0, 9.0)] * 4)
+            try:
+                outputs = core.add(part, stamp, gyro, accel, stamp * 1e-9)
+            except ValueError as error:
+                assert 'beyond max_' in str(error)
+                rejected += 1
+                continue
+            assert abs(gyro) <= core.values['max_angular_rate']
+            assert abs(accel) <= core.values['max_specific_force']
+            for output in outputs:
+                assert all(math.isfinite(v) for v in output.positions), output.positions
+                assert all(math.isfinite(v) for v in output.velocities), output.velocities
+    assert rejected > 500

@@ -2,6 +2,9 @@
 # Either a position alone (the controller shapes a ramp limited by its maximum joint
 # speed/acceleration parameters) or position + velocity + acceleration samples of a
 # stream, followed as given. Joints not named keep their current reference.
+# A velocity alone (position and acceleration empty) is an open-loop rate command,
+# only for a joint without feedback (not in joint_states: the base without its gyro);
+# a position reference for such a joint is rejected (crane_control README).
 
 # Control instant this sample is for: the controller applies it at the first
 # joint_states sample stamped at or after it (a stamp more than 0.2 s ahead of the

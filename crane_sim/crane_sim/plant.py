@@ -774,7 +774,10 @@ class Plant:
 
     def winch_feedback(self):
         """Return the winch feedback as a dict (crane_msgs/WinchFeedback fields, SI)."""
-        slack = self.landed or self.load_mass_kg == 0.0
+        # slack = the load (or the empty hook) rests on the ground (WinchFeedback.msg), not
+        # "no pull": an empty hook hanging on the wire is no touchdown, and a winch that
+        # lowers it sees its touchdown as the flag rising (crane_winch README)
+        slack = self.landed
         mass = 0.0 if self.landed else self.load_mass_kg
         # T = m_L (g + kappa Lddot) at the load (winch_model.py), / capstan factor at the reel
         kappa = 1.0 if self.winch.include_load_inertia else 0.0

@@ -21,7 +21,8 @@ and keeps time:
   answer for its stamp (the previous valid command is kept).
 
 Commands older than ``command_timeout`` (simulated time) are replaced by the safe
-state: zero actuator currents, winch brake on; ``estop`` (latched Bool) does the same
+state: zero actuator currents, winch brake on; ``estop`` (Bool, any publisher QoS:
+``ros_params.subscribe_estop``) does the same
 while true, as the lab PLC's hard estop does.
 
 Units: SI, radians; see README.md for topics and parameters.
@@ -33,13 +34,16 @@ import time
 
 from builtin_interfaces.msg import Time as TimeMsg
 
-from crane_description.cdr_views import create_view_subscription
-from crane_description.ros_diagnostics import NodeDiagnostics, OK, WARN
-from crane_description.ros_params import (command_qos, declare_parameters, init_rclpy,
-                                          latched_qos, make_executor, NodeProfiler,
-                                          ParameterSpec, publisher_qos, sensor_qos)
-from crane_description.ros_params import check_parameter_file as _check_parameter_file
-from crane_description.ros_params import check_preset as _check_preset
+from crane_common.cdr_views import create_view_subscription
+from crane_common.ros_diagnostics import NodeDiagnostics, OK, WARN
+from crane_common.ros_params import (command_qos, declare_parameters, latched_qos,
+                                     make_executor, ParameterSpec,
+                                     publisher_qos, sensor_qos, start_node)
+from crane_common.ros_params import check_parameter_file as _check_parameter_file
+from crane_common.ros_params import check_preset as _check_preset
+from crane_common.ros_params import subscribe_estop
+from crane_description.parameters import default_load_mass
+from crane_description.parameters import load_parameters
 from crane_msgs.msg import ActuatorCurrents, AdcFrame, DigitalInputs, WinchCommand, WinchFeedback
 from geometry_msgs.msg import PointStamped, Vector3Stamped
 import rclpy
@@ -47,23 +51,25 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool, Float64
+from std_msgs.msg import Float64
 
 from crane_sim.plant import DEFAULT_INITIAL_POSITIONS, JOINT_NAMES, Plant
+from crane_sim.sensor_emulation import with_base_gyro
 
 NANOSECONDS = 1000000000
 MAX_CATCH_UP_PERIODS = 50
 """Real time: a plant behind the clock by more periods re-bases its stamps [-]."""
 
 
-def parameter_specs():
-    """Return the ParameterSpec list of the plant node (see README.md)."""
+def parameter_specs(preset='lab'):
+    """Return the ParameterSpec list of the plant node with the defaults of ``preset``."""
     return [
         ParameterSpec('preset', 'lab', "physical parameter preset, 'lab' or 'thesis' "
                       '(ERRATA.md) [-]', check=_check_preset, read_only=True),
         ParameterSpec('crane_parameters', '', "crane-parameter YAML overriding the preset "
                       "('' = the preset) [path]", check=_check_parameter_file, read_only=True),
-        ParameterSpec('load_mass', 0.0, 'true load hanging on the wire [kg]', 0.0, 200.0),
+        ParameterSpec('load_mass', default_load_mass(preset), 'true load hanging on the wire '
+                      '[kg]', 0.0, 200.0),
         ParameterSpec('initial_positions', list(DEFAULT_INITIAL_POSITIONS),
                       'start pose theta1, theta2, theta3 (App. A.2 q0) [rad]', -math.pi,
                       math.pi, length=3, read_only=True),
@@ -75,6 +81,9 @@ def parameter_specs():
                       read_only=True),
         ParameterSpec('noise_scale', 1.0, 'multiplier of every sensor noise std '
                       '(0 = noise free) [-]', 0.0, 100.0, read_only=True),
+        ParameterSpec('base_gyro', False, 'fit the base gyro the thesis planned (Sec. 5.1.3; '
+                      "the lab's was defective): io/adc also carries gyro_base, the slew "
+                      'rate [bool]', read_only=True),
         ParameterSpec('lockstep', False, 'run as fast as possible in lockstep with /clock '
                       '[bool]', read_only=True),
         ParameterSpec('paused', False, 'hold the simulation: no physics, no samples; '
@@ -196,10 +205,15 @@ class PlantNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('plant', **kwargs)
-        self.params = declare_parameters(self, parameter_specs(), on_change=self._on_change,
-                                         check_all=_check_all)
+        # the preset fixes the default load: declare it (and crane_parameters) first
+        first = declare_parameters(self, parameter_specs()[:2])
+        self.params = declare_parameters(self, parameter_specs(first['preset'])[2:],
+                                         on_change=self._on_change, check_all=_check_all)
+        self.params.update(first)
         p = self.params
         source = p['crane_parameters'] or p['preset']
+        if p['base_gyro']:
+            source = with_base_gyro(load_parameters(source))
         self.plant = Plant(
             source, load_mass_kg=p['load_mass'], initial_positions=p['initial_positions'],
             initial_wire_on_reel=p['initial_wire_on_reel'], ground_height=p['ground_height'],
@@ -236,7 +250,8 @@ class PlantNode(Node):
         self.sub_winch = create_view_subscription(
             self, WinchCommand, 'io/winch_command', self._on_winch, command_qos(),
             on_undecodable=self._reject)
-        self.sub_estop = self.create_subscription(Bool, 'estop', self._on_estop, latched_qos())
+        # every estop writer reaches it, whatever its QoS (ros2 topic pub included)
+        self.sub_estop = subscribe_estop(self, self._on_estop)
         # (answer key, topic, subscription) of the command topics lockstep waits for
         self._command_streams = (('currents', COMMAND_TOPICS[0], self.sub_currents),
                                  ('winch', COMMAND_TOPICS[1], self.sub_winch))
@@ -648,13 +663,10 @@ class PlantNode(Node):
 
 def main(args=None):
     """Run the plant node: a single-threaded spin_once loop (lockstep or real time)."""
-    stop = init_rclpy(args)          # Ctrl-C / SIGTERM end the loop between callbacks
-    node = None
-    profiler = NodeProfiler()
+    # Ctrl-C / SIGTERM end the loop between callbacks; a start-up error exits with one line
+    stop, node = start_node(PlantNode, args)
     try:
-        node = PlantNode()
         executor = make_executor()
-        profiler.start()
         executor.add_node(node)
         if node.lockstep:
             while rclpy.ok() and not stop.requested:
@@ -667,7 +679,6 @@ def main(args=None):
         pass
     finally:
         if node is not None:
-            profiler.stop(node.get_name())
             node.destroy_node()
         rclpy.try_shutdown()
 

@@ -73,6 +73,22 @@ DEFAULTS = {
 """Fallback values, identical to crane.yaml ``sensors`` (used when no params given)."""
 
 
+def with_base_gyro(params):
+    """Return a copy of the parameter dict ``params`` with ``gyro_base`` in sensors.channels.
+
+    The base gyro the thesis planned (Sec. 5.1.3: one gyro per degree of freedom; the
+    lab's was defective on delivery): the plant's ``base_gyro`` parameter fits it.
+    """
+    out = dict(params)
+    sensors = dict(out.get('sensors') or DEFAULTS)
+    channels = list(sensors.get('channels', DEFAULTS['channels']))
+    if 'gyro_base' not in channels:
+        channels.insert(0, 'gyro_base')
+    sensors['channels'] = channels
+    out['sensors'] = sensors
+    return out
+
+
 def volts_to_counts(volts):
     """Clip to +-10 V and quantise with the inverse of eq. 5.1 (round half away from 0)."""
     if volts > ADC_RANGE_V:

@@ -198,3 +198,21 @@ def test_rejects_bad_calls():
         emulator.set_fault('gyro_base', 1.0)             # not fitted in the default list
     with pytest.raises(ValueError, match='noise_scale'):
         SensorEmulator(noise_scale=-1.0)
+
+
+def test_plant_with_the_base_gyro_switch_emits_the_slew_rate():
+    """``with_base_gyro`` (plant parameter ``base_gyro``): io/adc carries gyro_base."""
+    from crane_sim.plant import Plant
+    from crane_sim.sensor_emulation import with_base_gyro
+    lab = load_parameters('lab')
+    params = with_base_gyro(lab)
+    assert 'gyro_base' not in lab['sensors']['channels']          # the input is unchanged
+    assert params['sensors']['channels'][0] == 'gyro_base'
+    assert with_base_gyro(params)['sensors']['channels'].count('gyro_base') == 1
+    assert 'gyro_base' not in Plant(lab).sample_io()[0]
+    plant = Plant(params, noise_scale=0.0)
+    plant.dq = [12.0 * DEG, 0.0, 0.0]
+    names, counts = plant.sample_io()
+    bias_deg_s = lab['sensors']['noise']['gyro_initial_bias_deg_s']['gyro_base']
+    # Table 5.1: 2.5 V + 25 mV/(deg/s) * (rate + bias), eq. 5.1 inverse
+    assert counts[names.index('gyro_base')] == volts_to_counts(2.5 + 0.025 * (12.0 + bias_deg_s))

@@ -47,7 +47,9 @@ import copy
 import math
 import os
 
-from crane_description.parameters import default_parameter_file, load_parameters
+from crane_common.stamps import DEFAULT_RESTART_TOLERANCE_S
+from crane_description.parameters import (default_load_mass, default_parameter_file,
+                                          load_parameters)
 from crane_description.winch_model import WinchModel
 from crane_winch.soft_landing import LAWS, CURRENT_LOOPS, SoftLandingController
 from crane_winch.speed_loop import SpeedLoop
@@ -143,7 +145,7 @@ def default_settings(preset='lab'):
     return {
         'preset': preset,
         'crane_parameters': '',
-        'load_mass': 16.0 if thesis else 0.0,
+        'load_mass': default_load_mass(preset),   # the plant's and position controller's too
         'manual.command_mode': 'voltage',
         'manual.max_speed': 0.15,
         'manual.reference_timeout': 0.5,
@@ -154,6 +156,7 @@ def default_settings(preset='lab'):
         'brake.max_delay': 0.3,
         'stop_deceleration': 0.5,
         'feedback_timeout': 0.1,
+        'restart_tolerance': DEFAULT_RESTART_TOLERANCE_S,
         'watchdog_frequency': 20.0,
         'control_period': 0.01,
         'feedback_period': 0.05,
@@ -224,6 +227,11 @@ SETTING_RULES = {
     'stop_deceleration': (1e-3, 100.0, None, 'deceleration of a canceled landing [m/s^2]'),
     'feedback_timeout': (1e-3, 60.0, None, 'io/winch older than this (node clock) -> brake '
                          '[s]'),
+    'restart_tolerance': (0.0, 3600.0, None, 'an io/winch stamp further back than this before '
+                          'the last one is a restart of the source (a replay played again, a '
+                          'driver restarted): logged once, a landing aborted, the winch braked, '
+                          'the new samples used; one less far back is out of order (rejected, '
+                          'counted) [s]'),
     'watchdog_frequency': (0.1, 1000.0, None, 'rate of the stale-feedback watchdog [Hz]'),
     'control_period': (1e-5, 1.0, None, 'nominal io/winch period, used when the stamps do '
                        'not give one [s]'),
@@ -533,6 +541,29 @@ class WinchControlCore:
         else:
             self.command = BRAKE
             self._set_status_values(None)
+        return self.command
+
+    def restart_source(self):
+        """Take the io/winch source as started again (its stamps went back in time).
+
+        Called by the node when the stamps jump back by more than the restart tolerance
+        (:mod:`crane_common.stamps`), before it passes the first new sample to
+        :meth:`update`.  The stamp bookkeeping starts over (sample period =
+        ``control_period``).  A soft landing in flight is aborted with the result
+        ``'aborted: io/winch source restarted ...'`` (its path, touchdown and timing are
+        on the old stamps, and the wire it measured may not be the wire now); manual mode
+        stops as well: the winch brakes, and the next non-zero speed reference starts
+        manual mode again with a fresh speed loop.  Returns the command to send now.
+        """
+        reason = 'io/winch source restarted (stamps went back in time)'
+        if self.landing is not None:
+            self._finish_landing('aborted', 'aborted: ' + reason)
+        elif self.mode != MODE_BRAKE:
+            self._enter_brake(reason)
+        self.last_stamp = None
+        self.sample_period = self.settings['control_period']
+        self.speed_loop.reset(self._initial_current())
+        self._set_status_values(None)
         return self.command
 
     def command_for_rejected_sample(self, now_s):

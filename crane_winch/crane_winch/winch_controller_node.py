@@ -7,7 +7,7 @@ output-affecting decision is there; thesis Sec. 4.2, ERRATA 36-44).  The node
   ``io/winch_command`` stamped with that sample's stamp (lockstep contract) and
   ``winch/status``;
 * takes ``winch/speed_reference`` (std_msgs/Float64, m/s, + pays out) and ``estop``
-  (std_msgs/Bool, latched);
+  (std_msgs/Bool, any publisher QoS: ``ros_params.subscribe_estop``);
 * serves ``winch/soft_land`` (crane_msgs/action/SoftLand).  An accepted goal starts the
   landing at once; when the io/winch callback sees the core's landing end, the goal is
   executed by a plain callback that finishes it with the result, so the single-threaded
@@ -21,19 +21,22 @@ Parameters, topics and behaviour: README.md.
 
 import math
 
-from crane_description.cdr_views import create_view_subscription
-from crane_description.ros_diagnostics import ERROR, NodeDiagnostics, OK, WARN
-from crane_description.ros_params import (command_publisher_qos, command_qos, declare_parameters,
-                                          latched_qos, ParameterSpec, run_node, sensor_qos,
-                                          stamp_to_seconds)
-from crane_description.ros_params import check_parameter_file as _check_parameter_file
-from crane_description.ros_params import publisher_qos
+from crane_common.cdr_views import create_view_subscription
+from crane_common.ros_diagnostics import ERROR, NodeDiagnostics, OK, WARN
+from crane_common.ros_params import (command_publisher_qos, command_qos, declare_parameters,
+                                     ParameterSpec, run_node, sensor_qos,
+                                     stamp_to_seconds)
+from crane_common.ros_params import check_parameter_file as _check_parameter_file
+from crane_common.ros_params import publisher_qos
+from crane_common.ros_params import NodeTime
+from crane_common.ros_params import subscribe_estop
+from crane_common.stamps import RESTART, SourceRestartDetector
 from crane_msgs.action import SoftLand
 from crane_msgs.msg import WinchCommand, WinchFeedback, WinchStatus
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.node import Node
 from rclpy.time import Time
-from std_msgs.msg import Bool, Float64
+from std_msgs.msg import Float64
 
 from crane_winch.winch_control import (check_settings, default_settings, SETTING_RULES,
                                        WinchControlCore)
@@ -69,6 +72,8 @@ class WinchControllerNode(Node):
     def __init__(self, **kwargs):
         super().__init__('winch_controller', **kwargs)
         self.diagnostics = NodeDiagnostics(self)
+        self._time = NodeTime(self)
+        self._stamps = SourceRestartDetector()    # io/winch stamps going back: a restart
         # the preset fixes the defaults of the other parameters: declare it first
         structural = declare_parameters(self, [s for s in parameter_specs('lab')
                                                if s.name in STRUCTURAL])
@@ -79,6 +84,7 @@ class WinchControllerNode(Node):
             check_all=lambda values: check_settings(dict(values, **structural)))
         self.params.update(structural)
         self.core = WinchControlCore(dict(self.params))
+        self._stamps.tolerance_s = self.params['restart_tolerance']
 
         self._msg_command = WinchCommand()
         self._msg_status = WinchStatus()
@@ -91,7 +97,8 @@ class WinchControllerNode(Node):
             on_undecodable=self.diagnostics.reject)
         self.sub_reference = self.create_subscription(Float64, 'winch/speed_reference',
                                                       self._on_reference, command_qos())
-        self.sub_estop = self.create_subscription(Bool, 'estop', self._on_estop, latched_qos())
+        # every estop writer reaches it, whatever its QoS (ros2 topic pub included)
+        self.sub_estop = subscribe_estop(self, self._on_estop)
         self.action_server = ActionServer(
             self, SoftLand, 'winch/soft_land', execute_callback=self._execute,
             goal_callback=self._on_goal, cancel_callback=self._on_cancel,
@@ -111,7 +118,8 @@ class WinchControllerNode(Node):
 
     # ------------------------------------------------------------------ helpers
     def _now(self):
-        return self.get_clock().now().nanoseconds * 1e-9
+        # never goes back, also when /clock does (use_sim_time): timeouts run on
+        return self._time.now_s()
 
     def _publish_command(self, command, stamp):
         msg = self._msg_command     # reused: publish serialises it at once
@@ -162,6 +170,8 @@ class WinchControllerNode(Node):
             self.get_logger().error('could not apply %s: %s' % (sorted(changed), error))
             return
         self.params.update(changed)
+        if 'restart_tolerance' in changed:
+            self._stamps.tolerance_s = changed['restart_tolerance']
         if 'watchdog_frequency' in changed:
             self.timer.cancel()
             self.destroy_timer(self.timer)
@@ -169,6 +179,12 @@ class WinchControllerNode(Node):
 
     def _on_feedback(self, msg):
         now = self._now()
+        stamp_s = stamp_to_seconds(msg.header.stamp)
+        if math.isfinite(stamp_s) and self._stamps.classify_s(stamp_s) == RESTART:
+            self.core.restart_source()
+            self.diagnostics.count('source_restarts')
+            self.get_logger().warn(self._stamps.describe_restart('io/winch') + ' (%s)'
+                                   % self.core.message)
         try:
             command = self.core.update(
                 now, stamp_to_seconds(msg.header.stamp), msg.wire_on_reel, msg.wire_speed,

@@ -45,7 +45,7 @@ class WinchSim:
 
     def feedback(self):
         return dict(wire_on_reel=self.L, wire_speed=-self.rate, motor_current=self.i,
-                    slack_wire=self.landed or self.mass == 0.0, brake_engaged=self.braked)
+                    slack_wire=self.landed, brake_engaged=self.braked)
 
     def apply(self, command):
         self.braked = command.mode == COMMAND_BRAKE
@@ -305,18 +305,15 @@ def test_lab_soft_landing_from_the_brake(mass, distance, mass_factor):
     assert abs(log[0, 3]) == pytest.approx(0.01, abs=1e-9)
     assert 0.01 - 1e-9 <= result.max_speed_error <= 0.02
     assert core.mode == MODE_BRAKE and sim.braked
-    if mass > 0.0:
-        assert result.landed and 'slack wire' in result.message
-        assert result.touchdown_speed == pytest.approx(sim.touchdown_speed, abs=1e-3)
-        slack = default_settings('lab')['touchdown.landing_slack']
-        assert result.distance_lowered == pytest.approx(distance + slack, abs=0.002)
-        # the result's duration ends at touchdown; the run goes on while the slack pays out
-        assert sim.t - result.duration == pytest.approx(slack / 0.01, abs=0.6)
-        contact = 99.0 - distance
-        assert contact - slack - 0.002 < sim.L < contact - slack + 0.001  # slack, not lifted
-    else:                                # no tension and no slack edge: the path end
-        assert not result.landed and 'without touchdown' in result.message
-        assert distance < result.distance_lowered <= distance + 0.06
+    # every load lands on the slack flag, the empty hook (0 kg: no tension to lose) too
+    assert result.landed and 'slack wire' in result.message
+    assert result.touchdown_speed == pytest.approx(sim.touchdown_speed, abs=1e-3)
+    slack = default_settings('lab')['touchdown.landing_slack']
+    assert result.distance_lowered == pytest.approx(distance + slack, abs=0.002)
+    # the result's duration ends at touchdown; the run goes on while the slack pays out
+    assert sim.t - result.duration == pytest.approx(slack / 0.01, abs=0.6)
+    contact = 99.0 - distance
+    assert contact - slack - 0.002 < sim.L < contact - slack + 0.001  # slack, not lifted
 
 
 def test_touchdown_by_the_tension_detector_without_slack_flag():
@@ -411,3 +408,55 @@ def test_thesis_preset_reproduces_sec_4_2_5():
     assert speed_error[-1] == pytest.approx(-7.95e-3, abs=3e-4)      # wire stopped (ERRATA 44)
     assert path_error[-1] == pytest.approx(-1.7e-3, abs=2e-4)
     assert result.success and not result.landed and 'without touchdown' in result.message
+
+
+def test_source_restart_during_landing_aborts_safely_and_carries_on():
+    """Issue 24.8: io/winch stamps start again from 0 in a landing (a replay, a driver restart).
+
+    The landing is aborted with a result naming the restart, the winch brakes, and the
+    new source's samples are taken (before: every one was 'older than the previous').
+    """
+    core = WinchControlCore({'load_mass': 16.0})
+    sim = WinchSim(LAB, 16.0, 95.0, ground_distance_m=1.0)
+    sim.t = 50.0
+    step(core, sim)
+    core.start_landing(1.0, now_s=sim.t)
+    while sim.t < 53.0:
+        step(core, sim)
+    assert core.landing_active and core.status['wire_speed'] > 0.0
+    feedback = sim.feedback()
+    with pytest.raises(ValueError, match='older than the previous'):
+        core.update(sim.t, 0.0, **feedback)          # without the restart: rejected
+    assert core.restart_source().mode == COMMAND_BRAKE
+    result = core.pop_landing_result()
+    assert result.state == 'aborted' and not result.success and not result.landed
+    assert 'source restarted' in result.message
+    assert result.duration == pytest.approx(3.0, abs=0.02)   # on the old stamps
+    # the new source from 0: taken, braked, the sample period is the nominal one
+    for k in range(5):
+        command = core.update(sim.t, 0.01 * k, **feedback)
+        assert command.mode == COMMAND_BRAKE
+    assert core.sample_period == pytest.approx(0.01)
+    assert core.mode == MODE_BRAKE and 'source restarted' in core.message
+    # a new goal starts from here on the new stamps
+    assert core.start_landing(0.5, now_s=sim.t) is None
+
+
+def test_source_restart_in_manual_mode_brakes_then_manual_again():
+    core = WinchControlCore({'load_mass': 16.0})
+    sim = WinchSim(LAB, 16.0, 95.0)
+    step(core, sim)
+    for _ in range(100):
+        core.set_speed_reference(0.05, sim.t)       # the teleop's stream
+        command = step(core, sim)
+    assert core.mode == MODE_MANUAL and command.mode == COMMAND_VOLTAGE
+    core.restart_source()
+    assert core.mode == MODE_BRAKE and core.speed_loop.integrator_v == 0.0
+    sim.t = 0.0
+    assert step(core, sim).mode == COMMAND_BRAKE
+    voltages = []
+    for _ in range(100):
+        core.set_speed_reference(0.05, sim.t)
+        assert core.mode == MODE_MANUAL
+        voltages.append(step(core, sim).voltage)
+    assert all(abs(v) <= 24.0 for v in voltages) and sim.rate < 0.0   # paying out again

@@ -7,18 +7,18 @@
 /**/plant:
   ros__parameters:
     hold_until_commanded: true    # else the arms fell onto their end stops in the ~1 s before the controllers were up
+    load_mass: 16.0               # true load [kg]: Table 3.1 m_l; the controllers assume the same (crane_description DEFAULT_LOAD_MASS_KG)
 
 # position_controller (crane_control): Table 4.1 gains and no reference feed-forward.
 /**/position_controller:
   ros__parameters:
+    load_mass: 16.0                # assumed load [kg]: Table 3.1 m_l, as the plant's and the winch controller's
     reference_feedforward: false   # ERRATA 16: the thesis' law assumes a constant x_d (App. A.1)
     gains:
       p1: [0.01, 0.01, 0.01]       # diagonal of P1 [-]: Table 4.1 (P = 0.01 I)
       p2: [0.01, 0.01, 0.01]       # diagonal of P2 [-]: Table 4.1
       q1: [1.0, 1.0, 1.0]          # diagonal of Q1 [-]: Table 4.1 (Q = I) -> A1 = -50 I (lyap, ERRATA 20)
       q2: [1.0, 1.0, 1.0]          # diagonal of Q2 [-]: Table 4.1 -> A2 = -50 I
-      a1: [0.0, 0.0, 0.0]          # A1 from the Lyapunov equation [1/s]
-      a2: [0.0, 0.0, 0.0]          # A2 from the Lyapunov equation [1/s]
       k_i: 400.0                   # integral gain K_i [(m/s^2) per unit xi]: Table 4.1
     stall_timeout: 0.0             # no stall guard: the thesis' actuators are not self-locking (zero current would let the arms fall)
     park_timeout: 0.0              # no park rule, for the same reason

@@ -1,9 +1,11 @@
 """The ``fault_relay`` node: a man-in-the-middle at the lab's I/O boundary (issue 9).
 
-Fault injection (:mod:`crane_bringup.faults`) remaps the plant's ``io/adc`` and
-``io/digital`` to ``io/adc_raw`` / ``io/digital_raw``; this node forwards every frame
-to ``io/adc`` / ``io/digital`` and, while a fault is set, corrupts it the way a broken
-sensor or wire at the PLC input would:
+A test node (:mod:`crane_bringup.test_nodes`), not part of the lab graph: no launch file
+and no ``crane`` command start it; the fault lab of the tests does.  Fault injection
+(:mod:`crane_bringup.testing.faults`) remaps the plant's ``io/adc`` and ``io/digital``
+to ``io/adc_raw`` / ``io/digital_raw``; this node forwards every frame to ``io/adc`` /
+``io/digital`` and, while a fault is set, corrupts it the way a broken sensor or wire
+at the PLC input would:
 
 * ``stuck_adc`` - ADC channels stuck at a count, e.g. ``'accel_lower_arm:32767'``
   (the positive rail of the int16 +-10 V converter, DESIGN.md ``io/adc``);
@@ -15,7 +17,7 @@ validated: bad syntax, an out-of-range count, a duplicate name, or - once frames
 been seen - a channel the frames do not carry is rejected with a reason and the old
 faults stay.  The corruption logic is the ROS-free :class:`FrameCorruptor`; the node
 only translates messages.  It runs in its own process with the EventsExecutor
-(:func:`crane_description.ros_params.run_node`), so forwarding costs well under a
+(:func:`crane_common.ros_params.run_node`), so forwarding costs well under a
 millisecond and does not depend on the (busy) test process.
 
 QoS: subscriptions ``sensor_qos()`` and publishers ``publisher_qos()``, as the plant
@@ -24,7 +26,7 @@ stamps unchanged; a frame whose channel and value arrays differ in length is
 forwarded unchanged and counted as rejected (the downstream node rejects it).
 
 Run: ``fault_relay --ros-args -r __ns:=/crane`` (console script) or
-``python -m crane_bringup.fault_relay``.
+``python -m crane_bringup.test_nodes.fault_relay``.
 """
 
 ADC_MIN_COUNTS = -32768
@@ -203,7 +205,7 @@ class FrameCorruptor:
 
 def parameter_specs(corruptor):
     """Return the ParameterSpec list of the node (validated against ``corruptor``)."""
-    from crane_description.ros_params import ParameterSpec
+    from crane_common.ros_params import ParameterSpec
     return [
         ParameterSpec('stuck_adc', '', 'ADC channels stuck at a count, comma-separated '
                       'channel:counts (e.g. accel_lower_arm:32767); empty = none [counts]',
@@ -221,9 +223,9 @@ def _make_node_class():
         """ROS node ``fault_relay`` (see the module docstring)."""
 
         def __init__(self, **kwargs):
-            from crane_description.ros_diagnostics import NodeDiagnostics, OK
-            from crane_description.ros_params import (declare_parameters, publisher_qos,
-                                                      sensor_qos)
+            from crane_common.ros_diagnostics import NodeDiagnostics, OK
+            from crane_common.ros_params import (declare_parameters, publisher_qos,
+                                                 sensor_qos)
             from crane_msgs.msg import AdcFrame, DigitalInputs
             super().__init__('fault_relay', **kwargs)
             self.diagnostics = NodeDiagnostics(self)
@@ -251,7 +253,7 @@ def _make_node_class():
                 format_stuck(c.stuck_adc), format_stuck(c.stuck_digital))
 
         def _on_change(self, changed):
-            from crane_description.ros_diagnostics import OK, WARN
+            from crane_common.ros_diagnostics import OK, WARN
             try:
                 if 'stuck_adc' in changed:
                     self.corruptor.set_stuck_adc(changed['stuck_adc'])
@@ -297,7 +299,7 @@ def _make_node_class():
 
 def main(args=None):
     """Run the fault_relay node."""
-    from crane_description.ros_params import run_node
+    from crane_common.ros_params import run_node
     node_class = _make_node_class()
     run_node(lambda: node_class(), args=args)
 

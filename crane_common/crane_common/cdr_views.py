@@ -4,10 +4,9 @@ Why.  rclpy hands a subscription callback a message object that it builds from t
 message: every nested message is a Python object made by its generated ``__init__``
 (which also makes its default members: three ``numpy.zeros(9)`` for an ``Imu``), and
 every field goes through a property setter.  In a node process woken at 100 Hz that is
-the larger part of the cost of a received message: a bare ``Imu`` reader took
-160-200 us of CPU per message, one that takes the serialized bytes (``raw=True``)
-97-110 us, and one that also decodes them with :func:`decode_imu` 112 us
-(bench/README.md, "Received messages").
+the larger part of the cost of a received message: a reader that takes the serialized
+bytes (``raw=True``) and decodes them with :func:`decode_imu` costs a fraction of the CPU
+of a reader of ``Imu`` objects (``bench/bench_wakeup.py`` measures node callbacks).
 
 What.  :func:`decoder_for` returns, for the message types the lab's nodes receive on
 every control period, a function that turns the serialized bytes (CDR, as rmw_fastrtps

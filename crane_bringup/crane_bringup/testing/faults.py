@@ -1,10 +1,13 @@
 """Fault injection on the full simulated lab (the ``crane up`` graph), with reaction times.
 
+Test support (:mod:`crane_bringup.testing`), used by ``test_fault_injection.py``,
+``test_fault_checks.py`` and ``test_bare_joins.py``.
+
 :class:`FaultLab` starts the lab as ``crane up`` does (:class:`crane_bringup.launcher.Lab`
 on :func:`crane_bringup.graph.load_graph`, real time, a leased private ROS domain)
 with one difference at the hardware boundary: the plant publishes ``io/adc`` and
 ``io/digital`` on ``io/adc_raw`` / ``io/digital_raw`` (remapped), and the
-man-in-the-middle node ``fault_relay`` (:mod:`crane_bringup.fault_relay`, its own
+man-in-the-middle node ``fault_relay`` (:mod:`crane_bringup.test_nodes.fault_relay`, its own
 process and process group in the lab's domain, EventsExecutor) forwards every frame
 to ``io/adc`` / ``io/digital``, corrupting it while a fault is set (a stuck ADC
 channel, a stuck stop sensor): the fault model of a broken sensor or wire at the PLC
@@ -17,22 +20,16 @@ restarted by process group (SIGKILL of the one node's group; never by name).
 Every scenario returns a :class:`FaultResult`: the fault, the expected reaction,
 its deadline, the measured reaction time and pass/fail.
 
-A middleware stall when a participant joins (measured 2026-12-14/15, Fast DDS 2.14.5,
-rmw_fastrtps 8.4.3).  Under ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` rmw_fastrtps runs
-Fast DDS's shared-memory transport next to UDP (``FASTDDS_BUILTIN_TRANSPORTS`` and a
-profile's transports have no effect there; an earlier version of this module set the
-former believing it did).  With user data on shared memory, a participant that starts
-while the lab runs - the restarted plant, or any plain subscriber, like ``ros2 topic
-echo`` - blocked every ``publish()`` of the running nodes for 0.30-0.36 s in 2-3 of 6
-joins and in 3-5 of 17 plant restarts, and the controller then held on stale
-joint_states.  py-spy's native stack of a blocked publish: ``rcl_publish`` ->
-``DataWriterImpl::write`` -> ``RTPSWriter::send_nts`` -> ``pthread_mutex_lock``, the
-participant's send-resources mutex, held while the shared-memory channel to the newcomer
-is opened.  The lab's profile (config/fastdds_discovery.xml) now gives every endpoint one
-UDPv4 locator on 127.0.0.1, so user data never takes that path: 1 of 24 joins above
-100 ms (180 ms) and 14 of 14 plant restarts without a hold (``bench/bench_join_stall.py``
-measures both data paths).  The plant-restart check still tells a drop into a reported
-hold (the designed reaction to stale data) from a jump.
+A participant that joins while the lab runs - the restarted plant, or a plain
+``ros2 topic echo`` - must not stall the lab.  With Fast DDS's shared-memory transport in
+a node's participant it did: every ``publish()`` of that participant waited in
+``RTPSWriter::send_nts`` for the send-resources mutex, held while the shared-memory
+channel to the newcomer was set up (0.30-0.36 s), and the controller held on stale
+joint_states.  Every lab process therefore runs UDPv4 only
+(``crane_common.dds_transport``, applied by each node at start-up; this module's
+own participant through ``domains.use_lab_transport``); ``test_bare_joins.py`` and
+``bench/bench_join_stall.py`` measure joins by bare participants.  The plant-restart check
+still tells a drop into a reported hold (the designed reaction to stale data) from a jump.
 
 What is measured: the time from the injection to the *reception in this process* of
 the first message that shows the reaction.  The injection time is taken (system
@@ -42,12 +39,12 @@ the middleware's reception timestamp of that message in this process (rmw
 ``received_timestamp``, the same system clock; :class:`Recorder`), i.e. the time DDS
 delivered it here: it includes the node's own reaction, its publish and one DDS hop
 (two on the ADC / digital paths, through the relay), but not the queueing of this
-busy Python process' executor (until issue 9 the arrival time in the callback was
-used, which added 50-100 ms of test-process scheduling on the loaded 2-core host).
+busy Python process' executor (the arrival time in the callback would add the test
+process' own scheduling).
 
 Script mode (writes the report from a real run)::
 
-    python -m crane_bringup.faults --report docs/RELIABILITY.md
+    python -m crane_bringup.testing.faults --report output/reliability.md
 """
 
 import argparse
@@ -60,7 +57,7 @@ import tempfile
 import threading
 import time
 
-from crane_bringup.domains import DomainLease, ros_environment, use_discovery_profile
+from crane_bringup.domains import DomainLease, ros_environment, use_lab_transport
 from crane_bringup.graph import load_graph
 from crane_bringup.launcher import executable_path, Lab, LabProcess
 
@@ -223,7 +220,7 @@ class FaultLab:
         self.node_names = [node.name for node in self.lab.nodes]
         self.relay_process = None
         self.context = rclpy.Context()
-        use_discovery_profile()          # this process's participant too
+        use_lab_transport()              # this process's participant too
         rclpy.init(context=self.context, domain_id=self.domain_id)
         self.node = rclpy.create_node('crane_fault_injector', context=self.context)
         # one spin thread; the Python executor (not the EventsExecutor) because the
@@ -249,7 +246,7 @@ class FaultLab:
         return '%s/%s' % (NAMESPACE, relative)
 
     def _make_endpoints(self):
-        from crane_description.ros_params import command_qos, latched_qos
+        from crane_common.ros_params import command_qos, latched_qos
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
         from crane_msgs.action import SoftLand
         from crane_msgs.msg import (ActuatorCurrents, ControllerStatus, EstimatorState,
@@ -347,7 +344,7 @@ class FaultLab:
         into every reaction time measured from it.  Raises RuntimeError if the relay
         rejects the set (with its reason).
         """
-        from crane_bringup.fault_relay import format_stuck
+        from crane_bringup.test_nodes.fault_relay import format_stuck
         values = {}
         if stuck_adc is not None:
             values['stuck_adc'] = format_stuck(stuck_adc)
@@ -934,7 +931,7 @@ def run_scenarios(scenarios=SCENARIOS, log_dir=None, output=None, lags=None):
 
 
 def main(argv=None):
-    """``python -m crane_bringup.faults [--report PATH]``: run every scenario, print the table."""
+    """``python -m crane_bringup.testing.faults [--report PATH]``: run and print every scenario."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--report', help='write the markdown report to this file')
     args = parser.parse_args(argv)
@@ -955,19 +952,20 @@ def main(argv=None):
 
 REPORT_TEMPLATE = """# Reliability report: fault injection on the simulated lab
 
-Generated by `python -m crane_bringup.faults --report docs/RELIABILITY.md`
-(crane_bringup/crane_bringup/faults.py) on %(date)s UTC; run time %(duration).0f s.
+Generated by `python -m crane_bringup.testing.faults --report output/reliability.md`
+(crane_bringup/crane_bringup/testing/faults.py) on %(date)s UTC; run time %(duration).0f s.
 %(passed)d of %(total)d checks passed.
 
 Setup: the `crane up` graph (crane_bringup/config/nodes.yaml, preset `lab`, real time,
 6 kg load) in a private ROS domain; the plant's `io/adc` and `io/digital` pass through
-the man-in-the-middle node `fault_relay` (crane_bringup/crane_bringup/fault_relay.py, a
-process of its own), which corrupts frames while a fault is set through its parameters
-`stuck_adc` / `stuck_digital` (SetParameters from the test process).  Middleware:
-rmw_fastrtps with `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST` and the lab's Fast DDS profile
-(crane_bringup/config/fastdds_discovery.xml), which keeps user data on UDP 127.0.0.1: on
-the shared-memory path a joining participant (the restarted plant) stalled every
-publisher for ~0.33 s (module doc of faults.py).
+the man-in-the-middle node `fault_relay`
+(crane_bringup/crane_bringup/test_nodes/fault_relay.py, a process of its own), which
+corrupts frames while a fault is set through its parameters `stuck_adc` /
+`stuck_digital` (SetParameters from the test process).  Middleware:
+rmw_fastrtps with `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`; every node takes the lab's
+Fast DDS settings at start-up (crane_common/dds_transport.py: UDPv4 only, as with
+the shared-memory transport a joining participant - the restarted plant - stalled every
+publisher for ~0.33 s; module doc of faults.py).
 
 What is measured: the time from the injection (kill signal, estop publish, the
 SetParameters request to the relay or the plant) to the DDS reception, in the test

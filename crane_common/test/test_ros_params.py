@@ -1,10 +1,10 @@
-"""Validated parameter declaration shared by the nodes (crane_description.ros_params)."""
+"""Validated parameter declaration shared by the nodes (crane_common.ros_params)."""
 
 import math
 
 from crane_bringup.testing import DomainLease
-from crane_description.ros_params import (declare_parameters, ParameterSpec,
-                                          stamp_ns_to_seconds, stamp_to_seconds)
+from crane_common.ros_params import (declare_parameters, ParameterSpec,
+                                     stamp_ns_to_seconds, stamp_to_seconds)
 import pytest
 import rclpy
 from rclpy.parameter import Parameter
@@ -101,3 +101,45 @@ def test_stamp_ns_to_seconds_is_stamp_to_seconds_of_that_stamp():
     for stamp_ns in list(range(0, 3600 * 10**9, 10**7)) + [1, 999999999, 10**9 + 1]:
         stamp = Time(sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9)
         assert stamp_ns_to_seconds(stamp_ns) == stamp_to_seconds(stamp), stamp_ns
+
+
+def _positive(value):
+    return None if value > 0 else 'must be > 0, got %r' % value
+
+
+@pytest.mark.parametrize('spec, low, high, text', [
+    (ParameterSpec('a', 1.0, 'inclusive [s]', 0.0, 10.0), 0.0, 10.0, ''),
+    (ParameterSpec('b', 1.0, 'exclusive low [s]', 0.0, 10.0, check=_positive),
+     None, None, '> 0 and <= 10'),
+    (ParameterSpec('c', 3, 'exclusive high [-]', 0, 10,
+                   check=lambda v: None if v < 10 else 'must be < 10'), 0, 9, '>= 0 and < 10'),
+    (ParameterSpec('d', [1.0, 2.0], 'one-sided [-]', low=0.0, length=2), None, None, '>= 0'),
+    (ParameterSpec('e', 'lab', 'no numbers [-]'), None, None, ''),
+])
+def test_bounds_are_what_validation_accepts(spec, low, high, text):
+    assert spec.bounds() == (low, high, text)
+
+
+def test_an_exclusive_float_bound_is_in_the_description_not_a_range(node):
+    """``ros2 param describe`` of ``> 0``: no "Min 0.0" that 0.0 fails; the text says ``> 0``."""
+    declare_parameters(node, [ParameterSpec('tau', 0.1, 'time constant [s]', 0.0, 10.0,
+                                            check=_positive)])
+    descriptor = node.describe_parameter('tau')
+    assert list(descriptor.floating_point_range) == []
+    assert descriptor.description == 'time constant [s] (valid: > 0 and <= 10)'
+    result = node.set_parameters([Parameter('tau', value=0.0)])[0]
+    assert not result.successful and '> 0' in result.reason
+    assert not node.set_parameters([Parameter('tau', value=10.5)])[0].successful
+    assert node.set_parameters([Parameter('tau', value=1e-9)])[0].successful
+    assert node.set_parameters([Parameter('tau', value=10.0)])[0].successful
+
+
+def test_an_exclusive_integer_bound_moves_the_range_end(node):
+    declare_parameters(node, [ParameterSpec('count', 3, 'count [-]', 0, 10,
+                                            check=lambda v: None if v > 0 else 'must be > 0')])
+    descriptor = node.describe_parameter('count')
+    assert (descriptor.integer_range[0].from_value, descriptor.integer_range[0].to_value) == (
+        1, 10)
+    assert '> 0' in descriptor.description
+    assert not node.set_parameters([Parameter('count', value=0)])[0].successful
+    assert node.set_parameters([Parameter('count', value=1)])[0].successful

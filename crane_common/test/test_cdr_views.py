@@ -1,4 +1,4 @@
-"""The CDR view decoders against rclpy's own serialization (crane_description.cdr_views).
+"""The CDR view decoders against rclpy's own serialization (crane_common.cdr_views).
 
 Every decoder reads what ``rclpy.serialization.serialize_message`` writes for random
 messages (random frame ids and names move every later field through each alignment),
@@ -12,7 +12,7 @@ import struct
 
 from builtin_interfaces.msg import Time
 from crane_bringup.testing import DomainLease
-from crane_description import cdr_views
+from crane_common import cdr_views
 from crane_msgs.msg import (ActuatorCurrents, AdcFrame, DigitalInputs, JointReference,
                             WinchCommand, WinchFeedback)
 from hypothesis import given, settings, strategies as st

@@ -16,8 +16,16 @@ start that command, which uses the same pieces: a leased domain
   their own session / process group, with stdout and stderr in a log file.
 * Everything is stopped by process group (SIGINT, then SIGTERM, then SIGKILL)
   when the test ends, also when it fails.  Nothing is ever killed by name.
+  A test process that dies without its tear-down (SIGKILL) takes them with it
+  (:mod:`crane_bringup.supervision`: the kernel's parent-death signal).
 * Waits spin the test node until a condition holds or a deadline passes and
   then raise with the logs of the node processes.
+
+The package holds the rest of the test support; only tests import it:
+
+* :mod:`crane_bringup.testing.fuzzing`: message and parameter fuzzing of the lab nodes;
+* :mod:`crane_bringup.testing.faults`: the fault lab (``FaultLab``) and its scenarios,
+  with the ``fault_relay`` test node (:mod:`crane_bringup.test_nodes.fault_relay`).
 """
 
 import os
@@ -27,9 +35,10 @@ import tempfile
 import time
 
 from crane_bringup.domains import DomainLease, ros_environment  # noqa: F401 (re-export)
-from crane_bringup.domains import use_discovery_profile
+from crane_bringup.domains import use_lab_transport
 from crane_bringup.launcher import (executable_path, stop_process_group,  # noqa: F401
                                     stop_process_groups, track_process_group)
+from crane_bringup.supervision import popen
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -45,7 +54,7 @@ class NodeProcess:
         self.label = label
         self.log_path = log_path
         self._log = open(log_path, 'wb')
-        self.popen = subprocess.Popen(
+        self.popen = popen(       # ends with the test process, however that ends
             self.argv, env=env, stdin=subprocess.DEVNULL, stdout=self._log,
             stderr=subprocess.STDOUT, start_new_session=True)
         self.pid = self.popen.pid
@@ -133,7 +142,7 @@ class RosTestGraph:
         self.processes = []
         self._collectors = []          # every collect(), for the timeout messages
         self.context = rclpy.Context()
-        use_discovery_profile()          # the test node's participant too
+        use_lab_transport()              # the test node's participant too
         rclpy.init(context=self.context, domain_id=self.domain_id)
         self.node = rclpy.create_node(name, context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)

@@ -1,7 +1,7 @@
 """NodeDiagnostics publishes counters and status on /diagnostics."""
 
 from crane_bringup.testing import DomainLease
-from crane_description.ros_diagnostics import NodeDiagnostics, WARN
+from crane_common.ros_diagnostics import NodeDiagnostics, WARN
 from diagnostic_msgs.msg import DiagnosticArray
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
