@@ -1,8 +1,9 @@
 # The crane lab's node graph: the single source of truth read by
 # launch/sim.launch.py, launch/hardware.launch.py and `crane up`
-# (crane_bringup.graph). Each node gets, in this order:
-#   --params-file config/<config>            (defaults, `/**/<name>: ros__parameters:`)
-#   --params-file config/presets/<preset>.yaml  (if the file exists)
+# (crane_bringup.graph). A node's defaults (the lab preset) are its parameter schema,
+# <package>/<package>/<node>_parameters.yaml; each node gets, in this order:
+#   --params-file config/<config>              (nodes with a `config` file)
+#   --params-file config/<preset>/<name>.yaml  (the preset's overrides, if the file exists)
 #   -p preset:=<preset>                     (nodes with `model: true`)
 #   -p use_sim_time:=true                   (all nodes, when the plant runs in lockstep)
 #   -p load_mass:=KG                        (nodes with `load_mass: true`, when a load is
@@ -52,11 +53,9 @@ nodes:
     package: crane_control
     executable: position_controller
     plugin: crane_control.position_controller_node:PositionControllerNode
-    config: position_controller.yaml
     model: true
     load_mass: true            # the load the position controller assumes
   - name: teleop               # joystick (sensor_msgs/Joy on joy) -> references, winch speed, estop
     package: crane_control
     executable: teleop
     plugin: crane_control.teleop_node:TeleopNode
-    config: teleop.yaml

@@ -75,11 +75,15 @@ class NodeEntry:
         self._config_dir = config_dir
 
     def parameter_files(self, preset):
-        """Return the parameter files for ``preset``, in the order they are applied."""
+        """Return the parameter files for ``preset``, in the order they are applied.
+
+        The node's schema holds its lab defaults; a preset's overrides are
+        ``config/<preset>/<node>.yaml`` (the thesis preset: ``config/thesis/``).
+        """
         files = []
         if self.config:
             files.append(os.path.join(self._config_dir, self.config))
-        preset_file = os.path.join(self._config_dir, 'presets', '%s.yaml' % preset)
+        preset_file = os.path.join(self._config_dir, preset, '%s.yaml' % self.name)
         if os.path.isfile(preset_file):
             files.append(preset_file)
         return files
@@ -177,6 +181,11 @@ class Graph:
         """
         return merge_parameters(self.load_mass_parameters(load_mass_kg, simulation),
                                 base_gyro_parameters(base_gyro, simulation))
+
+    def preset_files(self, name, preset):
+        """Return the parameter files bringup gives node ``name`` for ``preset``."""
+        [entry] = [e for e in self.nodes if e.name == name]
+        return entry.parameter_files(preset)
 
     def select(self, simulation=True, skip=()):
         """Return the nodes to start: all, or all but the plant (``simulation=False``)."""

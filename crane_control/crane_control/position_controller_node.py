@@ -17,34 +17,21 @@ from array import array
 import math
 
 from crane_common.cdr_views import create_view_subscription
+from crane_common.parameter_schema import package_schema
 from crane_common.ros_diagnostics import NodeDiagnostics, OK, WARN
-from crane_common.ros_params import (command_publisher_qos, declare_parameters,
-                                     ParameterSpec, run_node, sensor_qos, stamp_to_seconds)
-from crane_common.ros_params import check_parameter_file as _check_parameter_file
-from crane_common.ros_params import publisher_qos
-from crane_common.ros_params import check_preset as _check_preset
-from crane_common.ros_params import NodeTime
-from crane_common.ros_params import subscribe_estop
-from crane_common.stamps import (IN_ORDER, RESTART, restart_tolerance_spec,
-                                 SourceRestartDetector)
-from crane_control.backstepping import (BacksteppingGains, check_sampled_stability,
-                                        default_gains)
-from crane_control.position_control import (DEFAULT_LIMIT_MARGIN_RAD,
-                                            DEFAULT_MAX_JOINT_ACCELERATION_RAD_S2,
-                                            DEFAULT_MAX_JOINT_SPEED_RAD_S,
-                                            DEFAULT_PARK_BAND_RAD, DEFAULT_STALL_ERROR_RAD,
-                                            DEFAULT_STALL_TRAVEL_RAD, default_park_timeout_s,
-                                            default_stall_timeout_s, HOLD_PARKED, JOINT_NAMES,
-                                            LOAD_HANG_CONFIRM_S, LOAD_TRANSITION_S,
-                                            NoFeedbackError, parse_joint_state,
-                                            PositionControlCore)
-from crane_description.parameters import default_load_mass, load_parameters
+from crane_common.ros_params import (command_publisher_qos, declare_parameters, NodeTime,
+                                     publisher_qos, run_node, sensor_qos, stamp_to_seconds,
+                                     subscribe_estop)
+from crane_common.stamps import IN_ORDER, RESTART, SourceRestartDetector
+from crane_control import validators
+from crane_control.position_control import (HOLD_PARKED, JOINT_NAMES, NoFeedbackError,
+                                            parse_joint_state, PositionControlCore)
+from crane_description.parameters import load_parameters
 from crane_msgs.msg import (ActuatorCurrents, ControllerStatus, DigitalInputs, JointReference,
                             WinchFeedback)
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-GAIN_KEYS = ('p1', 'p2', 'q1', 'q2', 'k_i')
 
 
 #: Reference samples for future control instants the node keeps at most.
@@ -53,134 +40,6 @@ MAX_PENDING_REFERENCES = 200
 #: sample of its instant [s]; one stamped further ahead (another clock, e.g. a teleop
 #: node's wall time against a plant behind real time) is applied at once.
 MAX_REFERENCE_LOOKAHEAD_S = 0.2
-
-
-def _three(value):
-    # rclpy hands arrays as array.array, which ParameterSpec's length check skips.
-    if len(value) != 3:
-        return 'needs 3 entries (base, lower, upper), got %d' % len(value)
-    return None
-
-
-def _positive_list(value):
-    reason = _three(value)
-    if reason is None and any(not v > 0.0 for v in value):
-        reason = 'all entries must be > 0, got %s' % list(value)
-    return reason
-
-
-def _range_list(low, high):
-    def check(value):
-        reason = _three(value)
-        if reason is None and any(not low <= v <= high for v in value):
-            reason = 'all entries must be finite and in [%g, %g], got %s' % (
-                low, high, list(value))
-        return reason
-    return check
-
-
-def preset_specs():
-    """Return the parameters declared first: their values select the other defaults."""
-    return [
-        ParameterSpec('preset', 'lab', "parameter preset, 'lab' or 'thesis' (ERRATA.md); "
-                      'selects the model and the defaults of the gains [-]',
-                      check=_check_preset, read_only=True),
-        ParameterSpec('crane_parameters', '', "crane-parameter YAML overriding the preset "
-                      "('' = the preset) [path]", check=_check_parameter_file, read_only=True),
-    ]
-
-
-def parameter_specs(preset):
-    """Return the ParameterSpec list of the node with the defaults of ``preset``."""
-    gains = default_gains(preset)
-    lab = preset == 'lab'
-    return [
-        ParameterSpec('control_period', 0.01, 'nominal joint_states period: dt of the first '
-                      'step, and gains unstable when sampled at it are rejected [s]',
-                      1e-4, 1.0),
-        ParameterSpec('load_mass', default_load_mass(preset), 'load mass the controller '
-                      'assumes [kg]', 0.0, 200.0),
-        ParameterSpec('load_follows_slack_wire', True, 'assume no load while io/winch reports '
-                      'slack_wire (the load rests on the ground; back to load_mass when the '
-                      'wire has been taut for %g s or io/winch is older than state_timeout) '
-                      '[bool]' % LOAD_HANG_CONFIRM_S),
-        ParameterSpec('load_transition', LOAD_TRANSITION_S, 'the assumed load moves between '
-                      '0 and load_mass over this time when the load lands or hangs again '
-                      '(0 = at once) [s]', 0.0, 10.0),
-        ParameterSpec('reference_feedforward', lab, 'use the reference rate and acceleration '
-                      'in alpha1 (ERRATA 16: lab true, thesis false) [bool]'),
-        ParameterSpec('gains.p1', list(gains['p1']), 'diagonal of P1 (eq. 4.7, Tables 4.1, '
-                      '6.3) [-]', length=3, check=_positive_list),
-        ParameterSpec('gains.p2', list(gains['p2']), 'diagonal of P2 (eq. 4.12) [-]',
-                      length=3, check=_positive_list),
-        ParameterSpec('gains.q1', list(gains['q1']), 'diagonal of Q1: A1 solves A1 P1 + P1 A1 '
-                      '= -Q1 (eq. 2.30, ERRATA 20) [-]', length=3, check=_positive_list),
-        ParameterSpec('gains.q2', list(gains['q2']), 'diagonal of Q2: A2 from P2, Q2 [-]',
-                      length=3, check=_positive_list),
-        ParameterSpec('gains.k_i', float(gains['k_i']), 'integral gain K_i; K_i xi estimates '
-                      'g (ERRATA 18) [(m/s^2) per unit xi]', 0.0, 1.0e6),
-        ParameterSpec('gain_transition', 0.5, 'new gains are blended in over this time (no '
-                      'jump in the command) [s]', 0.0, 60.0),
-        ParameterSpec('anti_windup', True, 'stop integrating while a saturated joint would be '
-                      'driven further into its current limit (Sec. 6.2) [bool]'),
-        ParameterSpec('integral_reset_on_crossing', False, 'reset K_i xi to g when an arm '
-                      'joint crosses its reference (Sec. 6.2 remedy) [bool]'),
-        ParameterSpec('max_joint_speed', list(DEFAULT_MAX_JOINT_SPEED_RAD_S), 'speed limit of '
-                      'shaped (position-only) references, base/lower/upper [rad/s]',
-                      1e-6, 10.0, length=3, check=_range_list(1e-6, 10.0)),
-        ParameterSpec('max_joint_acceleration', list(DEFAULT_MAX_JOINT_ACCELERATION_RAD_S2),
-                      'acceleration limit of shaped references and stream braking [rad/s^2]',
-                      1e-6, 100.0, length=3, check=_range_list(1e-6, 100.0)),
-        ParameterSpec('limit_margin', list(DEFAULT_LIMIT_MARGIN_RAD), 'references are clamped '
-                      'to the joint limits (Table 4.3) minus this margin [rad]', 0.0, 0.5,
-                      length=3, check=_range_list(0.0, 0.5)),
-        ParameterSpec('stream_timeout', 0.5, 'a reference stream older than this brakes to '
-                      'rest [s]', 1e-3, 60.0),
-        ParameterSpec('state_timeout', 0.1, 'no valid joint_states for this long (node clock) '
-                      '-> zero current [s]', 1e-3, 60.0),
-        restart_tolerance_spec(streams='joint_states and io/winch'),
-        ParameterSpec('resume_ramp', 0.5, 'after a hold (stale data, estop) the currents fade '
-                      'in over this time (0 = at once) [s]', 0.0, 10.0),
-        ParameterSpec('stall_timeout', default_stall_timeout_s(preset), 'stall guard: an arm '
-                      'joint at the current limit, both arms still (stall_travel) and an arm '
-                      'more than stall_error off its reference for this long -> zero current '
-                      '(self-locking actuators only) and g_hat = g until the reference moves '
-                      'by stall_error; 0 = off (lab 5, thesis 0) [s]', 0.0, 600.0),
-        ParameterSpec('stall_travel', DEFAULT_STALL_TRAVEL_RAD, 'stall guard: an arm that moved '
-                      'less than this is still [rad]', 1e-4, 0.5),
-        ParameterSpec('stall_error', DEFAULT_STALL_ERROR_RAD, 'stall guard: the reference error '
-                      'a stall needs, and the reference motion that ends it [rad]', 1e-4, 0.5),
-        ParameterSpec('park_timeout', default_park_timeout_s(preset), 'park rule: the '
-                      'reference at rest, both arms still (stall_travel) and within park_band '
-                      'of it for this long -> zero current (self-locking actuators only) and '
-                      'g_hat = g until the reference moves by park_band or an arm by '
-                      'stall_travel; 0 = off (lab 5, thesis 0) [s]', 0.0, 600.0),
-        ParameterSpec('park_band', DEFAULT_PARK_BAND_RAD, 'park rule: the reference error '
-                      'within which the arms park, and the reference motion that ends it '
-                      '[rad]', 1e-4, 0.5),
-        ParameterSpec('limit_current_at_stops', True, 'while an arm\'s stop sensor is active '
-                      '(io/digital), its current towards that stop is at most the static '
-                      'holding current (zero if holding needs none that way) [bool]'),
-    ]
-
-
-def gains_from_values(values):
-    """Return :class:`BacksteppingGains` from the node's parameter values (ValueError if bad).
-
-    A1, A2 solve the Lyapunov equation with P and Q (eq. 2.30, ERRATA 20).
-    """
-    return BacksteppingGains.from_values(
-        p1=values['gains.p1'], p2=values['gains.p2'], k_i=values['gains.k_i'],
-        q1=values['gains.q1'], q2=values['gains.q2'])
-
-
-def _check_all(values):
-    try:
-        gains = gains_from_values(values)
-        check_sampled_stability(gains, values['control_period'])
-    except ValueError as error:
-        return 'invalid gains: %s' % error
-    return None
 
 
 class PositionControllerNode(Node):
@@ -193,15 +52,15 @@ class PositionControllerNode(Node):
         # a jump back of the joint_states / io/winch stamps: the source restarted
         self._joint_stamps = SourceRestartDetector()
         self._winch_stamps = SourceRestartDetector()
-        first = declare_parameters(self, preset_specs())
-        self.preset = first['preset']
-        source = first['crane_parameters'] or self.preset
-        self.params = declare_parameters(self, parameter_specs(self.preset),
-                                         on_change=self._on_change, check_all=_check_all)
+        self.params = declare_parameters(
+            self, package_schema('crane_control', 'position_controller'),
+            on_change=self._on_change, check_all=validators.position_controller)
         p = self.params
+        self.preset = p['preset']
+        source = p['crane_parameters'] or self.preset
         for detector in (self._joint_stamps, self._winch_stamps):
             detector.tolerance_s = p['restart_tolerance']
-        gains = gains_from_values(p)
+        gains = validators.gains_from_params(p)
         self.core = PositionControlCore.from_preset(
             self.preset, params=load_parameters(source), load_mass_kg=p['load_mass'],
             limit_margin_rad=p['limit_margin'], max_joint_speed_rad_s=p['max_joint_speed'],
@@ -269,7 +128,7 @@ class PositionControllerNode(Node):
         controller = self.controller
         try:
             if any(key.startswith('gains.') for key in changed):
-                gains = gains_from_values(p)
+                gains = validators.gains_from_params(p)
                 controller.set_gains(p1=gains.p1, p2=gains.p2, a1=gains.a1, a2=gains.a2,
                                      k_i=gains.k_i)
                 self.get_logger().info('new gains: A1 %s, A2 %s, K_i %g (blended over %g s)'

@@ -20,15 +20,15 @@ import math
 
 from crane_common.cdr_views import create_view_subscription
 from crane_common.ros_diagnostics import NodeDiagnostics, OK, WARN
+from crane_common.parameter_schema import package_schema
 from crane_common.ros_params import (command_publisher_qos, declare_parameters, latched_qos,
-                                     ParameterSpec, run_node, sensor_qos)
-from crane_common.ros_params import check_parameter_file as _check_parameter_file
-from crane_common.ros_params import check_preset as _check_preset
+                                     run_node, sensor_qos)
 from crane_common.ros_params import NodeTime
 from crane_common.ros_params import subscribe_estop
 from crane_control.position_control import parse_joint_state
+from crane_control import validators
 from crane_control.teleop_control import TeleopCore
-from crane_control.teleop_mapping import JointRateIntegrator, TeleopMapping
+from crane_control.teleop_mapping import JointRateIntegrator
 from crane_description.parameters import load_parameters
 from crane_msgs.action import SoftLand
 from crane_msgs.msg import JointReference
@@ -41,74 +41,6 @@ DEG = math.pi / 180.0
 JOINT_KEYS = ('base', 'lower', 'upper')
 
 
-def parameter_specs():
-    """Return the ParameterSpec list of the teleop node (see README.md)."""
-    specs = [
-        ParameterSpec('preset', 'lab', "parameter preset for the joint limits, 'lab' or "
-                      "'thesis' [-]", check=_check_preset, read_only=True),
-        ParameterSpec('crane_parameters', '', "crane-parameter YAML overriding the preset "
-                      "('' = the preset) [path]", check=_check_parameter_file, read_only=True),
-        ParameterSpec('enable_button', 4, 'deadman button index, -1 = always enabled [-]',
-                      -1, 127),
-        ParameterSpec('estop_button', 0, 'button toggling the estop, -1 = none [-]', -1, 127),
-        ParameterSpec('soft_land_button', 1, 'button sending a SoftLand goal, -1 = none [-]',
-                      -1, 127),
-        ParameterSpec('cancel_button', 2, 'button cancelling the SoftLand goal, -1 = none [-]',
-                      -1, 127),
-    ]
-    for key, axis in zip(JOINT_KEYS, (0, 1, 4)):
-        specs.append(ParameterSpec('axis_joint.%s' % key, axis, 'Joy axis of the %s joint '
-                                   'rate, -1 = disabled [-]' % key, -1, 127))
-    specs.append(ParameterSpec('axis_winch', 3, 'Joy axis of the winch speed, -1 = disabled '
-                               '[-]', -1, 127))
-    for key in JOINT_KEYS:
-        specs.append(ParameterSpec('scale_joint.%s' % key, 8.0 * DEG, '%s joint rate at full '
-                                   'stick (negative inverts) [rad/s]' % key, -1.0, 1.0))
-    specs += [
-        ParameterSpec('scale_winch', 0.1, 'wire speed at full stick, positive = paying out '
-                      '(ERRATA 36 lab u_max) [m/s]', -1.0, 1.0),
-        ParameterSpec('deadzone', 0.0, 'stick values below this read 0 [-]', 0.0, 0.99),
-        ParameterSpec('frequency', 50.0, 'rate of the reference stream while enabled [Hz]',
-                      1.0, 1000.0),
-        ParameterSpec('joy_timeout', 0.5, 'no Joy message for this long (node clock) -> hold '
-                      '[s]', 1e-3, 60.0),
-        ParameterSpec('max_joint_acceleration', 0.5, 'slew limit of the integrated joint '
-                      'rates [rad/s^2]', 1e-3, 100.0),
-        ParameterSpec('limit_margin', 2.0 * DEG, 'integrated references stay this far inside '
-                      'the joint limits (Table 4.3) [rad]', 0.0, 0.5),
-        ParameterSpec('soft_land.distance', 1.0, 'wire to pay out by a soft landing (ends '
-                      'earlier at touchdown) [m]', 1e-3, 100.0),
-        ParameterSpec('soft_land.max_speed', 0.0, 'u_max of the profile, 0 = the winch '
-                      "controller's [m/s]", 0.0, 10.0),
-        ParameterSpec('soft_land.profile_a1', 0.0, 'profile a1 (Table 4.4), 0 = the winch '
-                      "controller's [m]", 0.0, 100.0),
-        ParameterSpec('soft_land.profile_a2', 0.0, "profile a2, 0 = the winch controller's "
-                      '[m]', 0.0, 100.0),
-        ParameterSpec('soft_land.profile_a3', 0.0, "profile a3, 0 = the winch controller's "
-                      '[m]', 0.0, 100.0),
-    ]
-    return specs
-
-
-def _check_all(values):
-    try:
-        _mapping(values)
-    except ValueError as error:
-        return str(error)
-    return None
-
-
-def _mapping(values):
-    return TeleopMapping(
-        axis={'base': values['axis_joint.base'], 'lower': values['axis_joint.lower'],
-              'upper': values['axis_joint.upper'], 'winch': values['axis_winch']},
-        scale={'base': values['scale_joint.base'], 'lower': values['scale_joint.lower'],
-               'upper': values['scale_joint.upper'], 'winch': values['scale_winch']},
-        enable_button=values['enable_button'], estop_button=values['estop_button'],
-        soft_land_button=values['soft_land_button'], cancel_button=values['cancel_button'],
-        deadzone=values['deadzone'])
-
-
 class TeleopNode(Node):
     """ROS node ``teleop`` (see module docstring)."""
 
@@ -116,13 +48,14 @@ class TeleopNode(Node):
         super().__init__('teleop', **kwargs)
         self.diagnostics = NodeDiagnostics(self)
         self._time = NodeTime(self)
-        self.params = declare_parameters(self, parameter_specs(), on_change=self._on_change,
-                                         check_all=_check_all)
+        self.params = declare_parameters(self, package_schema('crane_control', 'teleop'),
+                                         on_change=self._on_change,
+                                         check_all=validators.teleop)
         p = self.params
         crane = load_parameters(p['crane_parameters'] or p['preset'])['crane']
         self.lower_limits = [v * DEG for v in crane['joint_lower_limits_deg']]
         self.upper_limits = [v * DEG for v in crane['joint_upper_limits_deg']]
-        self.core = TeleopCore(_mapping(p), self._integrator(), p['joy_timeout'])
+        self.core = TeleopCore(validators.teleop_mapping(p), self._integrator(), p['joy_timeout'])
         self._goal_handle = None
         self._goal_pending = False
 
@@ -153,7 +86,7 @@ class TeleopNode(Node):
         p = self.params
         try:
             estop = self.core.mapping.estop_active
-            self.core.mapping = _mapping(p)
+            self.core.mapping = validators.teleop_mapping(p)
             self.core.mapping.set_estop(estop)
             if 'limit_margin' in changed or 'max_joint_acceleration' in changed:
                 self.core.integrator = self._integrator()

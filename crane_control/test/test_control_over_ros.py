@@ -20,6 +20,7 @@ import math
 import os
 import time
 
+from crane_bringup.graph import load_graph
 from crane_common.ros_params import command_qos
 from crane_description.crane_model import CraneModel
 from crane_description.parameters import load_parameters
@@ -167,8 +168,10 @@ def reference_at(t, start_s=0.0):
 def start_loop(graph, plant_parameters, controller_parameters, remaps=None):
     """Start the controller first (so the lockstep plant waits for it), then the plant."""
     streamer = SineStreamer(graph)
+    preset = controller_parameters.get('preset', 'lab')
     graph.start('crane_control', 'position_controller', remaps=remaps,
-                parameters=dict(controller_parameters, use_sim_time=True))
+                parameters=dict(controller_parameters, use_sim_time=True),
+                params_files=load_graph().preset_files('position_controller', preset))
     graph.wait_for_node('/position_controller', timeout=30.0)
     graph.wait_for_subscribers(streamer.pub, timeout=20.0)
     start_plant(graph, plant_parameters)

@@ -6,20 +6,18 @@ spins until the node's io/actuator_currents with that sample's stamp arrives
 """
 
 import math
-import os
 import re
 import time
 
+from crane_bringup.graph import load_graph
 from crane_common.ros_params import command_qos, latched_qos, sensor_qos
 from crane_control.backstepping import BacksteppingGains, default_gains
-from crane_control.position_controller_node import parameter_specs
 from crane_msgs.msg import ActuatorCurrents, ControllerStatus, DigitalInputs, JointReference
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import pytest
 from rclpy.time import Time
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
-import yaml
 
 pytestmark = [pytest.mark.ros, pytest.mark.realtime]
 
@@ -28,7 +26,6 @@ ARMS = ['lower_arm_joint', 'upper_arm_joint']
 JOINTS = ['base_joint'] + ARMS
 Q0 = (45.0 * DEG, -45.0 * DEG)
 NODE = 'position_controller'
-CONFIG_DIR = os.path.join(os.path.dirname(__file__), '..', '..', 'crane_bringup', 'config')
 
 
 class FakeEstimator:
@@ -449,34 +446,11 @@ def test_position_target_is_clamped_to_limits_minus_margin(ros_graph):
     assert max(s.reference_velocity[1] for s in statuses) <= 1.0 + 1e-9
 
 
-def test_thesis_preset_defaults(ros_graph):
-    start(ros_graph, preset='thesis')
+def test_thesis_preset_file_sets_the_thesis_gains(ros_graph):
+    ros_graph.start('crane_control', 'position_controller', parameters={'preset': 'thesis'},
+                    params_files=load_graph().preset_files(NODE, 'thesis'))
+    FakeEstimator(ros_graph).wait_ready()
     got = ros_graph.get_parameters(NODE, ['gains.p1', 'gains.q1', 'gains.k_i',
                                           'reference_feedforward'])
     assert got == {'gains.p1': [0.01] * 3, 'gains.q1': [1.0] * 3, 'gains.k_i': 400.0,
                    'reference_feedforward': False}
-
-
-@pytest.mark.parametrize('preset, path', [
-    ('lab', 'position_controller.yaml'), ('thesis', 'presets/thesis.yaml')])
-def test_config_yaml_equals_code_defaults(preset, path):
-    """config/position_controller.yaml = lab defaults; presets/thesis.yaml = thesis ones."""
-    with open(os.path.join(CONFIG_DIR, path)) as stream:
-        values = yaml.safe_load(stream)['/**/position_controller']['ros__parameters']
-
-    def flatten(tree, prefix=''):
-        out = {}
-        for key, value in tree.items():
-            if isinstance(value, dict):
-                out.update(flatten(value, prefix + key + '.'))
-            else:
-                out[prefix + key] = value
-        return out
-
-    values = flatten(values)
-    defaults = {spec.name: spec.default for spec in parameter_specs(preset)}
-    defaults.update({'preset': 'lab', 'crane_parameters': ''})
-    if preset == 'lab':
-        assert set(values) == set(defaults)
-    for key, value in values.items():
-        assert value == pytest.approx(defaults[key]), key

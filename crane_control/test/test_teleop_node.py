@@ -193,33 +193,6 @@ def test_soft_land_button_sends_goal_and_cancel_button_cancels(ros_graph):
     server.destroy()
 
 
-def test_config_yaml_equals_code_defaults():
-    """crane_bringup/config/teleop.yaml holds every parameter with the code default."""
-    import os
-
-    from crane_control.teleop_node import parameter_specs
-    import yaml
-    path = os.path.join(os.path.dirname(__file__), '..', '..', 'crane_bringup', 'config',
-                        'teleop.yaml')
-    with open(path) as stream:
-        tree = yaml.safe_load(stream)['/**/teleop']['ros__parameters']
-
-    def flatten(node, prefix=''):
-        out = {}
-        for key, value in node.items():
-            if isinstance(value, dict):
-                out.update(flatten(value, prefix + key + '.'))
-            else:
-                out[prefix + key] = value
-        return out
-
-    values = flatten(tree)
-    defaults = {spec.name: spec.default for spec in parameter_specs()}
-    assert set(values) == set(defaults)
-    for key, value in values.items():
-        assert value == pytest.approx(defaults[key]), key
-
-
 class BaseRig(Rig):
     """A rig whose joint_states carry the base too (a base gyro fitted)."""
 
