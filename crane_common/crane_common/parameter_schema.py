@@ -52,6 +52,18 @@ class SchemaError(ValueError):
     """A schema file that does not follow the format (names the file and the entry)."""
 
 
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """A YAML loader that refuses a key given twice in one mapping (PyYAML keeps the last)."""
+
+    def construct_mapping(self, node, deep=False):
+        keys = [self.construct_object(key, deep=deep) for key, _ in node.value]
+        twice = sorted({k for k in keys if keys.count(k) > 1})
+        if twice:
+            raise SchemaError('%s: key(s) %s given twice in one mapping' % (
+                node.start_mark, ', '.join(map(str, twice))))
+        return super().construct_mapping(node, deep=deep)
+
+
 def _kind(value):
     return 'bool' if isinstance(value, bool) else type(value).__name__
 
@@ -335,7 +347,7 @@ class Schema:
     @classmethod
     def from_yaml(cls, text, where='schema'):
         """Parse a schema document: one top-level key, the node name."""
-        document = yaml.safe_load(text)
+        document = yaml.load(text, Loader=_UniqueKeyLoader)
         if not isinstance(document, dict) or len(document) != 1:
             raise SchemaError('%s: one top-level key (the node name) expected' % where)
         [(node, tree)] = document.items()

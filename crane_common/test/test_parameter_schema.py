@@ -163,3 +163,9 @@ def test_the_readme_table_is_generated_between_its_markers():
 def test_params_view_of_a_plain_dict():
     view = Params({'a.b': 1, 'c': 2})
     assert view.a.b == 1 and view.c == 2 and view.get('x', 5) == 5 and len(view) == 2
+
+
+def test_a_key_given_twice_is_a_schema_error():
+    with pytest.raises(SchemaError, match='twice'):
+        Schema.from_yaml('node_a:\n  g:\n    a: {type: int, default_value: 1, description: x}\n'
+                         '  g:\n    b: {type: int, default_value: 1, description: x}\n')

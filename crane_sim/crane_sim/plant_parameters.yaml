@@ -97,7 +97,7 @@ plant:
     description: "lockstep: command topics that must be matched before sample 0 and are always waited for ('' = none) [-]"
     read_only: true
     validation:
-      # TODO check: _check_required_commands
+      subset_of<>: [["", "io/actuator_currents", "io/winch_command"]]
   lockstep_driver:
     type: bool
     default_value: false
@@ -108,7 +108,7 @@ plant:
     default_value: [""]
     description: "lockstep: topic:count entries, e.g. 'io/adc:2' (topics io/adc, io/digital, io/winch, sim/joint_states, /clock): sample 0 waits (up to lockstep_timeout) until the plant's writer of the topic has matched that many subscriptions.  A driver that sees the whole graph sets it before un-pausing (the plant's own graph view can lag the driver's); [''] = the readers the plant's view shows [-]"
     validation:
-      # TODO check: _check_expected_readers
+      "crane_sim::validators::expected_readers": []
   lockstep_clock_period:
     type: int
     default_value: 1

@@ -10,7 +10,7 @@ winch_controller:
     description: "crane model preset [-]: lab | thesis (ERRATA.md), the physical parameters of crane_description/config/crane.yaml; the thesis settings of this node are crane_bringup/config/thesis/winch_controller.yaml"
     read_only: true
     validation:
-      # TODO check: _spec.<locals>.named_check
+      one_of<>: [["lab", "thesis"]]
   crane_parameters:
     type: string
     default_value: ""
@@ -30,7 +30,7 @@ winch_controller:
       default_value: "voltage"
       description: "manual output [-]: voltage (SpeedLoop -> MODE_VOLTAGE) | speed (motor controller speed mode, MODE_SPEED)"
       validation:
-        # TODO check: _spec.<locals>.named_check
+        one_of<>: [["voltage", "speed"]]
     max_speed:
       type: double
       default_value: 0.15
@@ -140,14 +140,14 @@ winch_controller:
     default_value: "derived"
     description: "backstepping law [-]: derived (correct, ERRATA 41 lab) | thesis (App. A.3 code)"
     validation:
-      # TODO check: _spec.<locals>.named_check
+      one_of<>: [["derived", "thesis"]]
   soft_landing:
     current_loop:
       type: string
       default_value: "zoh"
       description: "step 3 of the law [-]: zoh (sampled exact current step, works at 10 ms) | continuous (eq. 4.36 verbatim)"
       validation:
-        # TODO check: _spec.<locals>.named_check
+        one_of<>: [["zoh", "continuous"]]
   gains:
     p1:
       type: double
@@ -227,7 +227,7 @@ winch_controller:
       default_value: "lab"
       description: "profile ends [-]: lab (from the current speed to touchdown_speed) | thesis (A.5), ERRATA 39/44"
       validation:
-        # TODO check: _spec.<locals>.named_check
+        one_of<>: [["lab", "thesis"]]
     thesis_derivatives:
       type: bool
       default_value: false
