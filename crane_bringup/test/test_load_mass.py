@@ -1,8 +1,8 @@
 """One load mass, set once (issue 24.3): the nodes agree, ``--load`` sets them all, 0 kg lands.
 
 The plant's true ``load_mass`` and the assumption of the position and winch controllers
-have one default per preset (``crane_description.parameters.DEFAULT_LOAD_MASS_KG``) in
-their code and in their YAML files; ``crane up --load KG`` / ``crane nodes --load KG``
+agree in each preset (their schemas' defaults, the thesis preset files);
+``crane up --load KG`` / ``crane nodes --load KG``
 give all three the same value.  A soft landing of the empty hook reports its touchdown:
 the plant's ``slack_wire`` says the hook rests on the ground (WinchFeedback.msg), also
 when there is no tension to lose.
@@ -11,48 +11,25 @@ when there is no tension to lose.
 import os
 
 from crane_bringup import cli, metrics, scenarios
-from crane_bringup.graph import load_graph, share_directory
+from crane_bringup.graph import load_graph
 from crane_bringup.inprocess import InProcessLab
-from crane_description.parameters import DEFAULT_LOAD_MASS_KG
+from crane_bringup.parameter_docs import lab_schemas
 import pytest
-import yaml
 
 LOADED = ('plant', 'position_controller', 'winch_controller')
-CONFIG = os.path.join(share_directory(), 'config')
 
 
-def _code_defaults(preset):
-    """Return ``{node: load_mass default}`` of the three nodes' own ParameterSpecs."""
-    from crane_control.position_controller_node import parameter_specs as controller_specs
-    from crane_sim.plant_node import parameter_specs as plant_specs
-    from crane_winch.winch_controller_node import parameter_specs as winch_specs
-    return {name: {spec.name: spec.default for spec in specs(preset)}['load_mass']
-            for name, specs in (('plant', plant_specs), ('position_controller',
-                                                         controller_specs),
-                                ('winch_controller', winch_specs))}
-
-
-def _file_defaults(preset):
-    """Return ``{node: load_mass}`` after config/<node>.yaml and the preset's file."""
+def _load_masses(preset):
+    """Return ``{node: load_mass}`` of the three nodes: schema default, then preset file."""
     graph = load_graph()
-    values = {}
-    for entry in graph.nodes:
-        if entry.name not in LOADED:
-            continue
-        for path in entry.parameter_files(preset):
-            with open(path) as stream:
-                block = (yaml.safe_load(stream) or {}).get('/**/%s' % entry.name, {})
-            parameters = block.get('ros__parameters', {})
-            if 'load_mass' in parameters:
-                values[entry.name] = float(parameters['load_mass'])
-    return values
+    return {entry.name: schema.values(files=graph.preset_files(entry.name, preset)).load_mass
+            for entry, schema in lab_schemas(graph) if entry.name in LOADED}
 
 
-@pytest.mark.parametrize('preset', ['lab', 'thesis'])
-def test_every_node_assumes_the_true_load_in_each_preset(preset):
-    expected = {name: DEFAULT_LOAD_MASS_KG[preset] for name in LOADED}
-    assert _code_defaults(preset) == expected
-    assert _file_defaults(preset) == expected
+@pytest.mark.parametrize('preset, load_kg', [('lab', 0.0), ('thesis', 16.0)])
+def test_every_node_assumes_the_true_load_in_each_preset(preset, load_kg):
+    """lab: the empty hook; thesis: Table 3.1's 16 kg m_l."""
+    assert _load_masses(preset) == {name: load_kg for name in LOADED}
 
 
 def test_the_graph_names_exactly_the_nodes_with_a_load():

@@ -1,11 +1,10 @@
 """``ros2 param describe`` shows the range a set accepts, for every lab node (issue 24, 5).
 
-A range shown as "Min 0.0" rejected 0.0: the spec's ``check`` (``> 0``) was stricter than
-the inclusive bound in the descriptor.  For every parameter of every lab node (built
+For every parameter of every lab node (built
 in-process from ``nodes.yaml``'s plugins, in both presets) the descriptor's range and
 the node's validation must agree at the bounds: the range's ends are accepted, the next
-numbers outside are rejected; an exclusive or one-sided bound is stated in the
-description text (``valid: > 0 ...``).
+numbers outside are rejected; a rule the range cannot show (an exclusive or one-sided
+bound) is the descriptor's ``additional_constraints`` (``> 0; <= 10``).
 """
 
 import math
@@ -71,21 +70,12 @@ def test_descriptor_ranges_agree_with_validation_at_the_bounds(context, preset, 
                         problems.append('%s: the range [%r, %r] %s %r, the node %s it' % (
                             spec.name, low, high, 'includes' if accepted else 'excludes',
                             value, 'rejects' if accepted else 'accepts'))
-            # a bound the range cannot show (exclusive, one-sided) is in the text
-            for bound, inclusive, exclusive in ((spec.low, '>=', '>'), (spec.high, '<=', '<')):
-                if bound is None or isinstance(spec.default, bool):
-                    continue
-                element = spec.default[0] if isinstance(spec.default, list) and spec.default \
-                    else spec.default
-                if not isinstance(element, (int, float)):
-                    continue
-                relation = inclusive if spec.accepts(type(element)(bound)) else exclusive
-                shown = ranges and (ranges[0].from_value == bound if relation == '>=' else
-                                    ranges[0].to_value == bound if relation == '<=' else False)
-                text = '%s %g' % (relation, bound)
-                if not shown and text not in descriptor.description:
-                    problems.append('%s: bound %s is neither the range nor in the description '
-                                    '%r' % (spec.name, text, descriptor.description))
+            # a rule the range cannot show (exclusive, one-sided, length, choice) is the
+            # descriptor's additional_constraints
+            rule = spec.rule_text()
+            if rule and not ranges and descriptor.additional_constraints != rule:
+                problems.append('%s: rule %r is neither the range nor the constraints %r' % (
+                    spec.name, rule, descriptor.additional_constraints))
         assert ranged, 'node %s has no parameter with a range' % name
         assert not problems, '\n'.join(problems)
     finally:

@@ -14,6 +14,7 @@ import shlex
 
 from crane_bringup import cli
 from crane_bringup.graph import load_graph
+from crane_bringup.parameter_docs import lab_schemas
 import pytest
 
 ROOT = os.path.normpath(os.path.join(os.path.dirname(__file__), '..', '..'))
@@ -166,29 +167,9 @@ def test_the_hint_for_a_dead_node_starts_it_in_the_lab_namespace(composed):
 
 
 def _parameter_names(node):
-    """Return the parameter names the lab node ``node`` declares (lab preset)."""
-    from crane_description.parameters import load_parameters
-    if node == 'plant':
-        from crane_sim.plant_node import parameter_specs
-        specs = parameter_specs()
-    elif node == 'position_controller':
-        from crane_control.position_controller_node import parameter_specs, preset_specs
-        specs = preset_specs() + parameter_specs('lab')
-    elif node == 'winch_controller':
-        from crane_winch.winch_controller_node import parameter_specs
-        specs = parameter_specs()
-    elif node == 'teleop':
-        from crane_control.teleop_node import parameter_specs
-        specs = parameter_specs()
-    elif node == 'estimator':
-        from crane_estimation.pipeline import estimator_parameter_specs
-        specs = estimator_parameter_specs()
-    elif node == 'sensor_driver':
-        from crane_estimation.pipeline import driver_parameter_specs
-        specs = driver_parameter_specs(load_parameters('lab')['sensors'])
-    else:
-        raise AssertionError('no parameter list for node %r' % node)
-    return {spec.name for spec in specs}
+    """Return the parameter names the lab node ``node`` declares (its schema)."""
+    [schema] = [schema for entry, schema in lab_schemas() if entry.name == node]
+    return set(schema.names())
 
 
 def _param_commands():
