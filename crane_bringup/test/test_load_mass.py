@@ -8,7 +8,6 @@ the plant's ``slack_wire`` says the hook rests on the ground (WinchFeedback.msg)
 when there is no tension to lose.
 """
 
-import os
 
 from crane_bringup import cli, metrics, scenarios
 from crane_bringup.graph import load_graph
