@@ -26,7 +26,6 @@ nodes:
     package: crane_sim
     executable: plant
     plugin: crane_sim.plant_node:PlantNode
-    config: plant.yaml
     model: true
     load_mass: true          # the true load on the wire
     simulation_only: true

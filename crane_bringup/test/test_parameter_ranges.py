@@ -43,6 +43,26 @@ def _above(value, kind):
     return math.nextafter(value, math.inf) if kind is float else value + 1
 
 
+def _spec_bound_problems(spec, descriptor, ranges):
+    """Return what a ParameterSpec's descriptor omits: a bound neither range nor text shows."""
+    problems = []
+    for bound, inclusive, exclusive in ((spec.low, '>=', '>'), (spec.high, '<=', '<')):
+        if bound is None or isinstance(spec.default, bool):
+            continue
+        element = spec.default[0] if isinstance(spec.default, list) and spec.default \
+            else spec.default
+        if not isinstance(element, (int, float)):
+            continue
+        relation = inclusive if spec.accepts(type(element)(bound)) else exclusive
+        shown = ranges and (ranges[0].from_value == bound if relation == '>=' else
+                            ranges[0].to_value == bound if relation == '<=' else False)
+        text = '%s %g' % (relation, bound)
+        if not shown and text not in descriptor.description:
+            problems.append('%s: bound %s is neither the range nor in the description %r'
+                            % (spec.name, text, descriptor.description))
+    return problems
+
+
 def test_the_lab_has_nodes_to_check():
     assert len(_entries()) >= 6
 
@@ -70,6 +90,9 @@ def test_descriptor_ranges_agree_with_validation_at_the_bounds(context, preset, 
                         problems.append('%s: the range [%r, %r] %s %r, the node %s it' % (
                             spec.name, low, high, 'includes' if accepted else 'excludes',
                             value, 'rejects' if accepted else 'accepts'))
+            if not hasattr(spec, 'rule_text'):
+                problems += _spec_bound_problems(spec, descriptor, ranges)
+                continue
             # a rule the range cannot show (exclusive, one-sided, length, choice) is the
             # descriptor's additional_constraints
             rule = spec.rule_text()

@@ -265,8 +265,8 @@ def _one_of(param, value, choices):
 def _subset_of(param, value, choices):
     extra = [v for v in value if v not in choices]
     if extra:
-        return '%s may hold only %s, got %r' % (param.name, ', '.join(map(repr, choices)),
-                                               extra)
+        allowed = ', '.join(map(repr, choices))
+        return '%s may hold only %s, got %r' % (param.name, allowed, extra)
     return None
 
 

@@ -11,8 +11,11 @@ callback hands the accepted values to the node (``on_change``), so nodes never
 validate and commit in the same place (ros2/demos ``set_parameters_callback``).
 """
 
-import array
 import math
+
+# the nodes not yet on a schema declare ParameterSpec lists
+from crane_common.parameter_specs import (check_parameter_file, check_preset,  # noqa: F401
+                                          declare_parameter_specs, ParameterSpec)
 
 #: Project-wide QoS (DESIGN.md).  Sensor streams are RELIABLE, depth 5, so that
 #: lockstep simulation never loses a sample; a BEST_EFFORT subscriber (rqt,
@@ -210,24 +213,6 @@ def subscribe_estop(node, callback, topic='estop'):
     return EstopSubscription(node, callback, topic)
 
 
-PRESETS = ('lab', 'thesis')
-
-
-def check_preset(value):
-    """Return why ``value`` is no model preset, or None (ERRATA.md: 'lab' or 'thesis')."""
-    if value not in PRESETS:
-        return "preset must be 'lab' or 'thesis', got %r" % (value,)
-    return None
-
-
-def check_parameter_file(value):
-    """Return why ``value`` is no existing crane-parameter YAML ('' = none), or None."""
-    import os
-    if value and not os.path.isfile(value):
-        return 'crane_parameters file %r does not exist' % (value,)
-    return None
-
-
 def _descriptor(param):
     """Return the ``ParameterDescriptor`` of a schema :class:`Parameter`.
 
@@ -285,6 +270,8 @@ def declare_parameters(node, schema, on_change=None, check_all=None):
     """
     from rcl_interfaces.msg import SetParametersResult
     from crane_common.parameter_schema import Params
+    if not hasattr(schema, 'parameters'):   # a ParameterSpec list (crane_common.parameter_specs)
+        return declare_parameter_specs(node, schema, on_change, check_all)
     by_name = schema.by_name
     if getattr(node, 'crane_parameter_specs', None) is None:
         node.crane_parameter_specs = {}

@@ -115,7 +115,7 @@ def test_cross_parameter_check(node):
 
 
 def test_double_array_values_from_rclpy_are_checked(node):
-    """rclpy passes double arrays as array.array: they are checked and stored as lists."""
+    """Double arrays come from rclpy as array.array: they are checked and stored as lists."""
     params = declare_parameters(node, _schema())
     result = node.set_parameters([Parameter('gains', Parameter.Type.DOUBLE_ARRAY,
                                             [1.0, float('nan')])])[0]

@@ -36,13 +36,10 @@ from builtin_interfaces.msg import Time as TimeMsg
 
 from crane_common.cdr_views import create_view_subscription
 from crane_common.ros_diagnostics import NodeDiagnostics, OK, WARN
+from crane_common.parameter_schema import package_schema
 from crane_common.ros_params import (command_qos, declare_parameters, latched_qos,
-                                     make_executor, ParameterSpec,
-                                     publisher_qos, sensor_qos, start_node)
-from crane_common.ros_params import check_parameter_file as _check_parameter_file
-from crane_common.ros_params import check_preset as _check_preset
-from crane_common.ros_params import subscribe_estop
-from crane_description.parameters import default_load_mass
+                                     make_executor, publisher_qos, sensor_qos, start_node,
+                                     subscribe_estop)
 from crane_description.parameters import load_parameters
 from crane_msgs.msg import ActuatorCurrents, AdcFrame, DigitalInputs, WinchCommand, WinchFeedback
 from geometry_msgs.msg import PointStamped, Vector3Stamped
@@ -53,87 +50,16 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
-from crane_sim.plant import DEFAULT_INITIAL_POSITIONS, JOINT_NAMES, Plant
+from crane_sim.plant import JOINT_NAMES, Plant
 from crane_sim.sensor_emulation import with_base_gyro
+from crane_sim.validators import parse_expected_readers, SAMPLE_TOPICS
 
 NANOSECONDS = 1000000000
 MAX_CATCH_UP_PERIODS = 50
 """Real time: a plant behind the clock by more periods re-bases its stamps [-]."""
 
 
-def parameter_specs(preset='lab'):
-    """Return the ParameterSpec list of the plant node with the defaults of ``preset``."""
-    return [
-        ParameterSpec('preset', 'lab', "physical parameter preset, 'lab' or 'thesis' "
-                      '(ERRATA.md) [-]', check=_check_preset, read_only=True),
-        ParameterSpec('crane_parameters', '', "crane-parameter YAML overriding the preset "
-                      "('' = the preset) [path]", check=_check_parameter_file, read_only=True),
-        ParameterSpec('load_mass', default_load_mass(preset), 'true load hanging on the wire '
-                      '[kg]', 0.0, 200.0),
-        ParameterSpec('initial_positions', list(DEFAULT_INITIAL_POSITIONS),
-                      'start pose theta1, theta2, theta3 (App. A.2 q0) [rad]', -math.pi,
-                      math.pi, length=3, read_only=True),
-        ParameterSpec('initial_wire_on_reel', 99.5, 'wire on the reel at start, L(0); '
-                      'hanging length = wire_length - L [m]', 0.0, 1000.0, read_only=True),
-        ParameterSpec('ground_height', 0.0, 'z of the landing surface in the base frame [m]',
-                      -10.0, 10.0),
-        ParameterSpec('seed', 0, 'seed of the sensor noise [-]', 0, 2 ** 31 - 1,
-                      read_only=True),
-        ParameterSpec('noise_scale', 1.0, 'multiplier of every sensor noise std '
-                      '(0 = noise free) [-]', 0.0, 100.0, read_only=True),
-        ParameterSpec('base_gyro', False, 'fit the base gyro the thesis planned (Sec. 5.1.3; '
-                      "the lab's was defective): io/adc also carries gyro_base, the slew "
-                      'rate [bool]', read_only=True),
-        ParameterSpec('lockstep', False, 'run as fast as possible in lockstep with /clock '
-                      '[bool]', read_only=True),
-        ParameterSpec('paused', False, 'hold the simulation: no physics, no samples; '
-                      'lockstep runs start with paused:=true so that every node is up '
-                      'before sample 0 [bool]'),
-        ParameterSpec('physics_dt', 0.001, 'physics integration step [s]', 1e-5, 0.01),
-        ParameterSpec('frequency', 100.0, 'sample rate of io/* (the PLC cycle) [Hz]',
-                      1.0, 1000.0),
-        ParameterSpec('command_timeout', 0.5, 'a command older than this (sim time) is '
-                      'replaced by zero currents / brake [s]', 0.001, 3600.0),
-        ParameterSpec('lockstep_required_commands', [''], "lockstep: command topics "
-                      "('io/actuator_currents', 'io/winch_command') that must have a matched "
-                      "publisher before sample 0 and are then always waited for; [''] = "
-                      "none, wait only for topics that have a publisher [-]",
-                      check=_check_required_commands, read_only=True),
-        ParameterSpec('lockstep_driver', False, "lockstep: also wait until a scenario driver "
-                      "has published everything for the next sample (its time on "
-                      "'lockstep/driver_time', rosgraph_msgs/Clock) [bool]", read_only=True),
-        ParameterSpec('lockstep_expected_readers', [''], "lockstep: topic:count entries, "
-                      "e.g. 'io/adc:2' (topics io/adc, io/digital, io/winch, "
-                      "sim/joint_states, /clock): "
-                      "sample 0 waits (up to lockstep_timeout) until the plant's writer of "
-                      "the topic has matched that many subscriptions.  A driver that sees the "
-                      "whole graph sets it before un-pausing (the plant's own graph view can "
-                      "lag the driver's); [''] = the readers the plant's view shows [-]",
-                      check=_check_expected_readers),
-        ParameterSpec('lockstep_clock_period', 1, 'lockstep: /clock goes out with every '
-                      'N-th sample only (sample 0 always); the nodes then see sim time in '
-                      'steps of N periods, and each takes N times fewer /clock messages; '
-                      'their stamps, not their clocks, time the lab [samples]', 1, 1000,
-                      read_only=True),
-        ParameterSpec('lockstep_timeout', 1.0, 'lockstep: longest wall-clock wait for the '
-                      'commands of one sample [s]', 0.001, 3600.0),
-        ParameterSpec('hold_until_commanded', False, 'real time: keep the simulation at its '
-                      'start state (no physics; samples go on, of the still crane) until the '
-                      'first valid io/actuator_currents, as brakes would; the thesis preset '
-                      'sets it: its crane has no self-locking and slumped onto its end stops '
-                      'before the controllers were up [bool]', read_only=True),
-        ParameterSpec('winch_speed_kp', 40.0, 'winch speed mode: proportional gain '
-                      '[V/(m/s)]', 0.0, 1.0e4),
-        ParameterSpec('winch_speed_ki', 800.0, 'winch speed mode: integral gain [V/m]',
-                      0.0, 1.0e6),
-    ]
-
-
 COMMAND_TOPICS = ('io/actuator_currents', 'io/winch_command')
-
-
-#: The sample topics (relative; /clock absolute), in the order of the plant's writers.
-SAMPLE_TOPICS = ('io/adc', 'io/digital', 'io/winch', 'sim/joint_states', '/clock')
 
 
 #: Sample 0 goes out once every expected reader has been matched by the plant's writer
@@ -142,42 +68,6 @@ SAMPLE_TOPICS = ('io/adc', 'io/digital', 'io/winch', 'sim/joint_states', '/clock
 #: sample 0 in about 1 of 10 runs without it (its first io/adc came 1 s later), and with
 #: 0.1 s still in 1 of 10 runs of test_plant_node.py on 2 pytest workers (2026-12-24).
 READER_MATCH_SETTLE_S = 0.25
-
-
-def parse_expected_readers(value):
-    """Return ``{topic: count}`` of a lockstep_expected_readers value (ValueError if bad)."""
-    out = {}
-    for entry in value:
-        if not entry:
-            continue
-        topic, sep, count = entry.rpartition(':')
-        if not sep or topic not in SAMPLE_TOPICS:
-            raise ValueError("entry %r is not 'topic:count' with topic one of %s"
-                             % (entry, ', '.join(SAMPLE_TOPICS)))
-        try:
-            number = int(count)
-        except ValueError:
-            raise ValueError('entry %r: count %r is not an integer' % (entry, count)) from None
-        if not 0 <= number <= 1000:
-            raise ValueError('entry %r: count must be in [0, 1000]' % (entry,))
-        out[topic] = number
-    return out
-
-
-def _check_expected_readers(value):
-    try:
-        parse_expected_readers(value)
-    except ValueError as error:
-        return 'lockstep_expected_readers: %s' % error
-    return None
-
-
-def _check_required_commands(value):
-    unknown = [v for v in value if v and v not in COMMAND_TOPICS]
-    if unknown:
-        return 'lockstep_required_commands: unknown topic(s) %s (known: %s)' % (
-            unknown, ', '.join(COMMAND_TOPICS))
-    return None
 
 
 def _period_steps(frequency, physics_dt):
@@ -189,10 +79,11 @@ def _period_steps(frequency, physics_dt):
     return steps
 
 
-def _check_all(values):
-    if _period_steps(values['frequency'], values['physics_dt']) is None:
+def check_parameters(params):
+    """Refuse a sample period that is no whole number of physics steps (validators rule)."""
+    if _period_steps(params['frequency'], params['physics_dt']) is None:
         return ('1/frequency = %.9g s must be a whole multiple of physics_dt = %.9g s'
-                % (1.0 / values['frequency'], values['physics_dt']))
+                % (1.0 / params['frequency'], params['physics_dt']))
     return None
 
 
@@ -205,11 +96,9 @@ class PlantNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('plant', **kwargs)
-        # the preset fixes the default load: declare it (and crane_parameters) first
-        first = declare_parameters(self, parameter_specs()[:2])
-        self.params = declare_parameters(self, parameter_specs(first['preset'])[2:],
-                                         on_change=self._on_change, check_all=_check_all)
-        self.params.update(first)
+        self.params = declare_parameters(self, package_schema('crane_sim', 'plant'),
+                                         on_change=self._on_change,
+                                         check_all=check_parameters)
         p = self.params
         source = p['crane_parameters'] or p['preset']
         if p['base_gyro']:
