@@ -510,7 +510,7 @@ def _drain_recorder(recorder, executor, namespace, last_ns, timeout_s=DRAIN_TIME
 
 def _expected_readers(node, namespace):
     """Return lockstep_expected_readers entries: the subscriptions this node sees."""
-    from crane_sim.plant_node import SAMPLE_TOPICS
+    from crane_sim.plant_io import SAMPLE_TOPICS
     ns = namespace.rstrip('/')
     entries = []
     for topic in SAMPLE_TOPICS:

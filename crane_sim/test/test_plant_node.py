@@ -330,7 +330,7 @@ def test_paused_lockstep_publishes_sample_zero_only_when_released(ros_graph):
 
 
 def test_expected_readers_entries_are_parsed_and_checked():
-    from crane_sim.plant_node import parse_expected_readers
+    from crane_sim.plant_io import parse_expected_readers
     assert parse_expected_readers(['']) == {}
     assert parse_expected_readers(['io/adc:2', '/clock:1', 'sim/joint_states:0']) == {
         'io/adc': 2, '/clock': 1, 'sim/joint_states': 0}
