@@ -38,8 +38,8 @@ from rclpy.node import Node
 from rclpy.time import Time
 from std_msgs.msg import Float64
 
-from crane_winch.winch_control import (check_settings, default_settings, SETTING_RULES,
-                                       WinchControlCore)
+from crane_winch.settings import check_settings, default_settings, SETTING_RULES
+from crane_winch.winch_control import WinchControlCore
 
 STRUCTURAL = ('preset', 'crane_parameters')
 

@@ -16,10 +16,10 @@ import yaml
 
 from crane_description.parameters import load_parameters
 from crane_description.winch_model import WinchModel
-from crane_winch.winch_control import (BRAKE, check_settings, COMMAND_BRAKE, COMMAND_SPEED,
-                                       COMMAND_VOLTAGE, default_settings, MODE_BRAKE,
-                                       MODE_MANUAL, MODE_SOFT_LANDING, SETTING_RULES,
-                                       WinchControlCore)
+from crane_winch.commands import (BRAKE, COMMAND_BRAKE, COMMAND_SPEED, COMMAND_VOLTAGE,
+                                  MODE_BRAKE, MODE_MANUAL, MODE_SOFT_LANDING)
+from crane_winch.settings import check_settings, default_settings, SETTING_RULES
+from crane_winch.winch_control import WinchControlCore
 
 CONFIG = os.path.join(os.path.dirname(__file__), '..', '..', 'crane_bringup', 'config')
 LAB = WinchModel(load_parameters('lab'))

@@ -9,7 +9,7 @@ from crane_common.ros_params import command_qos, latched_qos, sensor_qos
 from crane_msgs.action import SoftLand
 from crane_msgs.msg import WinchCommand, WinchFeedback, WinchStatus
 from geometry_msgs.msg import PointStamped
-from crane_winch.winch_control import default_settings
+from crane_winch.settings import default_settings
 import numpy as np
 import pytest
 from rclpy.action import ActionClient
