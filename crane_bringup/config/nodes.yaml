@@ -33,7 +33,6 @@ nodes:
     package: crane_winch
     executable: winch_controller
     plugin: crane_winch.winch_controller_node:WinchControllerNode
-    config: winch_controller.yaml
     model: true
     load_mass: true          # the load the winch controller assumes
   - name: sensor_driver      # io/adc counts -> imu/* (crane_estimation)

@@ -16,7 +16,7 @@ from crane_common.parameter_schema import package_schema, replace_readme_table
 
 #: The lab nodes that declare ParameterSpec lists (crane_common.parameter_specs) instead
 #: of a schema.
-WITHOUT_SCHEMA = ('winch_controller', 'sensor_driver', 'estimator')
+WITHOUT_SCHEMA = ('sensor_driver', 'estimator')
 
 
 def lab_schemas(graph=None):

@@ -20,17 +20,9 @@ LOADED = ('plant', 'position_controller', 'winch_controller')
 
 def _load_masses(preset):
     """Return ``{node: load_mass}`` of the three nodes: schema default, then preset file."""
-    from crane_common.parameter_schema import read_params_file
-    from crane_winch.winch_controller_node import parameter_specs
     graph = load_graph()
-    values = {entry.name: schema.values(files=graph.preset_files(entry.name, preset)).load_mass
-              for entry, schema in lab_schemas(graph) if entry.name in LOADED}
-    # the winch controller declares ParameterSpecs (crane_common.parameter_specs)
-    winch = {spec.name: spec.default for spec in parameter_specs('lab')}['load_mass']
-    for path in graph.preset_files('winch_controller', preset):
-        winch = read_params_file(path, 'winch_controller').get('load_mass', winch)
-    values['winch_controller'] = float(winch)
-    return values
+    return {entry.name: schema.values(files=graph.preset_files(entry.name, preset)).load_mass
+            for entry, schema in lab_schemas(graph) if entry.name in LOADED}
 
 
 @pytest.mark.parametrize('preset, load_kg', [('lab', 0.0), ('thesis', 16.0)])

@@ -172,10 +172,7 @@ def _parameter_names(node):
     schemas = [schema for entry, schema in lab_schemas() if entry.name == node]
     if schemas:
         return set(schemas[0].names())
-    if node == 'winch_controller':
-        from crane_winch.winch_controller_node import parameter_specs
-        specs = parameter_specs()
-    elif node == 'estimator':
+    if node == 'estimator':
         from crane_estimation.estimator_node import model_specs
         from crane_estimation.pipeline import estimator_parameter_specs
         specs = model_specs() + estimator_parameter_specs()

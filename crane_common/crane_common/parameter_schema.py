@@ -251,8 +251,12 @@ def _compare(check, text, elementwise=False):
 
 
 def _bounds(param, value, low, high):
-    return (_compare(lambda a, b: a >= b, '>=')(param, value, low)
-            or _compare(lambda a, b: a <= b, '<=')(param, value, high))
+    values = value if param.is_array else [value]
+    for element in values:
+        if not low <= element <= high:
+            return '%s must be in [%g, %g], got %r' % (
+                param.name + (' elements' if param.is_array else ''), low, high, element)
+    return None
 
 
 def _one_of(param, value, choices):

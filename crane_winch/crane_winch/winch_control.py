@@ -45,7 +45,7 @@ from crane_winch.commands import (BRAKE, COMMAND_SPEED, COMMAND_VOLTAGE, MODE_BR
                                   MODE_MANUAL, MODE_NAMES, MODE_SOFT_LANDING, WinchCommandOut)
 from crane_winch.landing_supervisor import LandingSupervisorMixin
 from crane_winch.settings import (cached_parameters, check_settings, default_settings,
-                                  detector_settings, landing_gains, PRESETS)
+                                  detector_settings, landing_gains)
 from crane_winch.speed_loop import SpeedLoop
 
 
@@ -55,14 +55,13 @@ class WinchControlCore(LandingSupervisorMixin):
     Units: m, m/s, V, A, s.  Times: ``now_s`` is the node clock (arrival, timeouts),
     ``stamp_s`` the feedback sample time (sample periods, durations).
 
-    :param settings: dict of every key of :func:`default_settings` (missing keys take
-        the defaults of ``settings['preset']``); invalid settings raise ValueError.
+    :param settings: dict of settings (the node's parameters; a missing key takes its
+        schema default, the lab's); invalid settings raise ValueError.
     """
 
     def __init__(self, settings=None):
         """Validate the settings, build the model and the speed loop; start braked."""
-        preset = (settings or {}).get('preset', 'lab')
-        merged = default_settings(preset if preset in PRESETS else 'lab')
+        merged = default_settings()
         merged.update(settings or {})
         reason = check_settings(merged)
         if reason is not None:

@@ -24,12 +24,8 @@ import math
 from crane_common.cdr_views import create_view_subscription
 from crane_common.ros_diagnostics import ERROR, NodeDiagnostics, OK, WARN
 from crane_common.ros_params import (command_publisher_qos, command_qos, declare_parameters,
-                                     ParameterSpec, run_node, sensor_qos,
-                                     stamp_to_seconds)
-from crane_common.ros_params import check_parameter_file as _check_parameter_file
-from crane_common.ros_params import publisher_qos
-from crane_common.ros_params import NodeTime
-from crane_common.ros_params import subscribe_estop
+                                     NodeTime, publisher_qos, run_node, sensor_qos,
+                                     stamp_to_seconds, subscribe_estop)
 from crane_common.stamps import RESTART, SourceRestartDetector
 from crane_msgs.action import SoftLand
 from crane_msgs.msg import WinchCommand, WinchFeedback, WinchStatus
@@ -38,32 +34,8 @@ from rclpy.node import Node
 from rclpy.time import Time
 from std_msgs.msg import Float64
 
-from crane_winch.settings import check_settings, default_settings, SETTING_RULES
+from crane_winch.settings import check_settings, settings_schema
 from crane_winch.winch_control import WinchControlCore
-
-STRUCTURAL = ('preset', 'crane_parameters')
-
-
-def _spec(name, default):
-    low, high, check, meaning = SETTING_RULES[name]
-    if isinstance(default, bool) or isinstance(default, str):
-        low = high = None
-    if check is not None:
-        def named_check(value, check=check, name=name):
-            reason = check(value)
-            return None if reason is None else '%s %s' % (name, reason)
-    else:
-        named_check = None
-    if name == 'crane_parameters':
-        named_check = _check_parameter_file
-    return ParameterSpec(name, default, meaning, low=low, high=high, check=named_check,
-                         read_only=name in STRUCTURAL)
-
-
-def parameter_specs(preset='lab'):
-    """Return the ParameterSpecs of the node with the defaults of ``preset``."""
-    defaults = default_settings(preset)
-    return [_spec(name, defaults[name]) for name in SETTING_RULES]
 
 
 class WinchControllerNode(Node):
@@ -74,15 +46,10 @@ class WinchControllerNode(Node):
         self.diagnostics = NodeDiagnostics(self)
         self._time = NodeTime(self)
         self._stamps = SourceRestartDetector()    # io/winch stamps going back: a restart
-        # the preset fixes the defaults of the other parameters: declare it first
-        structural = declare_parameters(self, [s for s in parameter_specs('lab')
-                                               if s.name in STRUCTURAL])
-        preset = structural['preset']
-        rest = [s for s in parameter_specs(preset) if s.name not in STRUCTURAL]
         self.params = declare_parameters(
-            self, rest, on_change=self._on_parameters,
-            check_all=lambda values: check_settings(dict(values, **structural)))
-        self.params.update(structural)
+            self, settings_schema(), on_change=self._on_parameters,
+            check_all=lambda params: check_settings(params.as_dict()))
+        preset = self.params['preset']
         self.core = WinchControlCore(dict(self.params))
         self._stamps.tolerance_s = self.params['restart_tolerance']
 

@@ -12,13 +12,12 @@ import re
 
 import numpy as np
 import pytest
-import yaml
 
 from crane_description.parameters import load_parameters
 from crane_description.winch_model import WinchModel
 from crane_winch.commands import (BRAKE, COMMAND_BRAKE, COMMAND_SPEED, COMMAND_VOLTAGE,
                                   MODE_BRAKE, MODE_MANUAL, MODE_SOFT_LANDING)
-from crane_winch.settings import check_settings, default_settings, SETTING_RULES
+from crane_winch.settings import check_settings, default_settings, settings_schema
 from crane_winch.winch_control import WinchControlCore
 
 CONFIG = os.path.join(os.path.dirname(__file__), '..', '..', 'crane_bringup', 'config')
@@ -91,30 +90,29 @@ def run_landing(core, sim, distance, duration, **goal):
 
 
 # ----------------------------------------------------------------- settings and config
-def _flatten(tree, prefix=''):
-    flat = {}
-    for key, value in tree.items():
-        if isinstance(value, dict):
-            flat.update(_flatten(value, prefix + key + '.'))
-        else:
-            flat[prefix + key] = value
-    return flat
+def preset_settings(preset):
+    """Return the settings of ``preset``: the schema defaults, then the preset's file."""
+    files = [os.path.join(CONFIG, 'thesis', 'winch_controller.yaml')] if preset == 'thesis' \
+        else []
+    overrides = {'preset': preset}
+    return settings_schema().values(overrides=overrides, files=files).as_dict()
 
 
-def test_config_yaml_equals_code_defaults():
-    with open(os.path.join(CONFIG, 'winch_controller.yaml')) as stream:
-        lab = _flatten(yaml.safe_load(stream)['/**/winch_controller']['ros__parameters'])
-    assert lab == default_settings('lab')
-    assert set(lab) == set(SETTING_RULES)
-    with open(os.path.join(CONFIG, 'presets', 'thesis.yaml')) as stream:
-        thesis = _flatten(yaml.safe_load(stream)['/**/winch_controller']['ros__parameters'])
-    merged = dict(lab, **thesis, preset='thesis')
-    assert merged == default_settings('thesis')
+def test_the_thesis_preset_is_the_appendix_soft_landing():
+    """ERRATA D decision table: A.3 law, u_max 0.5 m/s, A.5 ends and derivatives."""
+    lab, thesis = preset_settings('lab'), preset_settings('thesis')
+    assert lab == dict(default_settings(), preset='lab')
+    changed = {k: (lab[k], thesis[k]) for k in lab if lab[k] != thesis[k]}
+    assert changed == {'preset': ('lab', 'thesis'), 'load_mass': (0.0, 16.0),
+                       'soft_landing_law': ('derived', 'thesis'),
+                       'profile.max_speed': (0.1, 0.5), 'profile.ends': ('lab', 'thesis'),
+                       'profile.thesis_derivatives': (False, True),
+                       'touchdown.detector': (True, False)}
 
 
 @pytest.mark.parametrize('preset', ['lab', 'thesis'])
 def test_defaults_are_valid(preset):
-    assert check_settings(default_settings(preset)) is None
+    assert check_settings(preset_settings(preset)) is None
 
 
 @pytest.mark.parametrize('changes, match', [
@@ -308,7 +306,7 @@ def test_lab_soft_landing_from_the_brake(mass, distance, mass_factor):
     # every load lands on the slack flag, the empty hook (0 kg: no tension to lose) too
     assert result.landed and 'slack wire' in result.message
     assert result.touchdown_speed == pytest.approx(sim.touchdown_speed, abs=1e-3)
-    slack = default_settings('lab')['touchdown.landing_slack']
+    slack = default_settings()['touchdown.landing_slack']
     assert result.distance_lowered == pytest.approx(distance + slack, abs=0.002)
     # the result's duration ends at touchdown; the run goes on while the slack pays out
     assert sim.t - result.duration == pytest.approx(slack / 0.01, abs=0.6)
@@ -322,7 +320,7 @@ def test_touchdown_by_the_tension_detector_without_slack_flag():
     result, _ = run_landing(core, sim, 1.0, 60.0)
     assert result.landed and 'tension detector' in result.message
     assert result.touchdown_speed == pytest.approx(sim.touchdown_speed, abs=2e-3)
-    slack = default_settings('lab')['touchdown.landing_slack']
+    slack = default_settings()['touchdown.landing_slack']
     assert 95.0 - 1.0 - slack - 0.01 < sim.L < 95.0 - 1.0   # the landing slack, then brake
 
 
@@ -391,8 +389,8 @@ def test_cancel_decelerates_then_brakes():
 # ----------------------------------------------------------------- thesis preset (ERRATA 36-44)
 def test_thesis_preset_reproduces_sec_4_2_5():
     """Appendix plant and law, 16 kg, u_max 0.5 m/s, s in [0, 3], i(0) = 0 (1e-4 s samples)."""
-    core = WinchControlCore({'preset': 'thesis', 'control_period': 1e-4,
-                             'path_end_timeout': 1.0})
+    core = WinchControlCore(dict(preset_settings('thesis'), control_period=1e-4,
+                                 path_end_timeout=1.0))
     assert core.settings['soft_landing_law'] == 'thesis'
     sim = WinchSim(THESIS, 16.0, 100.0, physics_dt=1e-4, period=1e-4)
     result, log = run_landing(core, sim, 3.0, 40.0)

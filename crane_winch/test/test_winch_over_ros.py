@@ -159,7 +159,7 @@ def test_soft_landing_1m_lab_touchdown_against_ground_truth(ros_graph):
     assert result.touchdown_speed == pytest.approx(true_speed, abs=2e-3)
     assert result.max_path_error <= 5e-3
     # the 1 m to the ground plus the landing slack paid out after the touchdown
-    slack = default_settings('lab')['touchdown.landing_slack']
+    slack = default_settings()['touchdown.landing_slack']
     assert result.distance_lowered == pytest.approx(1.0 + slack, abs=0.01)
     assert 20.0 < result.duration < 30.0                         # 1 m at <= 0.1 m/s
     assert load.last.point.z == pytest.approx(start_z - 1.0, abs=1e-6)   # still on the ground
