@@ -1,6 +1,6 @@
 """Benchmark the in-process soft-landing sweep: scenarios per second, and cores used.
 
-Runs :func:`crane_bringup.inprocess.sweep_soft_landing` (the ``soft_landing`` scenario,
+Runs :func:`crane_bringup.sweep.sweep_soft_landing` (the ``soft_landing`` scenario,
 lab preset, one in-process lab per load mass, ``crane sweep``) over ``--masses`` with one
 worker process and with one worker per available core (fork pool), ``--repeat`` times
 each, alternating, and prints scenarios per second (min and median) with the number of
@@ -15,7 +15,7 @@ import os
 import sys
 import time
 
-from crane_bringup.inprocess import available_cores, sweep_soft_landing
+from crane_bringup.sweep import available_cores, sweep_soft_landing
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from benchlib import add_json_argument, describe, figure, load_average  # noqa: E402

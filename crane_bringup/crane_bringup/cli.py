@@ -377,7 +377,7 @@ def build_parser():
     _add_feedback(nodes)
     nodes.set_defaults(func=cmd_nodes)
 
-    from crane_bringup import inprocess, plotting, recording, replay
+    from crane_bringup import inprocess, plotting, recording, replay, sweep
     scenario = sub.add_parser(
         'scenario', help='run a thesis experiment on the live graph (lockstep) or in-process')
     inprocess.add_arguments(scenario)
@@ -398,9 +398,9 @@ def build_parser():
                           metavar='NS', help="over ROS: the lab's namespace (default: "
                           "nodes.yaml's /crane)")
     scenario.set_defaults(func=cmd_scenario)
-    inprocess.add_sweep_arguments(sub.add_parser(
+    sweep.add_sweep_arguments(sub.add_parser(
         'sweep', help='soft landings over a grid of load masses (in-process)'))
-    sub.choices['sweep'].set_defaults(func=inprocess.run_sweep)
+    sub.choices['sweep'].set_defaults(func=sweep.run_sweep)
     recording.add_arguments(sub.add_parser(
         'record', help='record topics of the running lab to MCAP / a rosbag2 folder'))
     plotting.add_arguments(sub.add_parser('plot', help='PNG time plots from a recording'))

@@ -36,90 +36,12 @@ import gc
 import math
 import time
 
-import numpy as np
-
 from crane_bringup import arguments
 from crane_bringup import scenarios as scenario_defs
+from crane_bringup.scenario_log import ScenarioLog, signal_arrays, SIGNALS
 from crane_description.parameters import load_parameters
 
 FEEDBACKS = ('estimator', 'true_state')
-
-SIGNALS = (
-    't', 'q_true', 'dq_true', 'q_est', 'dq_est', 'ref', 'ref_vel', 'currents', 'z1', 'g_hat',
-    'holding', 'saturated', 'tip', 'wire_on_reel', 'wire_speed', 'motor_current', 'voltage',
-    'winch_mode', 'path_ref', 'speed_ref', 'path_error', 'speed_error', 'load_z', 'landed',
-    'raw_tilt', 'raw_gyro', 'rate_lowpass', 'bias_est', 'bias_true', 'segment',
-)
-"""Signals of a :class:`ScenarioLog` (arrays, one row per control period)."""
-
-
-def signal_arrays(rows):
-    """Return ``{signal: ndarray}`` from per-period lists of every signal of SIGNALS."""
-    arrays = {}
-    for name in SIGNALS:
-        dtype = bool if name in ('holding', 'saturated', 'landed') else float
-        arrays[name] = np.asarray(rows[name], dtype=dtype)
-    arrays['segment'] = arrays['segment'].astype(int)
-    arrays['winch_mode'] = arrays['winch_mode'].astype(int)
-    return arrays
-
-
-class ScenarioLog:
-    """Recorded run: numpy arrays per signal (rows = control periods t_k) and scalars.
-
-    Arrays (N = periods; joint order base, lower, upper; ``arm`` = lower, upper):
-
-    ``t`` [s]; ``q_true``, ``dq_true`` (N, 3) plant state at t_k [rad, rad/s];
-    ``q_est``, ``dq_est`` (N, 3) estimator output (NaN where not valid; base = its held
-    value); ``ref``, ``ref_vel`` (N, 3) reference used by the controller; ``currents``
-    (N, 3) [A]; ``z1`` (N, 3) controller error q_fb - x_d [rad]; ``g_hat`` (N,)
-    K_i xi [m/s^2]; ``holding`` (N,) bool; ``saturated`` (N, 3) bool; ``tip`` (N, 3) true
-    crane tip [m]; ``wire_on_reel`` [m], ``wire_speed`` [m/s, + pays out],
-    ``motor_current`` [A], ``voltage`` (commanded, 0 when braked) [V], ``winch_mode``
-    (WinchCommand mode); ``path_ref`` [m], ``speed_ref`` [m/s, + pays out],
-    ``path_error`` [m], ``speed_error`` [m/s] of the soft landing (NaN outside it);
-    ``load_z`` [m], ``landed`` bool; ``raw_tilt`` (N, 2) accelerometer tilt per arm
-    (absolute, eq. 5.2) [rad]; ``raw_gyro`` (N, 2) gyro readings (absolute rate + bias)
-    [rad/s]; ``rate_lowpass`` (N, 2) low-pass output; ``bias_est``, ``bias_true`` (N, 2)
-    [rad/s]; ``segment`` (N,) index of the active reference segment.
-
-    Scalars: ``touchdown_speed`` [m/s] / ``touchdown_time`` [s] of the last touchdown
-    (plant ground truth, None without one), ``touchdowns`` (list of (time, speed) of every
-    touchdown; the load lifts off again when the wire is reeled in), ``landing_results``
-    (list of winch LandingResult dicts), ``wall_time_s``, ``scenario`` (name), ``preset``,
-    ``load_mass_kg``, ``seed``, ``feedback``.
-    """
-
-    def __init__(self, arrays, **scalars):
-        """Store arrays (dict name -> ndarray) and scalars as attributes."""
-        self.signals = tuple(arrays)
-        for name, value in arrays.items():
-            setattr(self, name, value)
-        for name, value in scalars.items():
-            setattr(self, name, value)
-
-    def window(self, t_from=None, t_to=None):
-        """Return the boolean mask of ``t_from <= t <= t_to`` (None = open)."""
-        mask = np.ones(self.t.shape, dtype=bool)
-        if t_from is not None:
-            mask &= self.t >= t_from - 1e-9
-        if t_to is not None:
-            mask &= self.t <= t_to + 1e-9
-        return mask
-
-    @property
-    def q_feedback(self):
-        """Return the joint state the controller used (N, 3): estimate or truth."""
-        return self.q_est if self.feedback == 'estimator' else self.q_true
-
-    @property
-    def tracking_error(self):
-        """Return q_true - ref (N, 3) [rad]: the true tracking error."""
-        return self.q_true - self.ref
-
-    def as_dict(self):
-        """Return {signal: array} (e.g. for np.savez)."""
-        return {name: getattr(self, name) for name in self.signals}
 
 
 class InProcessLab:
@@ -227,198 +149,261 @@ class InProcessLab:
             once per simulated second.
         :param duration_s: run only the first ``duration_s`` seconds (None = all).
         """
-        from crane_common.ros_params import stamp_ns_to_seconds
-        from crane_estimation.pipeline import EstimatorCore, run_chain
-
         if isinstance(scenario, str):
             scenario = scenario_defs.build(scenario, self.preset)
         feedback = self.feedback or scenario.feedback
         cores = self.build(scenario)
-        plant, driver, estimator = cores['plant'], cores['driver'], cores['estimator']
-        position, winch = cores['position'], cores['winch']
         period = self.control_period_s
         duration = scenario.duration_s
         if duration_s is not None:
             duration = min(duration_s, duration)
         steps = int(round(duration / period))
-        events = scenario.events()
-        next_event = 0
-        manual_speed = None
-        lower_stop_names = ('base_joint/lower_stop', 'lower_arm_joint/lower_stop',
-                            'upper_arm_joint/lower_stop')
-        upper_stop_names = ('base_joint/upper_stop', 'lower_arm_joint/upper_stop',
-                            'upper_arm_joint/upper_stop')
-        stop_channels = lower_at = upper_at = None
-        wire_length = plant.winch.wire_length_m
-        geometry = plant.crane.geometry
-        h, arm1, arm2 = geometry['h'], geometry['L1'], geometry['L2']
-        sensors = plant.sensors
-        nan = float('nan')
-        records = []
-        append = records.append
-        no_landing = (nan, nan, nan, nan)
-        landing_results = []
-        touchdowns = []
-        touchdown_count = plant.touchdown_count
-        segment_at = scenario.segment_at
-        segments = scenario.segments
-        progress_every = max(1, int(round(1.0 / period)))
-        if scenario.estop_until_s > 0.0:
-            position.set_estop(True)
-            winch.set_estop(True, 0.0)
-        period_ns = int(round(period * 1e9))
-        sample_time_s = EstimatorCore.sample_time_s
+        loop = _Loop(scenario, cores, feedback, period, self.load_follows_slack_wire)
         # the loop makes only short-lived objects and its records (no reference cycles):
         # the cyclic collector would only scan the growing log over and over, so it pauses
         gc_was_enabled = gc.isenabled()
         gc.disable()
         try:
             wall0 = time.perf_counter()
-            for k in range(steps):
-                t = k * period
-                # the sample time as the nodes read it from the sample's stamp (integer ns):
-                # stamp_to_seconds in the controllers, EstimatorCore.add in the estimator;
-                # with these the run over ROS gives the same floats
-                ns = k * period_ns
-                t_stamp = stamp_ns_to_seconds(ns)
-                t_est = sample_time_s(ns)
-                # ---- events due at this period (delivered after the update of k-1)
-                while next_event < len(events) and events[next_event][0] <= t + 1e-9:
-                    _, kind, payload = events[next_event]
-                    next_event += 1
-                    if kind == 'estop_release':
-                        position.set_estop(False)
-                        winch.set_estop(False, t)
-                    elif kind == 'target':
-                        position.set_target({i: p for i, p in enumerate(payload.position)})
-                    elif payload.kind == 'soft_land':
-                        reason = winch.start_landing(payload.distance_m, payload.u_max_m_s,
-                                                     now_s=t)
-                        if reason is not None:
-                            raise ValueError('scenario %r: soft_land at %.3f s rejected: %s'
-                                             % (scenario.name, payload.time_s, reason))
-                    elif payload.kind == 'speed':
-                        manual_speed = payload.speed_m_s
-                    else:
-                        manual_speed = None
-                        winch.set_speed_reference(0.0, t)
-                if manual_speed is not None:
-                    # winch/speed_reference streamed every period (manual.reference_timeout)
-                    winch.set_speed_reference(manual_speed, t)
-                index = segment_at(t)
-                segment = segments[index]
-                ref = None
-                if segment.kind == 'stream':
-                    ref = segment.source.sample(t)
-                    position.set_stream(t_stamp,
-                                        {0: ref.position[0], 1: ref.position[1],
-                                         2: ref.position[2]},
-                                        {0: ref.velocity[0], 1: ref.velocity[1],
-                                         2: ref.velocity[2]},
-                                        {0: ref.acceleration[0], 1: ref.acceleration[1],
-                                         2: ref.acceleration[2]})
-                # ---- plant sample k
-                names, counts = plant.sample_io()
-                channels, states = plant.digital_inputs()
-                fb = plant.winch_feedback()
-                q_true = plant.q
-                dq_true = plant.dq
-                # ---- sensor driver + estimator
-                readings, est = run_chain(driver, estimator, t_est, names, counts)
-                joint = est.estimate
-                # what the estimator node publishes: its warm-up withholds valid arm joints
-                published = est.names
-                valid = tuple(name in published for name in joint.joint_names)
-                q_est = [joint.positions_rad[i] if valid[i] else nan for i in range(3)]
-                dq_est = [joint.velocities_rad_s[i] if valid[i] else nan for i in range(3)]
-                if not valid[0]:
-                    q_est[0] = joint.positions_rad[0]
-                    dq_est[0] = 0.0
-                # ---- position controller (joint_states -> io/actuator_currents)
-                if self.load_follows_slack_wire:      # the node's io/winch subscription
-                    position.set_load_resting(fb['slack_wire'], t_stamp)
-                if channels != stop_channels:       # where each stop sensor is in io/digital
-                    stop_channels = channels
-                    lower_at = [channels.index(n) if n in channels else None
-                                for n in lower_stop_names]
-                    upper_at = [channels.index(n) if n in channels else None
-                                for n in upper_stop_names]
-                position.set_stop_sensors(
-                    [False if i is None else states[i] for i in lower_at],
-                    [False if i is None else states[i] for i in upper_at])
-                if feedback == 'true_state':
-                    out = position.update(t_stamp, q_true, dq_true, (True, True, True))
-                elif valid[1] and valid[2]:
-                    out = position.update(t_stamp, q_est, dq_est, tuple(valid))
-                else:
-                    position.watchdog(t_stamp)
-                    out = position.hold_output(t_stamp)
-                # ---- winch controller (io/winch -> io/winch_command)
-                command = winch.update(t_stamp, t_stamp, fb['wire_on_reel'], fb['wire_speed'],
-                                       fb['motor_current'], fb['wire_tension'], fb['slack_wire'],
-                                       fb['brake_engaged'])
-                result = winch.pop_landing_result()
-                if result is not None:
-                    landing_results.append(dict(result.as_dict(), state=result.state, time_s=t))
-                landing = winch.landing
-                # ---- log period k: one record, in the order of SIGNALS
-                q2, q3 = q_true[1], q_true[2]
-                x = arm1 * math.cos(q2) + arm2 * math.cos(q2 + q3)
-                z = h + arm1 * math.sin(q2) + arm2 * math.sin(q2 + q3)
-                lower, upper = joint.lower, joint.upper
-                if out.holding and ref is not None:
-                    ref_p, ref_v = ref.position, ref.velocity     # the scenario's, not the hold's
-                else:
-                    ref_p, ref_v = out.reference.position, out.reference.velocity
-                if landing is not None:
-                    landing_row = (landing.path_m, -landing.wire_rate_reference_m_s,
-                                   landing.path_error_m, -landing.speed_error_m_s)
-                else:
-                    landing_row = no_landing
-                landed = plant.landed
-                gyro_l = readings.get('lower_arm_gyro')
-                gyro_u = readings.get('upper_arm_gyro')
-                lowpass_l = estimator.joint.lower.lowpass.value
-                lowpass_u = estimator.joint.upper.lowpass.value
-                bias = sensors.gyro_bias_rad_s
-                append((t, list(q_true), list(dq_true), q_est, dq_est, ref_p, ref_v,
-                        out.currents_a, out.z1, out.gravity_estimate_m_s2, out.holding,
-                        out.saturated, (x * math.cos(q_true[0]), -x * math.sin(q_true[0]), z),
-                        fb['wire_on_reel'], fb['wire_speed'], fb['motor_current'],
-                        command.voltage if command.mode == 1 else 0.0, command.mode)
-                       + landing_row
-                       + ((plant.ground_height if landed
-                           else z - (wire_length - fb['wire_on_reel'])), landed,
-                          (nan if lower.accel_angle_rad is None else lower.accel_angle_rad,
-                           nan if upper.accel_angle_rad is None else upper.accel_angle_rad),
-                          (nan if gyro_l is None or gyro_l.value is None else gyro_l.value,
-                           nan if gyro_u is None or gyro_u.value is None else gyro_u.value),
-                          (nan if lowpass_l is None else lowpass_l,
-                           nan if lowpass_u is None else lowpass_u),
-                          (lower.bias_rad_s, upper.bias_rad_s),
-                          (bias['gyro_lower_arm'], bias['gyro_upper_arm']), index))
-                # ---- commands act during [t_k, t_k+1)
-                plant.set_actuator_currents(out.currents_a)
-                plant.set_winch_command(command.mode, command.voltage, command.speed)
-                plant.step(period)
-                if plant.touchdown_count != touchdown_count:
-                    touchdown_count = plant.touchdown_count
-                    touchdowns.append((plant.touchdown_time, plant.touchdown_speed))
-                if progress is not None and k % progress_every == 0:
-                    progress(t, duration)
-            rows = dict(zip(SIGNALS, map(list, zip(*records)))) if records else \
-                {name: [] for name in SIGNALS}
+            loop.run(steps, duration, progress)
+            rows = loop.rows()
         finally:
             if gc_was_enabled:
                 gc.enable()
         wall = time.perf_counter() - wall0
         arrays = signal_arrays(rows)
+        plant = cores['plant']
         return ScenarioLog(
             arrays, touchdown_speed=plant.touchdown_speed, touchdown_time=plant.touchdown_time,
-            touchdowns=touchdowns, landing_results=landing_results, wall_time_s=wall,
-            scenario=scenario.name,
+            touchdowns=loop.touchdowns, landing_results=loop.landing_results,
+            wall_time_s=wall, scenario=scenario.name,
             preset=self.preset, load_mass_kg=cores['load_mass_kg'], seed=self.seed,
             feedback=feedback, duration_s=steps * period, control_period_s=period)
+
+
+LOWER_STOP_NAMES = ('base_joint/lower_stop', 'lower_arm_joint/lower_stop',
+                    'upper_arm_joint/lower_stop')
+UPPER_STOP_NAMES = ('base_joint/upper_stop', 'lower_arm_joint/upper_stop',
+                    'upper_arm_joint/upper_stop')
+"""The stop-sensor channels of io/digital the position controller reads, per joint."""
+
+_NAN = float('nan')
+_NO_LANDING = (_NAN, _NAN, _NAN, _NAN)
+
+
+class _Loop:
+    """The control periods of one :meth:`InProcessLab.run` (module docstring, lockstep order).
+
+    Each period k: :meth:`deliver_events` (events due, delivered after the update of
+    k-1), :meth:`stream_reference`, the plant's sample k through :meth:`estimate` (driver
+    and estimator) and :meth:`control` (position controller), the winch controller,
+    :meth:`record`, then the plant steps under both commands.
+    """
+
+    def __init__(self, scenario, cores, feedback, period, load_follows_slack_wire):
+        """Take the wired cores (:meth:`InProcessLab.build`) and the run's settings."""
+        from crane_common.ros_params import stamp_ns_to_seconds
+        from crane_estimation.pipeline import EstimatorCore, run_chain
+
+        self.scenario = scenario
+        self.plant, self.driver = cores['plant'], cores['driver']
+        self.estimator = cores['estimator']
+        self.position, self.winch = cores['position'], cores['winch']
+        self.feedback = feedback
+        self.period = period
+        self.period_ns = int(round(period * 1e9))
+        self.load_follows_slack_wire = load_follows_slack_wire
+        self.stamp_ns_to_seconds = stamp_ns_to_seconds
+        self.sample_time_s = EstimatorCore.sample_time_s
+        self.run_chain = run_chain
+        self.events = scenario.events()
+        self.next_event = 0
+        self.manual_speed = None
+        self.stop_channels = self.lower_at = self.upper_at = None
+        plant = self.plant
+        self.wire_length = plant.winch.wire_length_m
+        geometry = plant.crane.geometry
+        self.h, self.arm1, self.arm2 = geometry['h'], geometry['L1'], geometry['L2']
+        self.sensors = plant.sensors
+        self.records = []
+        self.landing_results = []
+        self.touchdowns = []
+        self.touchdown_count = plant.touchdown_count
+        if scenario.estop_until_s > 0.0:
+            self.position.set_estop(True)
+            self.winch.set_estop(True, 0.0)
+
+    def run(self, steps, duration, progress):
+        """Run periods 0 .. steps-1; ``progress(t, duration)`` about once per second."""
+        plant, winch = self.plant, self.winch
+        period, period_ns = self.period, self.period_ns
+        stamp_ns_to_seconds, sample_time_s = self.stamp_ns_to_seconds, self.sample_time_s
+        progress_every = max(1, int(round(1.0 / period)))
+        for k in range(steps):
+            t = k * period
+            # the sample time as the nodes read it from the sample's stamp (integer ns):
+            # stamp_to_seconds in the controllers, EstimatorCore.add in the estimator;
+            # with these the run over ROS gives the same floats
+            ns = k * period_ns
+            t_stamp = stamp_ns_to_seconds(ns)
+            t_est = sample_time_s(ns)
+            self.deliver_events(t)
+            index, ref = self.stream_reference(t, t_stamp)
+            # ---- plant sample k
+            names, counts = plant.sample_io()
+            channels, states = plant.digital_inputs()
+            fb = plant.winch_feedback()
+            q_true = plant.q
+            dq_true = plant.dq
+            readings, joint, q_est, dq_est, valid = self.estimate(t_est, names, counts)
+            out = self.control(t_stamp, channels, states, fb, q_true, dq_true, q_est, dq_est,
+                               valid)
+            # ---- winch controller (io/winch -> io/winch_command)
+            command = winch.update(t_stamp, t_stamp, fb['wire_on_reel'], fb['wire_speed'],
+                                   fb['motor_current'], fb['wire_tension'], fb['slack_wire'],
+                                   fb['brake_engaged'])
+            result = winch.pop_landing_result()
+            if result is not None:
+                self.landing_results.append(dict(result.as_dict(), state=result.state, time_s=t))
+            self.record(t, index, ref, q_true, dq_true, q_est, dq_est, out, fb, command, joint,
+                        readings)
+            # ---- commands act during [t_k, t_k+1)
+            plant.set_actuator_currents(out.currents_a)
+            plant.set_winch_command(command.mode, command.voltage, command.speed)
+            plant.step(period)
+            if plant.touchdown_count != self.touchdown_count:
+                self.touchdown_count = plant.touchdown_count
+                self.touchdowns.append((plant.touchdown_time, plant.touchdown_speed))
+            if progress is not None and k % progress_every == 0:
+                progress(t, duration)
+
+    def deliver_events(self, t):
+        """Deliver the events due at the period of ``t`` (after the update of k-1)."""
+        events, position, winch = self.events, self.position, self.winch
+        while self.next_event < len(events) and events[self.next_event][0] <= t + 1e-9:
+            _, kind, payload = events[self.next_event]
+            self.next_event += 1
+            if kind == 'estop_release':
+                position.set_estop(False)
+                winch.set_estop(False, t)
+            elif kind == 'target':
+                position.set_target({i: p for i, p in enumerate(payload.position)})
+            elif payload.kind == 'soft_land':
+                reason = winch.start_landing(payload.distance_m, payload.u_max_m_s, now_s=t)
+                if reason is not None:
+                    raise ValueError('scenario %r: soft_land at %.3f s rejected: %s'
+                                     % (self.scenario.name, payload.time_s, reason))
+            elif payload.kind == 'speed':
+                self.manual_speed = payload.speed_m_s
+            else:
+                self.manual_speed = None
+                winch.set_speed_reference(0.0, t)
+        if self.manual_speed is not None:
+            # winch/speed_reference streamed every period (manual.reference_timeout)
+            winch.set_speed_reference(self.manual_speed, t)
+
+    def stream_reference(self, t, t_stamp):
+        """Hand the stream sample of ``t`` to the controller; return (segment index, ref)."""
+        index = self.scenario.segment_at(t)
+        segment = self.scenario.segments[index]
+        ref = None
+        if segment.kind == 'stream':
+            ref = segment.source.sample(t)
+            self.position.set_stream(t_stamp,
+                                     {0: ref.position[0], 1: ref.position[1],
+                                      2: ref.position[2]},
+                                     {0: ref.velocity[0], 1: ref.velocity[1],
+                                      2: ref.velocity[2]},
+                                     {0: ref.acceleration[0], 1: ref.acceleration[1],
+                                      2: ref.acceleration[2]})
+        return index, ref
+
+    def estimate(self, t_est, names, counts):
+        """Run driver and estimator on sample k; return what the estimator node publishes.
+
+        Returns (readings, joint estimate, q_est, dq_est, valid): its warm-up withholds
+        the arm joints (NaN, not valid); the base joint keeps its held value.
+        """
+        readings, est = self.run_chain(self.driver, self.estimator, t_est, names, counts)
+        joint = est.estimate
+        published = est.names
+        valid = tuple(name in published for name in joint.joint_names)
+        q_est = [joint.positions_rad[i] if valid[i] else _NAN for i in range(3)]
+        dq_est = [joint.velocities_rad_s[i] if valid[i] else _NAN for i in range(3)]
+        if not valid[0]:
+            q_est[0] = joint.positions_rad[0]
+            dq_est[0] = 0.0
+        return readings, joint, q_est, dq_est, valid
+
+    def control(self, t_stamp, channels, states, fb, q_true, dq_true, q_est, dq_est, valid):
+        """Run the position controller (joint_states -> io/actuator_currents); return out."""
+        position = self.position
+        if self.load_follows_slack_wire:      # the node's io/winch subscription
+            position.set_load_resting(fb['slack_wire'], t_stamp)
+        if channels != self.stop_channels:       # where each stop sensor is in io/digital
+            self.stop_channels = channels
+            self.lower_at = [channels.index(n) if n in channels else None
+                             for n in LOWER_STOP_NAMES]
+            self.upper_at = [channels.index(n) if n in channels else None
+                             for n in UPPER_STOP_NAMES]
+        position.set_stop_sensors(
+            [False if i is None else states[i] for i in self.lower_at],
+            [False if i is None else states[i] for i in self.upper_at])
+        if self.feedback == 'true_state':
+            return position.update(t_stamp, q_true, dq_true, (True, True, True))
+        if valid[1] and valid[2]:
+            return position.update(t_stamp, q_est, dq_est, tuple(valid))
+        position.watchdog(t_stamp)
+        return position.hold_output(t_stamp)
+
+    def record(self, t, index, ref, q_true, dq_true, q_est, dq_est, out, fb, command, joint,
+               readings):
+        """Log period k: one record, in the order of SIGNALS."""
+        nan = _NAN
+        arm1, arm2, plant = self.arm1, self.arm2, self.plant
+        q2, q3 = q_true[1], q_true[2]
+        x = arm1 * math.cos(q2) + arm2 * math.cos(q2 + q3)
+        z = self.h + arm1 * math.sin(q2) + arm2 * math.sin(q2 + q3)
+        lower, upper = joint.lower, joint.upper
+        if out.holding and ref is not None:
+            ref_p, ref_v = ref.position, ref.velocity     # the scenario's, not the hold's
+        else:
+            ref_p, ref_v = out.reference.position, out.reference.velocity
+        landing = self.winch.landing
+        if landing is not None:
+            landing_row = (landing.path_m, -landing.wire_rate_reference_m_s,
+                           landing.path_error_m, -landing.speed_error_m_s)
+        else:
+            landing_row = _NO_LANDING
+        landed = plant.landed
+        gyro_l = readings.get('lower_arm_gyro')
+        gyro_u = readings.get('upper_arm_gyro')
+        lowpass_l = self.estimator.joint.lower.lowpass.value
+        lowpass_u = self.estimator.joint.upper.lowpass.value
+        bias = self.sensors.gyro_bias_rad_s
+        self.records.append(
+            (t, list(q_true), list(dq_true), q_est, dq_est, ref_p, ref_v,
+             out.currents_a, out.z1, out.gravity_estimate_m_s2, out.holding,
+             out.saturated, (x * math.cos(q_true[0]), -x * math.sin(q_true[0]), z),
+             fb['wire_on_reel'], fb['wire_speed'], fb['motor_current'],
+             command.voltage if command.mode == 1 else 0.0, command.mode)
+            + landing_row
+            + ((plant.ground_height if landed
+                else z - (self.wire_length - fb['wire_on_reel'])), landed,
+               (nan if lower.accel_angle_rad is None else lower.accel_angle_rad,
+                nan if upper.accel_angle_rad is None else upper.accel_angle_rad),
+               (nan if gyro_l is None or gyro_l.value is None else gyro_l.value,
+                nan if gyro_u is None or gyro_u.value is None else gyro_u.value),
+               (nan if lowpass_l is None else lowpass_l,
+                nan if lowpass_u is None else lowpass_u),
+               (lower.bias_rad_s, upper.bias_rad_s),
+               (bias['gyro_lower_arm'], bias['gyro_upper_arm']), index))
+
+    def rows(self):
+        """Return ``{signal: [per-period values]}`` of the records."""
+        records = self.records
+        return dict(zip(SIGNALS, map(list, zip(*records)))) if records else \
+            {name: [] for name in SIGNALS}
 
 
 _PARAMETER_CACHE = {}
@@ -448,75 +433,6 @@ def run_scenario(name, preset='lab', load_mass_kg=None, seed=0, progress=None, *
     scenario = scenario_defs.build(name, preset, load_mass_kg)
     lab = InProcessLab(preset, seed=seed, **lab_kwargs)
     return scenario, lab.run(scenario, progress=progress)
-
-
-# ----------------------------------------------------------------------------- sweep
-def _landing_case(case):
-    preset, mass, seed, kwargs = case
-    from crane_bringup import metrics
-    scenario = scenario_defs.soft_landing(preset, mass)
-    log = InProcessLab(preset, seed=seed, **kwargs).run(scenario)
-    results = {r.name: r.value for r in metrics.evaluate(scenario, log)}
-    return dict(mass_kg=mass, touchdown_speed_m_s=metrics.touchdown_speed(log),
-                max_path_error_m=results.get('max |path error|',
-                                             results.get('max |path error| after 1 s')),
-                max_abs_voltage_v=results.get('max |V|'), wall_time_s=log.wall_time_s)
-
-
-def available_cores():
-    """Return the number of CPU cores this process may use."""
-    import os
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:
-        return os.cpu_count() or 1
-
-
-def sweep_soft_landing(preset='lab', masses=(0.0, 2.0, 6.0, 10.0, 16.0, 25.0), seed=0,
-                       processes=None, out=print, **lab_kwargs):
-    """Run the soft_landing scenario for every load mass, in parallel; return the rows.
-
-    :param masses: true load masses [kg] (the controllers assume the same mass).
-    :param processes: worker processes (None = the cores available, at most len(masses)).
-    :param out: line printer (None = silent); prints one row per mass, then the
-        throughput (scenarios/s) and the cores used.
-    :returns: list of dicts (mass_kg, touchdown_speed_m_s, max_path_error_m,
-        max_abs_voltage_v, wall_time_s), in the order of ``masses``.
-    """
-    import multiprocessing
-
-    masses = [float(m) for m in masses]
-    if not masses:
-        raise ValueError('masses must not be empty')
-    for mass in masses:
-        if not (math.isfinite(mass) and mass >= 0.0):
-            raise ValueError('load masses must be finite and >= 0, got %r' % mass)
-    cores = available_cores()
-    processes = min(cores, len(masses)) if processes is None else int(processes)
-    if processes < 1:
-        raise ValueError('processes must be >= 1, got %r' % processes)
-    cases = [(preset, mass, seed, lab_kwargs) for mass in masses]
-    start = time.perf_counter()
-    if processes == 1:
-        rows = [_landing_case(case) for case in cases]
-    else:
-        # forkserver: forking a process that holds DDS threads (a test process, a node)
-        # can crash the children; the fork server is a fresh process
-        # (a worker ends with this process, however it ends: supervision module)
-        from crane_bringup.supervision import bind_worker_to_supervisor
-        with multiprocessing.get_context('forkserver').Pool(
-                processes, initializer=bind_worker_to_supervisor) as pool:
-            rows = pool.map(_landing_case, cases)
-    wall = time.perf_counter() - start
-    if out is not None:
-        out('%8s  %14s  %14s  %8s' % ('load kg', 'touchdown m/s', 'max |z1| mm', 'max |V|'))
-        for row in rows:
-            out('%8.2f  %14.5f  %14.4f  %8.2f' % (row['mass_kg'], row['touchdown_speed_m_s'],
-                                                  1e3 * row['max_path_error_m'],
-                                                  row['max_abs_voltage_v']))
-        out('%d soft landings (%s) in %.2f s: %.2f scenarios/s on %d process(es), %d core(s) '
-            'available' % (len(rows), preset, wall, len(rows) / wall, processes, cores))
-    return rows
 
 
 # ----------------------------------------------------------------------------- CLI pieces
@@ -581,22 +497,3 @@ def run(args):
         path = write_report(logs, tables, args.output, scenario_list)
         print('[crane] report: %s' % path)
     return status
-
-
-def add_sweep_arguments(parser):
-    """Add the ``crane sweep`` options to ``parser``."""
-    parser.add_argument('--preset', choices=scenario_defs.PRESETS, default='lab',
-                        help='parameter preset; default lab')
-    parser.add_argument('--masses', type=arguments.non_negative_float, nargs='+',
-                        default=[0.0, 2.0, 6.0, 10.0, 16.0, 25.0],
-                        help='load masses [kg] of the soft landings')
-    parser.add_argument('--processes', type=arguments.positive_int, default=None,
-                        help='worker processes (default: the cores available)')
-    parser.add_argument('--seed', type=arguments.non_negative_int, default=0,
-                        help='sensor noise seed')
-
-
-def run_sweep(args):
-    """Run ``crane sweep``: soft landings over the load masses; return 0."""
-    sweep_soft_landing(args.preset, args.masses, seed=args.seed, processes=args.processes)
-    return 0

@@ -1,9 +1,10 @@
 """Metric functions of the scenarios and their evaluation against the bounds (ROS-free).
 
-Every metric is ``f(log, **kwargs) -> float`` on a :class:`crane_bringup.inprocess.ScenarioLog`
-(or anything with the same arrays, e.g. a log the ROS runner assembled from recorded
-topics).  Windows are ``t_from <= t <= t_to`` (None = open).  Values are SI (rad, m,
-m/s, A, V, s); :func:`display` converts ``deg`` / ``deg/s`` / ``mm`` columns for the table.
+Every metric is ``f(log, **kwargs) -> float`` on a
+:class:`crane_bringup.scenario_log.ScenarioLog` (or anything with the same arrays, e.g. a
+log the ROS runner assembled from recorded topics).  Windows are ``t_from <= t <= t_to``
+(None = open).  Values are SI (rad, m, m/s, A, V, s); :func:`display` converts ``deg`` /
+``deg/s`` / ``mm`` columns for the table.
 
 Definitions (the thesis reads values off plots; these are ours):
 

@@ -173,7 +173,8 @@ def _soft_landing_phase(lab):
 
 def _sine_phase(lab):
     """Let bare participants join while the arms follow q0 + 5 deg sin(pi t / 4)."""
-    from crane_bringup.scenarios import A2_POSE, ARMS
+    from crane_bringup.metric_specs import ARMS
+    from crane_bringup.scenarios import A2_POSE
     from crane_control.reference import SineReference
     from crane_description.crane_model import JOINT_NAMES
     source = SineReference(A2_POSE, (0.0, 5.0 * math.pi / 180.0, 5.0 * math.pi / 180.0),

@@ -1,8 +1,9 @@
 """In-process lab: every scenario runs with its metrics as documented; determinism; wiring.
 
 "As documented" = each metric passes its bound, or it is a documented known miss
-(scenarios.py: MetricSpec.known_miss / KNOWN_MISSES) and misses, asserted with the value
-it misses by: a KNOWN_MISSES entry has its measured value in data/known_misses.yaml.
+(metric_specs.py: MetricSpec.known_miss / KNOWN_MISSES) and misses, asserted with the value
+it misses by: a KNOWN_MISSES entry, and every other known miss whose numbers were measured,
+has its measured value in data/known_misses.yaml.
 Each scenario and load is run at full length once.
 """
 
@@ -13,8 +14,9 @@ import numpy as np
 import pytest
 import yaml
 
-from crane_bringup import metrics, scenarios
-from crane_bringup.inprocess import InProcessLab, sweep_soft_landing
+from crane_bringup import metric_specs, metrics, scenarios
+from crane_bringup.inprocess import InProcessLab
+from crane_bringup.sweep import sweep_soft_landing
 
 DEG = math.pi / 180.0
 KNOWN_MISS_DATA = os.path.join(os.path.dirname(__file__), 'data', 'known_misses.yaml')
@@ -41,15 +43,20 @@ def assert_as_documented(results, scenario):
     bad = ['%s: %s (%s, bound %s)' % (r.name, r.status, r.value, r.bound)
            for r in results.values() if not r.ok]
     assert not bad, 'metrics not as documented:\n' + '\n'.join(bad)
-    # a KNOWN_MISSES entry misses (or passes) by its measured value (seed 0)
+    # a known miss with a measured value misses (or passes) by that value (seed 0)
     for name, result in results.items():
         key = (scenario.preset, scenario.name, scenario.load_mass_kg, name)
-        if key in scenarios.KNOWN_MISSES:
+        if key in MEASURED:
             assert result.value == pytest.approx(MEASURED[key], rel=1e-3), key
 
 
 def test_every_known_miss_has_its_measured_value():
-    assert set(MEASURED) == set(scenarios.KNOWN_MISSES)
+    assert set(metric_specs.KNOWN_MISSES) <= set(MEASURED)
+    # the other measured entries are known misses of their scenario (MetricSpec.known_miss)
+    for key in set(MEASURED) - set(metric_specs.KNOWN_MISSES):
+        preset, name, load, metric = key
+        specs = {m.name: m for m in scenarios.build(name, preset, load).metrics}
+        assert metric in specs and specs[metric].known_miss, key
 
 
 @pytest.fixture(scope='module')
@@ -225,7 +232,7 @@ def test_thesis_lab_day_as_documented(thesis_lab_days, load):
         assert 1e-2 < r['lift: max tracking error'].value < 1.5e-2
     else:
         # a 16 kg figure is no bound for 6 kg: reported; the currents below the 16 kg
-        # run's, the integral action slower (scenarios.INTEGRATOR_SPEED)
+        # run's, the integral action slower (metric_specs.INTEGRATOR_SPEED)
         heavy = thesis_lab_days[16.0][2]
         for name in currents:
             assert r[name].status == 'reported' and r[name].bound == (None, None)

@@ -1,5 +1,6 @@
-# Measured values of the known misses (crane_bringup.scenarios.KNOWN_MISSES), in-process,
-# seed 0 (InProcessLab defaults), in the metric's SI unit (rad, s). test_inprocess.py checks
+# Measured values of the known misses (crane_bringup.metric_specs.KNOWN_MISSES, and the
+# MetricSpec.known_miss rows whose cause was read from measured numbers), in-process, seed 0
+# (InProcessLab defaults), in the metric's SI unit (rad, m, m/s, s). test_inprocess.py checks
 # every entry against its run to the 4 digits given here; when a change of the cores moves a
 # value, the new value goes here (and the old and new ones into the commit message).
 # `measured` keeps what else the cause was read from in the same run.
@@ -49,3 +50,14 @@
 - {preset: lab, scenario: lab_day, load_kg: 6.0,
    metric: 'lower: final error by 10 s after the ramp', value: 0.01262,
    measured: 'the pass of a known miss'}
+- {preset: thesis, scenario: lift, load_kg: 16.0, metric: max tracking error, value: 0.01166,
+   measured: 'the peak 0.22 s into the ramp (static sag of xi(0) = 0 plus the lag without
+     feed-forward)'}
+- {preset: thesis, scenario: soft_landing, load_kg: 16.0, metric: max |path error| after 1 s,
+   value: 0.01039,
+   measured: 'the law at +-24 V in 75 % of the landing periods; with control_period_s=0.001
+     1.353e-3 m'}
+- {preset: thesis, scenario: soft_landing, load_kg: 16.0, metric: max |speed error| after 1 s,
+   value: 0.03131, measured: 'with control_period_s=0.001 0.02074 m/s'}
+- {preset: thesis, scenario: soft_landing, load_kg: 16.0, metric: final speed error,
+   value: 0.01747, measured: 'with control_period_s=0.001 1.4e-7 m/s'}
