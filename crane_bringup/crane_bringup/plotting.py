@@ -193,7 +193,7 @@ def list_fields(path, out=None):
 
 def numeric_fields(msg, prefix='', limit=12):
     """Return plottable field paths of one message (arrays: first ``limit`` indices)."""
-    from crane_bringup.recording import _field_names
+    from crane_bringup.recording.series import _field_names
     paths = []
     for name in _field_names(msg):
         value = getattr(msg, name, None)

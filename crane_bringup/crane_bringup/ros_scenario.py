@@ -23,7 +23,8 @@ talks over DDS:
    controllers answered it, and go out before that time is released.
 3. Every topic under the namespace is recorded (raw CDR) to a rosbag2 folder
    ``<output>/recording``; after the run the :class:`ScenarioLog` is built from the
-   recording, so the metrics are computed from what a user could replay.
+   recording (:mod:`crane_bringup.recorded_log`), so the metrics are computed from what a
+   user could replay.
 """
 
 import math
@@ -31,10 +32,9 @@ import os
 import sys
 import time
 
-import numpy as np
-
 from crane_bringup import scenarios as scenario_defs
-from crane_bringup.inprocess import ScenarioLog, signal_arrays, SIGNALS
+from crane_bringup.recorded_log import log_from_recording
+from crane_bringup.scenario_log import ScenarioLog
 
 NS = 1000000000
 PLANT_CLOCK_PERIOD = 5
@@ -252,104 +252,6 @@ class _Runner:
         self.node.destroy_node()
 
 
-def _own_subscriptions(node, topic):
-    """Return how many subscriptions on ``topic`` are ``node``'s own (the recorder's)."""
-    return sum(1 for sub in node.subscriptions if sub.topic_name == topic)
-
-
-def _wait_graph_up(runner, executor, namespace, feedback, timeout_s, lab):
-    """Spin until every node's topics are matched (or raise naming what is missing).
-
-    The runner's recorder subscribes to every topic under the namespace, the runner's own
-    publishers included; those subscriptions are on this node and match at once, so they
-    are not counted: a topic the runner publishes is up when a subscription of *another*
-    node is matched to it (the controllers' reference, the winch's speed reference, the
-    plant's driver time).  Counting the recorder let a run start before the position
-    controller's reference subscription had matched: its first reference samples were
-    lost and the arms sagged for ~10 periods (7 A peak instead of 2.5 A, seen in CI).
-    """
-    node = runner.node
-    ns = namespace.rstrip('/')
-    needs = [
-        ('publisher', ns + '/io/actuator_currents'),
-        ('publisher', ns + '/io/winch_command'),
-        ('subscriber', ns + '/io/winch'),
-    ]
-    if feedback == 'estimator':
-        needs += [('subscriber', ns + '/io/adc'), ('publisher', ns + '/joint_states'),
-                  ('subscriber', ns + '/imu/lower_arm'), ('subscriber', ns + '/joint_states')]
-    # the runner's publishers: matched to a subscription of another node
-    streams = (runner.pub_reference, runner.pub_speed, runner.pub_driver_time)
-    deadline = time.monotonic() + timeout_s
-    missing = needs
-    while time.monotonic() < deadline:
-        missing = [(kind, topic) for kind, topic in needs
-                   if (node.count_publishers(topic) if kind == 'publisher'
-                       else node.count_subscribers(topic) - _own_subscriptions(node, topic))
-                   <= 0]
-        missing += [('matched subscriber', pub.topic_name) for pub in streams
-                    if pub.get_subscription_count()
-                    - _own_subscriptions(node, pub.topic_name) <= 0]
-        if not missing and runner.soft_land.server_is_ready():
-            return
-        dead = lab.dead()
-        if dead:
-            raise RuntimeError('node %s exited during start-up (exit code %s)' % (
-                dead[0].node.name, dead[0].popen.returncode))
-        executor.spin_once(timeout_sec=0.05)
-    raise RuntimeError('the lab did not come up within %.0f s; missing: %s' % (
-        timeout_s, ', '.join('%s on %s' % m for m in missing) or 'the soft_land server'))
-
-
-def _wait_recorder_matched(runner, executor, namespace, timeout_s):
-    """Spin until the recorder records every per-period topic from all its publishers.
-
-    The recorder subscribes once it sees a publisher in the graph; its subscription then
-    needs the DDS match with each publisher before it receives anything.  Without this
-    wait a run could start with the controllers' outputs of the first samples missing
-    from the recording.  Raises naming the topics still unmatched at ``timeout_s``.
-    """
-    recorder = runner.recorder
-    ns = namespace.rstrip('/')
-    node = runner.node
-    deadline = time.monotonic() + timeout_s
-    while True:
-        recorder.discover()
-        subscriptions = getattr(recorder, '_subscriptions', {})
-        unmatched = []
-        for relative in PER_PERIOD_TOPICS:
-            topic = ns + '/' + relative
-            publishers = node.count_publishers(topic)
-            entry = subscriptions.get(topic)
-            if entry is None:
-                if publishers:
-                    unmatched.append(topic)
-                continue
-            if _subscription(entry).get_publisher_count() < publishers:
-                unmatched.append(topic)
-        if not unmatched:
-            # this side's match does not mean the publishers' writers have matched the
-            # recorder's readers yet (each side matches when the other's endpoint
-            # announcement arrives; seen: a winch_command of sample 0 not recorded although
-            # the recorder had matched its writer); give them WRITER_MATCH_MARGIN_S
-            settle = time.monotonic() + WRITER_MATCH_MARGIN_S
-            while time.monotonic() < settle:
-                executor.spin_once(timeout_sec=0.02)
-            return
-        if time.monotonic() >= deadline:
-            raise RuntimeError('the recorder did not match the publishers of %s within %.0f s'
-                               % (', '.join(unmatched), timeout_s))
-        executor.spin_once(timeout_sec=0.05)
-
-
-#: Wait after the recorder has matched every publisher, for their writers to match it [s].
-WRITER_MATCH_MARGIN_S = 0.5
-
-
-def _subscription(entry):
-    return entry[0] if isinstance(entry, tuple) else entry
-
-
 def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, output=None,
                startup_timeout_s=60.0, record=True, on_run_start=None, on_run_end=None,
                node_parameters=None, composed=False, namespace=None):
@@ -373,15 +275,77 @@ def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, outpu
     :param namespace: the lab's namespace (None: nodes.yaml's ``/crane``).
     """
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
 
-    from crane_bringup.domains import DomainLease, ros_environment, use_lab_transport
+    from crane_bringup import ros_scenario_sync as sync
+    from crane_bringup.domains import use_lab_transport
     from crane_bringup.graph import load_graph
-    from crane_bringup.launcher import Lab, stop_lab_then_ros
-    from rclpy.parameter import Parameter
+    from crane_bringup.launcher import stop_lab_then_ros
 
     os.makedirs(output_dir, exist_ok=True)
     graph = load_graph(namespace=namespace)
+    lab, lease, domain_id = _make_lab(graph, scenario, seed, output_dir, isolated, output,
+                                      node_parameters, composed)
+    context = rclpy.Context()
+    use_lab_transport()              # the runner's participant too (the nodes take their own)
+    rclpy.init(context=context, domain_id=domain_id, args=[])
+    recording_path = os.path.join(output_dir, 'recording')
+    if os.path.exists(recording_path):
+        import shutil
+        shutil.rmtree(recording_path)
+    runner = None
+    executor = _executor(context, record)
+    wall0 = time.perf_counter()
+    try:
+        lab.start()
+        runner = _Runner(scenario, context, graph.namespace,
+                         recording_path if record else None, progress)
+        executor.add_node(runner.node)
+        sync.wait_graph_up(runner, executor, graph.namespace, scenario.feedback,
+                           startup_timeout_s, lab)
+        # the recorder subscribes to every topic and matches its publishers before sample 0
+        if runner.recorder is not None:
+            sync.wait_recorder_matched(runner, executor, graph.namespace, startup_timeout_s)
+        for k in range(LOOKAHEAD_PERIODS):
+            runner.publish_for(k * scenario_defs.CONTROL_PERIOD_S)
+        sync.release_plant(runner, executor, graph.namespace)
+        run_wall = _run_to_end(runner, executor, lab, output_dir, on_run_start, on_run_end)
+        # drain what is in flight: the recorder may lag the plant by many periods on a
+        # loaded host, so wait (up to DRAIN_TIMEOUT_S) until every per-period topic it
+        # records has reached the last sample, then a short margin for the rest
+        if runner.recorder is not None:
+            sync.drain_recorder(runner.recorder, executor, graph.namespace, runner.sim_ns)
+        drain = time.monotonic() + 0.2
+        while time.monotonic() < drain:
+            executor.spin_once(timeout_sec=0.02)
+        goals = _goal_results(runner)
+    finally:
+        stop_lab_then_ros(lab, executor, context, lease,
+                          destroy=runner.destroy if runner is not None else None)
+    log = log_from_recording(recording_path, scenario, graph.namespace) if record else \
+        ScenarioLog({}, scenario=scenario.name, preset=scenario.preset,
+                    load_mass_kg=scenario.load_mass_kg, feedback=scenario.feedback,
+                    duration_s=scenario.duration_s,
+                    control_period_s=scenario_defs.CONTROL_PERIOD_S)
+    return _with_run_scalars(log, scenario, run_wall, time.perf_counter() - wall0, seed, goals)
+
+
+def _with_run_scalars(log, scenario, run_wall, total_wall, seed, goals):
+    """Set the scalars of the run over ROS on ``log`` (wall times, RTF, goals); return it."""
+    log.wall_time_s = run_wall
+    log.total_wall_time_s = total_wall
+    log.run_wall_time_s = run_wall
+    log.real_time_factor = scenario.duration_s / run_wall if run_wall > 0 else float('nan')
+    log.seed = seed
+    log.goals = goals
+    log.backend = 'ros'
+    return log
+
+
+def _make_lab(graph, scenario, seed, output_dir, isolated, output, node_parameters, composed):
+    """Return (Lab, DomainLease or None, domain id): the scenario's graph in lockstep."""
+    from crane_bringup.domains import DomainLease, ros_environment
+    from crane_bringup.launcher import Lab
+
     lease = DomainLease() if isolated else None
     env = ros_environment(lease.domain_id) if lease else dict(os.environ)
     domain_id = lease.domain_id if lease else int(os.environ.get('ROS_DOMAIN_ID', '0'))
@@ -393,272 +357,59 @@ def run_on_ros(scenario, output_dir, seed=0, progress=None, isolated=True, outpu
               log_path=os.path.join(output_dir, 'nodes.log'),
               extra_parameters=parameters, skip=('teleop',), remaps=remaps,
               composed=composed)
-    context = rclpy.Context()
-    use_lab_transport()              # the runner's participant too (the nodes take their own)
-    rclpy.init(context=context, domain_id=domain_id, args=[])
-    recording_path = os.path.join(output_dir, 'recording')
-    if os.path.exists(recording_path):
-        import shutil
-        shutil.rmtree(recording_path)
-    runner = None
+    return lab, lease, domain_id
+
+
+def _executor(context, record):
+    """Return the runner's executor: single-threaded when it records, else events."""
     if record:
         # the recorder's raw subscriptions lost messages under the EventsExecutor (seen
         # in test_scenarios_over_ros: periods missing from the recording)
-        executor = SingleThreadedExecutor(context=context)
-    else:
-        # 3-5x less CPU per callback; only spin_once / spin_until_future_complete with
-        # timeouts are used (its spin() hangs in this build, ROS_ON_PYPI.md)
-        from rclpy.experimental import EventsExecutor
-        executor = EventsExecutor(context=context)
-    wall0 = time.perf_counter()
-    try:
-        lab.start()
-        runner = _Runner(scenario, context, graph.namespace,
-                         recording_path if record else None, progress)
-        executor.add_node(runner.node)
-        _wait_graph_up(runner, executor, graph.namespace, scenario.feedback,
-                       startup_timeout_s, lab)
-        # the recorder subscribes to every topic and matches its publishers before sample 0
-        if runner.recorder is not None:
-            _wait_recorder_matched(runner, executor, graph.namespace, startup_timeout_s)
-        for k in range(LOOKAHEAD_PERIODS):
-            runner.publish_for(k * scenario_defs.CONTROL_PERIOD_S)
-        client = _parameter_client(runner.node, graph.namespace.rstrip('/') + '/plant')
-        # sample 0 goes out once the plant's writers have matched every reader this node
-        # sees (the plant's own graph view may lag: the chain then lost sample 0)
-        # (set in this order, in one request)
-        expected = _expected_readers(runner.node, graph.namespace)
-        future = client.set_parameters([
-            Parameter('lockstep_expected_readers', value=expected),
-            Parameter('paused', value=False)])
-        executor.spin_until_future_complete(future, timeout_sec=10.0)
-        if not future.done() or not all(r.successful for r in future.result().results):
-            raise RuntimeError('could not start the plant (lockstep_expected_readers:=%s, '
-                               'paused:=false): %s' % (expected, '; '.join(
-                                   r.reason for r in future.result().results) if future.done()
-                                   else 'no answer'))
-        wall_start = time.perf_counter()
-        if on_run_start is not None:
-            on_run_start(lab)
-        end_ns = int(round(scenario.duration_s * NS)) - int(round(
-            scenario_defs.CONTROL_PERIOD_S * NS))
-        last_progress_wall = time.monotonic()
-        last_ns = -1
-        while runner.sim_ns is None or runner.sim_ns < end_ns:
-            executor.spin_once(timeout_sec=0.01 if runner.waiting else 0.05)
-            runner.poll()
-            if runner.sim_ns is not None and runner.sim_ns != last_ns:
-                last_ns = runner.sim_ns
-                last_progress_wall = time.monotonic()
-            elif time.monotonic() - last_progress_wall > 20.0:
-                dead = ', '.join(p.node.name for p in lab.dead()) or 'none'
-                raise RuntimeError('simulation stalled at t = %.2f s (dead nodes: %s); see %s'
-                                   % ((runner.sim_ns or 0) / NS, dead,
-                                      os.path.join(output_dir, 'nodes.log')))
-        run_wall = time.perf_counter() - wall_start
-        if on_run_end is not None:
-            on_run_end(lab)
-        # drain what is in flight: the recorder may lag the plant by many periods on a
-        # loaded host, so wait (up to DRAIN_TIMEOUT_S) until every per-period topic it
-        # records has reached the last sample, then a short margin for the rest
-        if runner.recorder is not None:
-            _drain_recorder(runner.recorder, executor, graph.namespace, runner.sim_ns)
-        drain = time.monotonic() + 0.2
-        while time.monotonic() < drain:
-            executor.spin_once(timeout_sec=0.02)
-        goals = []
-        for t_goal, fut in runner.goal_futures:
-            handle = fut.result() if fut.done() else None
-            goals.append((t_goal, bool(handle is not None and handle.accepted)))
-    finally:
-        stop_lab_then_ros(lab, executor, context, lease,
-                          destroy=runner.destroy if runner is not None else None)
-    if record:
-        log = log_from_recording(recording_path, scenario, graph.namespace)
-    else:
-        log = ScenarioLog({}, scenario=scenario.name, preset=scenario.preset,
-                          load_mass_kg=scenario.load_mass_kg, feedback=scenario.feedback,
-                          duration_s=scenario.duration_s,
-                          control_period_s=scenario_defs.CONTROL_PERIOD_S)
-    log.wall_time_s = run_wall
-    log.total_wall_time_s = time.perf_counter() - wall0
-    log.run_wall_time_s = run_wall
-    log.real_time_factor = scenario.duration_s / run_wall if run_wall > 0 else float('nan')
-    log.seed = seed
-    log.goals = goals
-    log.backend = 'ros'
-    return log
+        from rclpy.executors import SingleThreadedExecutor
+        return SingleThreadedExecutor(context=context)
+    # 3-5x less CPU per callback; only spin_once / spin_until_future_complete with
+    # timeouts are used (its spin() hangs in this build, ROS_ON_PYPI.md)
+    from rclpy.experimental import EventsExecutor
+    return EventsExecutor(context=context)
 
 
-#: Topics published once per control period that a finished run's recording must hold up
-#: to the last sample (relative to the graph's namespace).
-PER_PERIOD_TOPICS = ('io/adc', 'io/winch', 'sim/joint_states', 'io/actuator_currents',
-                     'io/winch_command', 'position_controller/status', 'winch/status')
-#: Longest wall-clock wait for the recorder to catch up after the last sample [s].
-DRAIN_TIMEOUT_S = 20.0
+def _run_to_end(runner, executor, lab, output_dir, on_run_start, on_run_end):
+    """Spin until the plant has sent the scenario's last sample; return the wall time [s].
+
+    Raises if the simulation stalls (no new sample for 20 s of wall time), naming the
+    dead nodes.
+    """
+    wall_start = time.perf_counter()
+    if on_run_start is not None:
+        on_run_start(lab)
+    end_ns = int(round(runner.scenario.duration_s * NS)) - int(round(
+        scenario_defs.CONTROL_PERIOD_S * NS))
+    last_progress_wall = time.monotonic()
+    last_ns = -1
+    while runner.sim_ns is None or runner.sim_ns < end_ns:
+        executor.spin_once(timeout_sec=0.01 if runner.waiting else 0.05)
+        runner.poll()
+        if runner.sim_ns is not None and runner.sim_ns != last_ns:
+            last_ns = runner.sim_ns
+            last_progress_wall = time.monotonic()
+        elif time.monotonic() - last_progress_wall > 20.0:
+            dead = ', '.join(p.node.name for p in lab.dead()) or 'none'
+            raise RuntimeError('simulation stalled at t = %.2f s (dead nodes: %s); see %s'
+                               % ((runner.sim_ns or 0) / NS, dead,
+                                  os.path.join(output_dir, 'nodes.log')))
+    run_wall = time.perf_counter() - wall_start
+    if on_run_end is not None:
+        on_run_end(lab)
+    return run_wall
 
 
-def _drain_recorder(recorder, executor, namespace, last_ns, timeout_s=DRAIN_TIMEOUT_S):
-    """Spin until the recorder holds every per-period topic up to ``last_ns`` (or timeout)."""
-    ns = namespace.rstrip('/')
-    topics = [ns + '/' + t for t in PER_PERIOD_TOPICS if ns + '/' + t in recorder.last_stamp_ns]
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline and last_ns is not None and any(
-            recorder.last_stamp_ns.get(t, -1) < last_ns for t in topics):
-        executor.spin_once(timeout_sec=0.02)
-
-
-def _expected_readers(node, namespace):
-    """Return lockstep_expected_readers entries: the subscriptions this node sees."""
-    from crane_sim.plant_node import SAMPLE_TOPICS
-    ns = namespace.rstrip('/')
-    entries = []
-    for topic in SAMPLE_TOPICS:
-        full = topic if topic.startswith('/') else ns + '/' + topic
-        entries.append('%s:%d' % (topic, node.count_subscribers(full)))
-    return entries
-
-
-def _parameter_client(node, node_name):
-    from rclpy.parameter_client import AsyncParameterClient
-    client = AsyncParameterClient(node, node_name)
-    client.wait_for_services(timeout_sec=10.0)
-    return client
-
-
-def _ns(stamp):
-    return stamp.sec * NS + stamp.nanosec
-
-
-def _by_name(names, values, order):
-    index = {name: i for i, name in enumerate(names)}
-    return [values[index[n]] if n in index and index[n] < len(values) else float('nan')
-            for n in order]
-
-
-#: The recorded topics (relative to the namespace) :func:`log_from_recording` reads.
-LOG_TOPICS = ('sim/touchdown', 'sim/joint_states', 'joint_states', 'position_controller/status',
-              'io/actuator_currents', 'io/winch', 'io/winch_command', 'winch/status',
-              'sim/load', 'estimator/state', 'imu/lower_arm', 'imu/upper_arm', 'sim/gyro_bias')
-
-
-def log_from_recording(path, scenario, namespace='/crane'):
-    """Build a :class:`ScenarioLog` (rows = sample stamps) from a scenario recording."""
-    from crane_bringup.recording import read_messages
-    from crane_description.crane_model import CraneModel
-    from crane_description.parameters import load_parameters
-
-    ns = namespace.rstrip('/')
-    joints = ('base_joint', 'lower_arm_joint', 'upper_arm_joint')
-    nan = float('nan')
-    per_topic = {}
-    touchdowns = []
-    wanted = [ns + '/' + topic for topic in LOG_TOPICS]
-    # file order, only the topics the log is built from: every message is keyed by its
-    # header stamp below, so the merge by log time is not needed (about half the time)
-    for topic, _type, log_ns, msg in read_messages(path, topics=wanted, time_order=False):
-        if topic == ns + '/sim/touchdown':
-            touchdowns.append((log_ns, msg.data))
-            continue
-        header = getattr(msg, 'header', None)
-        if header is None:
-            continue
-        per_topic.setdefault(topic[len(ns) + 1:] if topic.startswith(ns) else topic,
-                             {})[_ns(header.stamp)] = msg
-    touchdowns.sort()
-    truth = per_topic.get('sim/joint_states', {})
-    # the plant runs on while the runner drains and stops the graph: keep the scenario's span
-    end_ns = int(round(scenario.duration_s * NS))
-    stamps = sorted(stamp for stamp in truth if stamp < end_ns)
-    model = CraneModel(load_parameters(scenario.preset))
-    rows = {name: [] for name in SIGNALS}
-    est = per_topic.get('joint_states', {})
-    status = per_topic.get('position_controller/status', {})
-    currents = per_topic.get('io/actuator_currents', {})
-    winch = per_topic.get('io/winch', {})
-    command = per_topic.get('io/winch_command', {})
-    wstatus = per_topic.get('winch/status', {})
-    load = per_topic.get('sim/load', {})
-    estate = per_topic.get('estimator/state', {})
-    imu_l = per_topic.get('imu/lower_arm', {})
-    imu_u = per_topic.get('imu/upper_arm', {})
-    gyro_bias = per_topic.get('sim/gyro_bias', {})
-    touchdown = touchdowns[-1] if touchdowns else None
-    for stamp in stamps:
-        t = stamp / NS
-        true = truth[stamp]
-        q = _by_name(true.name, true.position, joints)
-        rows['t'].append(t)
-        rows['q_true'].append(q)
-        rows['dq_true'].append(_by_name(true.name, true.velocity, joints))
-        e = est.get(stamp)
-        rows['q_est'].append(_by_name(e.name, e.position, joints) if e else [nan] * 3)
-        rows['dq_est'].append(_by_name(e.name, e.velocity, joints) if e else [nan] * 3)
-        s = status.get(stamp)
-        if s is not None:
-            rows['ref'].append(_by_name(s.joints, s.reference, joints))
-            rows['ref_vel'].append(_by_name(s.joints, s.reference_velocity, joints))
-            rows['z1'].append(_by_name(s.joints, s.z1, joints))
-            rows['g_hat'].append(s.gravity_estimate)
-            rows['holding'].append(bool(s.holding))
-            rows['saturated'].append([bool(v) for v in _by_name(
-                s.joints, [float(x) for x in s.saturated], joints)])
-        else:
-            for key in ('ref', 'ref_vel', 'z1'):
-                rows[key].append([nan] * 3)
-            rows['g_hat'].append(nan)
-            rows['holding'].append(True)
-            rows['saturated'].append([False] * 3)
-        c = currents.get(stamp)
-        rows['currents'].append(_by_name(c.joints, c.current, joints) if c else [nan] * 3)
-        rows['tip'].append(list(model.tip_position(np.asarray(q))))
-        w = winch.get(stamp)
-        rows['wire_on_reel'].append(w.wire_on_reel if w else nan)
-        rows['wire_speed'].append(w.wire_speed if w else nan)
-        rows['motor_current'].append(w.motor_current if w else nan)
-        cmd = command.get(stamp)
-        rows['voltage'].append(cmd.voltage if cmd is not None and cmd.mode == 1 else 0.0)
-        rows['winch_mode'].append(cmd.mode if cmd is not None else 0)
-        ws = wstatus.get(stamp)
-        landing = ws is not None and ws.mode == 2
-        rows['path_ref'].append(ws.path_reference if landing else nan)
-        rows['speed_ref'].append(ws.speed_reference if landing else nan)
-        rows['path_error'].append(ws.path_error if landing else nan)
-        rows['speed_error'].append(ws.speed_error if landing else nan)
-        point = load.get(stamp)
-        rows['load_z'].append(point.point.z if point else nan)
-        rows['landed'].append(bool(touchdowns) and stamp >= touchdowns[0][0])
-        st = estate.get(stamp)
-        if st is not None and len(st.accel_angle) >= 2:
-            rows['raw_tilt'].append(list(st.accel_angle[:2]))
-            rows['rate_lowpass'].append(list(st.rate[:2]))
-            rows['bias_est'].append(list(st.gyro_bias[:2]))
-        else:
-            rows['raw_tilt'].append([nan, nan])
-            rows['rate_lowpass'].append([nan, nan])
-            rows['bias_est'].append([nan, nan])
-        gl, gu = imu_l.get(stamp), imu_u.get(stamp)
-        rows['raw_gyro'].append([_imu_rate(gl), _imu_rate(gu)])
-        bias = gyro_bias.get(stamp)
-        rows['bias_true'].append([bias.vector.x, bias.vector.y] if bias else [nan, nan])
-        rows['segment'].append(scenario.segment_at(t))
-    arrays = signal_arrays(rows)
-    return ScenarioLog(
-        arrays, touchdown_speed=None if touchdown is None else touchdown[1],
-        touchdown_time=None if touchdown is None else touchdown[0] / NS,
-        touchdowns=[(t_ns / NS, speed) for t_ns, speed in touchdowns], landing_results=[],
-        wall_time_s=float('nan'), scenario=scenario.name,
-        preset=scenario.preset, load_mass_kg=scenario.load_mass_kg, seed=None,
-        feedback=scenario.feedback, duration_s=scenario.duration_s,
-        control_period_s=scenario_defs.CONTROL_PERIOD_S)
-
-
-def _imu_rate(msg):
-    """Return the pitch rate of a sensor_msgs/Imu [rad/s] (NaN if missing/unavailable)."""
-    if msg is None or msg.angular_velocity_covariance[0] == -1.0:
-        return float('nan')
-    # the sensor_driver reports the arm pitch rate on the y axis (crane_estimation README)
-    return msg.angular_velocity.y
+def _goal_results(runner):
+    """Return [(goal time [s], accepted)] of the SoftLand goals the runner sent."""
+    goals = []
+    for t_goal, fut in runner.goal_futures:
+        handle = fut.result() if fut.done() else None
+        goals.append((t_goal, bool(handle is not None and handle.accepted)))
+    return goals
 
 
 def print_progress(stream=sys.stderr):
