@@ -1,13 +1,14 @@
 """Bare participants join the running lab (real time): nothing stalls, nothing aborts.
 
-The lab is the ``crane up`` graph in real time (:class:`crane_bringup.testing.faults.FaultLab`,
-6 kg; its nodes get no profile variables and take their Fast DDS settings themselves,
-``crane_common.dds_transport``).  20 bare participants join during a soft landing
-and 20 during the sine of eq. 4.17 (ERRATA 22): processes with nothing but
-``ROS_DOMAIN_ID`` and ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``
-(``crane_bringup.domains.start_bare_joiner``), what ``ros2 topic echo`` / ``ros2 param
-get`` in a plain shell are; each subscribes, asks the position controller for a
-parameter, and then exits (even ones) or is SIGKILLed (odd ones).
+The lab is the ``crane up`` graph in real time
+(:class:`crane_bringup.testing.fault_lab.FaultLab`, 6 kg; its nodes get no profile
+variables and take their Fast DDS settings themselves, ``crane_common.dds_transport``). 20
+bare participants join during a soft landing and 20 during the sine of eq. 4.17 (ERRATA
+22): processes with nothing but ``ROS_DOMAIN_ID`` and
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` (``crane_bringup.domains.start_bare_joiner``),
+what ``ros2 topic echo`` / ``ros2 param get`` in a plain shell are; each subscribes, asks
+the position controller for a parameter, and then exits (even ones) or is SIGKILLed (odd
+ones).
 
 Checked: every joiner received data and an answer (the joins happened); while they
 joined, the position controller never held on stale joint_states
@@ -24,7 +25,7 @@ import threading
 import time
 
 from crane_bringup.domains import start_bare_joiner
-from crane_bringup.testing.faults import FaultLab, now
+from crane_bringup.testing.fault_lab import FaultLab, now
 import pytest
 
 pytestmark = [pytest.mark.ros, pytest.mark.realtime, pytest.mark.slow]

@@ -1,7 +1,7 @@
 """Fault injection on the full simulated lab (the ``crane up`` graph, real time).
 
 The scenarios of :mod:`crane_bringup.testing.faults` run once per module on one
-:class:`~crane_bringup.testing.faults.FaultLab` (starting the lab costs seconds); each
+:class:`~crane_bringup.testing.fault_lab.FaultLab` (starting the lab costs seconds); each
 reaction is then one test case asserting the reaction and its deadline.  The table
 is printed (``python -m crane_bringup.testing.faults --report output/reliability.md`` writes it
 as a report).

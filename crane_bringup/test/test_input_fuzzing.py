@@ -4,7 +4,7 @@ One graph per package (the package's nodes plus the upstream nodes that feed the
 started as bringup does, real time).  For every node under test the test node
 discovers its subscriptions (``get_subscriber_names_and_types_by_node``) and sends
 :data:`MESSAGES_PER_TOPIC` messages per topic from a seeded
-:class:`crane_bringup.testing.fuzzing.MessageFuzzer` (NaN, +-Inf, huge values, integer
+:class:`crane_bringup.testing.message_fuzzer.MessageFuzzer` (NaN, +-Inf, huge values, integer
 rails, empty and wrong-length arrays, unknown / duplicate names, out-of-order,
 duplicate, zero and future stamps, random messages) at :data:`RATE_PER_TOPIC_HZ`,
 interleaved with the graph's own traffic; stamps follow the plant's time line
@@ -30,9 +30,10 @@ import zlib
 
 from crane_bringup.testing.fuzzing import (DiagnosticsMonitor, discover_inputs,
                                            discover_outputs, lab_entries, matching_qos,
-                                           message_class, MessageFuzzer, OutputChecker,
-                                           RateMeter, rejection_key, start_entry,
-                                           StreamClock, subscribers_matched)
+                                           message_class, OutputChecker, RateMeter,
+                                           rejection_key, start_entry, StreamClock,
+                                           subscribers_matched)
+from crane_bringup.testing.message_fuzzer import MessageFuzzer
 from crane_msgs.msg import AdcFrame
 from diagnostic_msgs.msg import DiagnosticArray
 import pytest

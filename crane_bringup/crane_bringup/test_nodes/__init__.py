@@ -5,5 +5,5 @@ harness (pytest and its plugins): the node carries only its own code, and its ga
 collections scan only its own heap.
 
 * :mod:`crane_bringup.test_nodes.fault_relay`: the ``fault_relay`` node of the fault lab
-  (:mod:`crane_bringup.testing.faults`).
+  (:mod:`crane_bringup.testing.fault_lab`).
 """

@@ -23,9 +23,13 @@ start that command, which uses the same pieces: a leased domain
 
 The package holds the rest of the test support; only tests import it:
 
-* :mod:`crane_bringup.testing.fuzzing`: message and parameter fuzzing of the lab nodes;
-* :mod:`crane_bringup.testing.faults`: the fault lab (``FaultLab``) and its scenarios,
-  with the ``fault_relay`` test node (:mod:`crane_bringup.test_nodes.fault_relay`).
+* :mod:`crane_bringup.testing.fuzzing` (output checks, discovery, parameter values) and
+  :mod:`crane_bringup.testing.message_fuzzer` (``MessageFuzzer``): message and parameter
+  fuzzing of the lab nodes;
+* :mod:`crane_bringup.testing.faults`: the fault scenarios on the fault lab
+  (:mod:`crane_bringup.testing.fault_lab`, ``FaultLab``, with the ``fault_relay`` test node
+  :mod:`crane_bringup.test_nodes.fault_relay`), their window checks in
+  :mod:`crane_bringup.testing.fault_checks`.
 """
 
 import os
