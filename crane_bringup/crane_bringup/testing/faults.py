@@ -454,7 +454,7 @@ corrupts frames while a fault is set through its parameters `stuck_adc` /
 rmw_fastrtps with `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`; every node takes the lab's
 Fast DDS settings at start-up (crane_common/dds_transport.py: UDPv4 only, as with
 the shared-memory transport a joining participant - the restarted plant - stalled every
-publisher for ~0.33 s; module doc of faults.py).
+publisher for ~0.33 s; module doc of fault_lab.py).
 
 What is measured: the time from the injection (kill signal, estop publish, the
 SetParameters request to the relay or the plant) to the DDS reception, in the test
