@@ -21,7 +21,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-    ] + share_files('config') + share_files('config/thesis') + share_files('launch')
+    ] + share_files('config') + share_files('launch')
       + share_files('urdf'),
     install_requires=['setuptools'],
     zip_safe=True,

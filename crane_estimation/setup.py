@@ -18,8 +18,8 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
-    # the node parameter schemas (crane_common.parameter_schema.package_schema)
-    package_data={package_name: ['*_parameters.yaml']},
+    # the node parameter schemas and preset files (crane_common.parameter_schema)
+    package_data={package_name: ['*_parameters.yaml', '*_thesis.yaml']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),

@@ -18,11 +18,13 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
-    # the node parameter schemas (crane_common.parameter_schema.package_schema)
-    package_data={package_name: ['*_parameters.yaml']},
+    # the node parameter schemas and preset files (crane_common.parameter_schema)
+    package_data={package_name: ['*_parameters.yaml', '*_thesis.yaml']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
+        # the thesis preset files, for ros2 run --params-file
+        ('share/' + package_name + '/config', glob(package_name + '/*_thesis.yaml')),
     ] + share_files('config') + share_files('launch') + share_files('urdf'),
     install_requires=['setuptools'],
     zip_safe=True,

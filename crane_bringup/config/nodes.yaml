@@ -3,7 +3,7 @@
 # (crane_bringup.graph). A node's defaults (the lab preset) are its parameter schema,
 # <package>/<package>/<node>_parameters.yaml; each node gets, in this order:
 #   --params-file config/<config>              (nodes with a `config` file)
-#   --params-file config/<preset>/<name>.yaml  (the preset's overrides, if the file exists)
+#   --params-file <package>/<name>_<preset>.yaml  (the preset's overrides, if the file exists)
 #   -p preset:=<preset>                     (nodes with `model: true`)
 #   -p use_sim_time:=true                   (all nodes, when the plant runs in lockstep)
 #   -p load_mass:=KG                        (nodes with `load_mass: true`, when a load is

@@ -78,14 +78,16 @@ class NodeEntry:
         """Return the parameter files for ``preset``, in the order they are applied.
 
         The node's schema holds its lab defaults; a preset's overrides are
-        ``config/<preset>/<node>.yaml`` (the thesis preset: ``config/thesis/``).
+        ``<node>_<preset>.yaml`` next to the schema in the node's package
+        (:func:`crane_common.parameter_schema.preset_file`).
         """
+        from crane_common.parameter_schema import preset_file
         files = []
         if self.config:
             files.append(os.path.join(self._config_dir, self.config))
-        preset_file = os.path.join(self._config_dir, preset, '%s.yaml' % self.name)
-        if os.path.isfile(preset_file):
-            files.append(preset_file)
+        path = preset_file(self.package, self.name, preset)
+        if path:
+            files.append(path)
         return files
 
     def parameter_overrides(self, preset, use_sim_time, extra=None):

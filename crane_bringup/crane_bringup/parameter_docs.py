@@ -3,7 +3,7 @@
 Each lab node's parameters are written once, in its schema
 (``<package>/<package>/<node>_parameters.yaml``, :mod:`crane_common.parameter_schema`).
 Its package README holds the table generated from it, with a column of the thesis
-preset's overrides (``config/thesis/<node>.yaml``), between the markers of
+preset's overrides (``<node>_thesis.yaml`` next to the schema), between the markers of
 :func:`crane_common.parameter_schema.readme_table_markers`.  ``scripts/parameter_tables``
 rewrites the tables; ``test_parameter_docs`` fails when one is stale.
 """

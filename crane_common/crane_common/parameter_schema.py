@@ -437,6 +437,30 @@ def package_schema(package, node):
     return Schema.from_yaml(resource.read_text(), '%s/%s_parameters.yaml' % (package, node))
 
 
+def preset_file(package, node, preset):
+    """Return the path of ``<package>/<node>_<preset>.yaml`` (a preset's overrides) or None.
+
+    The lab preset is the schema defaults; the thesis preset of a node whose settings
+    differ is ``<node>_thesis.yaml`` next to its schema (installed also to
+    ``share/<package>/config/``).
+    """
+    resource = importlib.resources.files(package) / ('%s_%s.yaml' % (node, preset))
+    return str(resource) if resource.is_file() else None
+
+
+def node_parameters(package, node, preset='lab', overrides=None):
+    """Return the :class:`Params` a node starts with for ``preset`` (as bringup starts it).
+
+    The schema defaults, the preset's file (:func:`preset_file`) and ``overrides``; a node
+    with a ``preset`` parameter gets ``preset`` too (bringup's ``-p preset:=``).
+    """
+    schema = package_schema(package, node)
+    path = preset_file(package, node, preset)
+    values = {'preset': preset} if 'preset' in schema.by_name else {}
+    values.update(overrides or {})
+    return schema.values(overrides=values, files=[path] if path else [])
+
+
 def _flatten(tree, prefix=''):
     flat = {}
     for key, value in tree.items():

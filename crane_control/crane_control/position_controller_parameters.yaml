@@ -1,13 +1,13 @@
 # Parameters of the `position_controller` node (crane_control), in the format of generate_parameter_library:
 # the one place each parameter is written (crane_common.parameter_schema).  The
-# defaults are the lab preset; crane_bringup/config/thesis/position_controller.yaml holds the
+# defaults are the lab preset; position_controller_thesis.yaml (next to this file) holds the
 # thesis overrides.  The README table is generated from this file
 # (scripts/parameter_tables).
 position_controller:
   preset:
     type: string
     default_value: "lab"
-    description: "crane model preset [-]: lab | thesis (ERRATA.md), the physical parameters of crane_description/config/crane.yaml; the thesis settings of this node are crane_bringup/config/thesis/position_controller.yaml"
+    description: "crane model preset [-]: lab | thesis (ERRATA.md), the physical parameters of crane_description/config/crane.yaml; the thesis settings of this node are position_controller_thesis.yaml"
     read_only: true
     validation:
       one_of<>: [["lab", "thesis"]]

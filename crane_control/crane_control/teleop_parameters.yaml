@@ -1,13 +1,12 @@
 # Parameters of the `teleop` node (crane_control), in the format of generate_parameter_library:
 # the one place each parameter is written (crane_common.parameter_schema).  The
-# defaults are the lab preset; crane_bringup/config/thesis/teleop.yaml holds the
-# thesis overrides.  The README table is generated from this file
+# defaults are the lab preset, which the thesis preset keeps.  The README table is generated from this file
 # (scripts/parameter_tables).
 teleop:
   preset:
     type: string
     default_value: "lab"
-    description: "crane model preset [-]: lab | thesis (ERRATA.md), the physical parameters of crane_description/config/crane.yaml; the thesis settings of this node are crane_bringup/config/thesis/teleop.yaml"
+    description: "crane model preset [-]: lab | thesis (ERRATA.md), the physical parameters of crane_description/config/crane.yaml"
     read_only: true
     validation:
       one_of<>: [["lab", "thesis"]]

@@ -1,13 +1,13 @@
 # Parameters of the `plant` node (crane_sim), in the format of generate_parameter_library:
 # the one place each parameter is written (crane_common.parameter_schema).  The
-# defaults are the lab preset; crane_bringup/config/thesis/plant.yaml holds the
+# defaults are the lab preset; plant_thesis.yaml (next to this file) holds the
 # thesis overrides.  The README table is generated from this file
 # (scripts/parameter_tables).
 plant:
   preset:
     type: string
     default_value: "lab"
-    description: "crane model preset [-]: lab | thesis (ERRATA.md), the physical parameters of crane_description/config/crane.yaml; the thesis settings of this node are crane_bringup/config/thesis/plant.yaml"
+    description: "crane model preset [-]: lab | thesis (ERRATA.md), the physical parameters of crane_description/config/crane.yaml; the thesis settings of this node are plant_thesis.yaml"
     read_only: true
     validation:
       one_of<>: [["lab", "thesis"]]

@@ -53,10 +53,10 @@ _SCHEMA = None
 def default_settings():
     """Return the schema defaults of every setting (name -> value): the lab preset.
 
-    The thesis preset's values are crane_bringup/config/thesis/winch_controller.yaml
+    The thesis preset's values are winch_controller_thesis.yaml
     (ERRATA D decision table: appendix law, u_max 0.5 m/s, A.5 ends and derivatives, no
-    touchdown detection, 16 kg); ``settings_schema().values(files=[that file])`` merges
-    them.
+    touchdown detection, 16 kg);
+    ``crane_common.parameter_schema.node_parameters`` merges them.
     """
     return settings_schema().defaults()
 

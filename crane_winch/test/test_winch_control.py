@@ -17,10 +17,10 @@ from crane_description.parameters import load_parameters
 from crane_description.winch_model import WinchModel
 from crane_winch.commands import (BRAKE, COMMAND_BRAKE, COMMAND_SPEED, COMMAND_VOLTAGE,
                                   MODE_BRAKE, MODE_MANUAL, MODE_SOFT_LANDING)
-from crane_winch.settings import check_settings, default_settings, settings_schema
+from crane_common.parameter_schema import node_parameters
+from crane_winch.settings import check_settings, default_settings
 from crane_winch.winch_control import WinchControlCore
 
-CONFIG = os.path.join(os.path.dirname(__file__), '..', '..', 'crane_bringup', 'config')
 LAB = WinchModel(load_parameters('lab'))
 THESIS = WinchModel(load_parameters('thesis'))
 
@@ -92,10 +92,7 @@ def run_landing(core, sim, distance, duration, **goal):
 # ----------------------------------------------------------------- settings and config
 def preset_settings(preset):
     """Return the settings of ``preset``: the schema defaults, then the preset's file."""
-    files = [os.path.join(CONFIG, 'thesis', 'winch_controller.yaml')] if preset == 'thesis' \
-        else []
-    overrides = {'preset': preset}
-    return settings_schema().values(overrides=overrides, files=files).as_dict()
+    return node_parameters('crane_winch', 'winch_controller', preset).as_dict()
 
 
 def test_the_thesis_preset_is_the_appendix_soft_landing():

@@ -1,7 +1,8 @@
 # Thesis preset of the `position_controller` node: its settings that differ from the lab defaults of
-# its schema (the package's position_controller_parameters.yaml). Bringup passes this file after the
-# schema defaults when preset:=thesis (crane_bringup.graph); with ros2 run:
-#   --ros-args --params-file $(ros2 pkg prefix crane_bringup)/share/crane_bringup/config/thesis/position_controller.yaml
+# its schema (position_controller_parameters.yaml, next to this file). Bringup passes this file for
+# preset:=thesis (crane_bringup.graph); with ros2 run:
+#   ros2 run crane_control position_controller --ros-args -p preset:=thesis \
+#     --params-file $(ros2 pkg prefix crane_control)/share/crane_control/config/position_controller_thesis.yaml
 # position_controller (crane_control): Table 4.1 gains and no reference feed-forward.
 /**/position_controller:
   ros__parameters:

@@ -1,7 +1,8 @@
 # Thesis preset of the `winch_controller` node: its settings that differ from the lab defaults of
-# its schema (the package's winch_controller_parameters.yaml). Bringup passes this file after the
-# schema defaults when preset:=thesis (crane_bringup.graph); with ros2 run:
-#   --ros-args --params-file $(ros2 pkg prefix crane_bringup)/share/crane_bringup/config/thesis/winch_controller.yaml
+# its schema (winch_controller_parameters.yaml, next to this file). Bringup passes this file for
+# preset:=thesis (crane_bringup.graph); with ros2 run:
+#   ros2 run crane_winch winch_controller --ros-args -p preset:=thesis \
+#     --params-file $(ros2 pkg prefix crane_winch)/share/crane_winch/config/winch_controller_thesis.yaml
 # winch_controller (crane_winch): the appendix soft landing (ERRATA D decision table).
 /**/winch_controller:
   ros__parameters:

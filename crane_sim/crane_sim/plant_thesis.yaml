@@ -1,7 +1,8 @@
 # Thesis preset of the `plant` node: its settings that differ from the lab defaults of
-# its schema (the package's plant_parameters.yaml). Bringup passes this file after the
-# schema defaults when preset:=thesis (crane_bringup.graph); with ros2 run:
-#   --ros-args --params-file $(ros2 pkg prefix crane_bringup)/share/crane_bringup/config/thesis/plant.yaml
+# its schema (plant_parameters.yaml, next to this file). Bringup passes this file for
+# preset:=thesis (crane_bringup.graph); with ros2 run:
+#   ros2 run crane_sim plant --ros-args -p preset:=thesis \
+#     --params-file $(ros2 pkg prefix crane_sim)/share/crane_sim/config/plant_thesis.yaml
 # plant (crane_sim): the thesis' crane has no self-locking (Sec. 3.1: no friction); in real
 # time it is held at its start pose until a controller drives it.
 /**/plant:
