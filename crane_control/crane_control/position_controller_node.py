@@ -27,8 +27,8 @@ from crane_common.ros_params import NodeTime
 from crane_common.ros_params import subscribe_estop
 from crane_common.stamps import (IN_ORDER, RESTART, restart_tolerance_spec,
                                  SourceRestartDetector)
-from crane_control.backstepping import (BacksteppingGains, check_sampled_stability,
-                                        default_gains)
+from crane_control.backstepping_gains import (BacksteppingGains, check_sampled_stability,
+                                              default_gains)
 from crane_control.position_control import (DEFAULT_LIMIT_MARGIN_RAD,
                                             DEFAULT_MAX_JOINT_ACCELERATION_RAD_S2,
                                             DEFAULT_MAX_JOINT_SPEED_RAD_S,

@@ -13,9 +13,10 @@ import numpy as np
 import pytest
 from scipy.linalg import solve_continuous_lyapunov
 
-from crane_control.backstepping import (
-    BacksteppingController, BacksteppingGains, LAB_GAINS, TABLE_6_3_GAINS, THESIS_GAINS,
-    default_gains, lyapunov_gain, sampled_spectral_radius)
+from crane_control.backstepping import BacksteppingController
+from crane_control.backstepping_gains import (
+    BacksteppingGains, default_gains, LAB_GAINS, lyapunov_gain, sampled_spectral_radius,
+    TABLE_6_3_GAINS, THESIS_GAINS)
 from crane_control.closed_loop import simulate
 from crane_control.reference import JointReference
 

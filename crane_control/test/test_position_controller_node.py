@@ -11,7 +11,7 @@ import re
 import time
 
 from crane_common.ros_params import command_qos, latched_qos, sensor_qos
-from crane_control.backstepping import BacksteppingGains, default_gains
+from crane_control.backstepping_gains import BacksteppingGains, default_gains
 from crane_control.position_controller_node import parameter_specs
 from crane_msgs.msg import ActuatorCurrents, ControllerStatus, DigitalInputs, JointReference
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
