@@ -1,0 +1,1 @@
+"""Code generators of crane_control (development tools, standard library only)."""
