@@ -35,7 +35,7 @@ JOINS = 20
 SPACING_S = 0.8
 #: The soft landing's speed limit [m/s]: its ~0.9 m of fall outlast the 20 joins.
 LANDING_SPEED = 0.03
-STALE_HOLD = 'joint_states stale'           # crane_control.position_control.HOLD_STALE
+STALE_HOLD = 'joint_states stale'           # crane_control.safety.HOLD_STALE
 
 
 @pytest.fixture(scope='module')

@@ -29,15 +29,14 @@ from crane_common.stamps import (IN_ORDER, RESTART, restart_tolerance_spec,
                                  SourceRestartDetector)
 from crane_control.backstepping_gains import (BacksteppingGains, check_sampled_stability,
                                               default_gains)
+from crane_control.joint_state import JOINT_NAMES, NoFeedbackError, parse_joint_state
+from crane_control.load_resting import LOAD_HANG_CONFIRM_S, LOAD_TRANSITION_S
 from crane_control.position_control import (DEFAULT_LIMIT_MARGIN_RAD,
                                             DEFAULT_MAX_JOINT_ACCELERATION_RAD_S2,
-                                            DEFAULT_MAX_JOINT_SPEED_RAD_S,
-                                            DEFAULT_PARK_BAND_RAD, DEFAULT_STALL_ERROR_RAD,
-                                            DEFAULT_STALL_TRAVEL_RAD, default_park_timeout_s,
-                                            default_stall_timeout_s, HOLD_PARKED, JOINT_NAMES,
-                                            LOAD_HANG_CONFIRM_S, LOAD_TRANSITION_S,
-                                            NoFeedbackError, parse_joint_state,
-                                            PositionControlCore)
+                                            DEFAULT_MAX_JOINT_SPEED_RAD_S, PositionControlCore)
+from crane_control.safety import (DEFAULT_PARK_BAND_RAD, DEFAULT_STALL_ERROR_RAD,
+                                  DEFAULT_STALL_TRAVEL_RAD, default_park_timeout_s,
+                                  default_stall_timeout_s, HOLD_PARKED)
 from crane_description.parameters import default_load_mass, load_parameters
 from crane_msgs.msg import (ActuatorCurrents, ControllerStatus, DigitalInputs, JointReference,
                             WinchFeedback)

@@ -26,7 +26,7 @@ from crane_common.ros_params import check_parameter_file as _check_parameter_fil
 from crane_common.ros_params import check_preset as _check_preset
 from crane_common.ros_params import NodeTime
 from crane_common.ros_params import subscribe_estop
-from crane_control.position_control import parse_joint_state
+from crane_control.joint_state import parse_joint_state
 from crane_control.teleop_control import TeleopCore
 from crane_control.teleop_mapping import JointRateIntegrator, TeleopMapping
 from crane_description.parameters import load_parameters

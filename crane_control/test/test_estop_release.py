@@ -8,7 +8,8 @@ currents fade in from 0 A over resume_ramp_s.
 
 import math
 
-from crane_control.position_control import HOLD_ESTOP, PositionControlCore
+from crane_control.position_control import PositionControlCore
+from crane_control.safety import HOLD_ESTOP
 
 DEG = math.pi / 180.0
 PERIOD = 0.01

@@ -7,7 +7,8 @@ without feedback").
 
 import math
 
-from crane_control.position_control import (NoFeedbackError, PositionControlCore)
+from crane_control.joint_state import NoFeedbackError
+from crane_control.position_control import PositionControlCore
 from crane_control.teleop_control import TeleopCore
 import numpy as np
 import pytest
