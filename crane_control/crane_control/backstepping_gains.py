@@ -25,10 +25,10 @@ TABLE_6_3_GAINS = {'p1': (0.1, 0.01, 0.001), 'p2': (0.1, 0.1, 0.1),
 # * upper arm: kp = 2500.01 1/s^2 as Table 6.3 (the stiffness that breaks the self-locking
 #   upper actuator loose within about 1 deg: a scalar xi cannot remove both arms' stuck
 #   offsets), kd = 100 1/s (Table 6.3: 505, unstable with a 10 ms zero-order hold, kd T < 2;
-#   sampled_spectral_radius 4.13 there, 0.70 here).  The previous lab choice A1 = -100,
-#   A2 = -25 (kd 125, radius 0.78) has the same stiffness, but in the loop with the
-#   estimator its sampled damping is at most 0.35, and it was unstable with the Table 6.1
-#   low-pass lag in the feedback (kd < tau kp, crane_estimation.pipeline.ESTIMATOR_DEFAULTS).
+#   sampled_spectral_radius 4.13 there, 0.70 here).  A1 = -100, A2 = -25 (kd 125,
+#   radius 0.78) has the same stiffness, but in the loop with the estimator its sampled
+#   damping is at most 0.35, and it is unstable with the Table 6.1 low-pass lag in the
+#   feedback (kd < tau kp, crane_estimation.pipeline.ESTIMATOR_DEFAULTS).
 # * lower arm: A2 = -20 instead of -5 (kp 1000.1 instead of 250.1 1/s^2, kd 70): with
 #   estimator feedback and friction the lower arm otherwise stays stuck 1.2 deg short after
 #   the lift ramp (the scalar xi balances the upper arm's opposite offset).
@@ -78,7 +78,7 @@ def lyapunov_gain(p_diag, q_diag):
     For diagonal P and Q the solution is diagonal, A_ii = -Q_ii / (2 P_ii): what
     Matlab ``lyap(P, Q)`` (P X + X P^T + Q = 0) and scipy's
     ``solve_continuous_lyapunov(P, -Q)`` return (test_backstepping compares; scipy is
-    not imported here, it cost ~0.4 s at every node start).  Table 4.1: P = 0.01 I,
+    not imported here: its import slows every node start).  Table 4.1: P = 0.01 I,
     Q = I gives A = -50 I.
 
     :returns: the 3 diagonal entries of A (all < 0).

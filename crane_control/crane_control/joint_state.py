@@ -20,9 +20,9 @@ MAX_STATE_ANGLE_RAD = 2.0 * math.pi
 MAX_STATE_RATE_RAD_S = 1000.0
 
 #: Plausibility bounds of a joint state sample and of a reference (target or stream
-#: sample): beyond them it is rejected, not used (found by input fuzzing: a 1e300 rad angle
-#: overflowed the law's Lyapunov term, and a stream sample with v = -1e308 rad/s, a = 1e308
-#: rad/s^2 extrapolated to inf - inf = NaN and the law published NaN currents).  The
+#: sample): beyond them it is rejected, not used (input fuzzing, test_input_fuzzing: a 1e300
+#: rad angle overflows the law's Lyapunov term, and a stream sample with v = -1e308 rad/s,
+#: a = 1e308 rad/s^2 extrapolates to inf - inf = NaN).  The
 #: acceleration bound is ours: the lab's references need < 1 rad/s^2 (eq. 6.1: 0.86).
 MAX_ABS_POSITION_RAD = 2.0 * math.pi
 MAX_ABS_VELOCITY_RAD_S = 20.0

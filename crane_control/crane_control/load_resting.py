@@ -55,8 +55,8 @@ class LoadResting:
         A slack wire is taken at once; a taut one only after it has stayed taut for
         :attr:`load_hang_confirm_s` (time ``t_s`` [s]; None = at once): at the touchdown
         the flag flickers for a few periods (the load settles, the wire pays out), and
-        switching the load model back and forth with it stepped the currents by 1-2 A
-        and gave a second contact at 0.04 m/s over ROS.
+        switching the load model back and forth with it would step the currents by 1-2 A
+        and give a second contact.
         """
         resting = bool(resting)
         if resting:
@@ -76,9 +76,8 @@ class LoadResting:
         """Move the law's load mass towards its target by at most assumed / transition * dt.
 
         The tension does not vanish in one period at a touchdown either (the wire pays
-        out, the load settles); a step of the assumed mass stepped the currents by 1.7 A
-        while the tip was still moving, and over ROS the arm dropped the load, which was
-        hanging again for a moment, at 0.04 m/s.
+        out, the load settles); a step of the assumed mass steps the currents while the
+        tip still moves, and the arm can drop the load that hangs again for a moment.
         """
         target = 0.0 if self.load_resting else self.assumed_load_mass_kg
         mass = self.controller.load_mass_kg

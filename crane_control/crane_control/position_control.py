@@ -40,7 +40,7 @@ from crane_control.position_references import make_generator, ReferenceInputs
 from crane_control.reference import JointReference
 from crane_control.safety import (DEFAULT_PARK_BAND_RAD, DEFAULT_STALL_ERROR_RAD,
                                   DEFAULT_STALL_TRAVEL_RAD, default_park_timeout_s,
-                                  default_stall_timeout_s, HOLD_ESTOP, HOLD_STALE,
+                                  default_stall_timeout_s, HOLD_ESTOP, HOLD_STALE, positive,
                                   SafetySupervisor)
 
 
@@ -175,7 +175,7 @@ class PositionControlCore(ReferenceInputs):
             stall_travel_rad=stall_travel_rad, stall_error_rad=stall_error_rad,
             limit_current_at_stops=limit_current_at_stops, park_timeout_s=park_timeout_s,
             park_band_rad=park_band_rad)
-        self.max_step_s = SafetySupervisor._positive('max_step_s', max_step_s)
+        self.max_step_s = positive('max_step_s', max_step_s)
         if self.max_step_s < self.control_period_s:
             raise ValueError('max_step_s (%g) must be >= control_period_s (%g)'
                              % (self.max_step_s, self.control_period_s))

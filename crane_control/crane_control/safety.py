@@ -23,10 +23,9 @@ and applies its verdict.  The holds:
   over ``resume_ramp_s``, once the reference moves more than ``stall_error_rad`` away
   from where it stood (a new target or stream).  Only for self-locking actuators:
   without friction the arms would fall at zero current (hence off in ``thesis``).
-  Without it, in the 16 kg lab_day the upper arm stood 2 deg under its reference at
-  6.8 A for 25 s with g_hat wound up to 2.8 g; when the soft landing put the load down
-  the friction dropped with the load, the arm jumped up, lifted the load off and came
-  down on it again at 0.37 m/s.
+  Otherwise an arm that friction holds short of its reference stands at full current
+  while g_hat winds up; when the load is put down the friction drops with it, and the
+  arm jumps up, lifts the load off and comes down on it again (16 kg lab_day).
 * park rule (``park_timeout_s`` > 0; the ``lab`` default 5 s, off in ``thesis``): the
   reference at rest (zero velocity and acceleration on both arms), both arms still
   (``stall_travel_rad``) and both within ``park_band_rad`` of the reference, all for
@@ -34,11 +33,10 @@ and applies its verdict.  The holds:
   actuators hold them at zero current.  The core holds as for a stall, reason
   ``'parked ...'``, with g_hat reset to g, until the reference moves more than
   ``park_band_rad`` or an arm more than ``stall_travel_rad`` (then faded in over
-  ``resume_ramp_s``).  Without it, an arm that stiction holds does not follow the
-  estimate's noise, and the integral term winds up on that noise (lab soft landing,
-  16 kg: g_hat 9.8 -> 33 m/s^2 in 9 s, 7 A / 5.3 A into standing arms); when the load
-  touched down, the friction dropped with it, the upper arm broke loose, lifted the
-  load off and dropped it at 0.26 m/s.  Parked, it touches down once at 0.010 m/s.
+  ``resume_ramp_s``).  Otherwise an arm that stiction holds does not follow the
+  estimate's noise, and the integral term winds up on that noise into the standing
+  arms; at the touchdown the friction drops with the load, the upper arm breaks loose
+  and lifts the load off again (16 kg soft landing).  Parked, it touches down once.
 
 Leaving a hold the core re-holds the reference at the measured position (no step of
 the reference); xi is kept, except after an estop release
@@ -91,6 +89,22 @@ def default_stall_timeout_s(preset):
     return STALL_TIMEOUT_S[preset]
 
 
+def non_negative(name, value):
+    """Return ``value`` as a float; ValueError unless finite and >= 0."""
+    value = float(value)
+    if not (math.isfinite(value) and value >= 0.0):
+        raise ValueError('%s must be finite and >= 0, got %r' % (name, value))
+    return value
+
+
+def positive(name, value):
+    """Return ``value`` as a float; ValueError unless finite and > 0."""
+    value = float(value)
+    if not value > 0.0 or math.isinf(value):
+        raise ValueError('%s must be finite and > 0, got %r' % (name, value))
+    return value
+
+
 class SafetySupervisor:
     """Hold, fade-in, stop-sensor and load-resting rules of the control cycle (module doc).
 
@@ -99,12 +113,10 @@ class SafetySupervisor:
     :param state_timeout_s: no valid sample for longer than this -> hold [s], > 0.
     :param control_period_s: nominal sample period [s] (the fade-in step), > 0.
     :param resume_ramp_s: after a hold that interrupted control (stale data, estop) the
-        currents are faded in linearly over this time [s] (0 = at once), so that the
-        step from zero to the holding current and the transient of a restarted
-        estimator do not jolt the arms ("recovery without a jump").  The fade advances
-        by ``control_period_s`` per computed command, not by elapsed stamp time, so a
-        stall or a gap in the samples right after resuming cannot skip it.  Not
-        applied at the very first start.
+        currents fade in linearly over this time [s] (0 = at once): the step from zero to
+        the holding current and a restarted estimator's transient do not jolt the arms.
+        The fade advances by ``control_period_s`` per computed command, not by stamp
+        time, so a stall or a gap right after resuming cannot skip it; not at the start.
     :param stall_timeout_s: stall guard (module docstring) after this long [s]; 0 = off.
     :param stall_travel_rad: an arm that moved less than this since the stall
         candidate began is still [rad], > 0.
@@ -126,8 +138,8 @@ class SafetySupervisor:
         self.controller = controller
         self.limit_current_at_stops = bool(limit_current_at_stops)
         self.stop_limited_cycles = 0     # cycles in which limit_at_stops cut a current
-        self.state_timeout_s = self._positive('state_timeout_s', state_timeout_s)
-        self.control_period_s = self._positive('control_period_s', control_period_s)
+        self.state_timeout_s = positive('state_timeout_s', state_timeout_s)
+        self.control_period_s = positive('control_period_s', control_period_s)
         self.resume_ramp_s = float(resume_ramp_s)
         if not (math.isfinite(self.resume_ramp_s) and self.resume_ramp_s >= 0.0):
             raise ValueError('resume_ramp_s must be finite and >= 0, got %r' % resume_ramp_s)
@@ -162,7 +174,7 @@ class SafetySupervisor:
 
     @stall_timeout_s.setter
     def stall_timeout_s(self, value):
-        self._stall_timeout_s = self._non_negative('stall_timeout_s', value)
+        self._stall_timeout_s = non_negative('stall_timeout_s', value)
 
     @property
     def stall_travel_rad(self):
@@ -171,7 +183,7 @@ class SafetySupervisor:
 
     @stall_travel_rad.setter
     def stall_travel_rad(self, value):
-        self._stall_travel_rad = self._positive('stall_travel_rad', value)
+        self._stall_travel_rad = positive('stall_travel_rad', value)
 
     @property
     def stall_error_rad(self):
@@ -180,7 +192,7 @@ class SafetySupervisor:
 
     @stall_error_rad.setter
     def stall_error_rad(self, value):
-        self._stall_error_rad = self._positive('stall_error_rad', value)
+        self._stall_error_rad = positive('stall_error_rad', value)
 
     @property
     def park_timeout_s(self):
@@ -189,7 +201,7 @@ class SafetySupervisor:
 
     @park_timeout_s.setter
     def park_timeout_s(self, value):
-        self._park_timeout_s = self._non_negative('park_timeout_s', value)
+        self._park_timeout_s = non_negative('park_timeout_s', value)
 
     @property
     def park_band_rad(self):
@@ -198,21 +210,7 @@ class SafetySupervisor:
 
     @park_band_rad.setter
     def park_band_rad(self, value):
-        self._park_band_rad = self._positive('park_band_rad', value)
-
-    @staticmethod
-    def _non_negative(name, value):
-        value = float(value)
-        if not (math.isfinite(value) and value >= 0.0):
-            raise ValueError('%s must be finite and >= 0, got %r' % (name, value))
-        return value
-
-    @staticmethod
-    def _positive(name, value):
-        value = float(value)
-        if not value > 0.0 or math.isinf(value):
-            raise ValueError('%s must be finite and > 0, got %r' % (name, value))
-        return value
+        self._park_band_rad = positive('park_band_rad', value)
 
     # ------------------------------------------------------------------ holds
     @property
