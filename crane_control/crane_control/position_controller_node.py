@@ -24,8 +24,9 @@ from crane_common.ros_params import (command_publisher_qos, declare_parameters, 
                                      subscribe_estop)
 from crane_common.stamps import IN_ORDER, RESTART, SourceRestartDetector
 from crane_control import validators
-from crane_control.position_control import (HOLD_PARKED, JOINT_NAMES, NoFeedbackError,
-                                            parse_joint_state, PositionControlCore)
+from crane_control.joint_state import JOINT_NAMES, NoFeedbackError, parse_joint_state
+from crane_control.position_control import PositionControlCore
+from crane_control.safety import HOLD_PARKED
 from crane_description.parameters import load_parameters
 from crane_msgs.msg import (ActuatorCurrents, ControllerStatus, DigitalInputs, JointReference,
                             WinchFeedback)

@@ -25,8 +25,8 @@ from crane_common.ros_params import (command_publisher_qos, declare_parameters, 
                                      run_node, sensor_qos)
 from crane_common.ros_params import NodeTime
 from crane_common.ros_params import subscribe_estop
-from crane_control.position_control import parse_joint_state
 from crane_control import validators
+from crane_control.joint_state import parse_joint_state
 from crane_control.teleop_control import TeleopCore
 from crane_control.teleop_mapping import JointRateIntegrator
 from crane_description.parameters import load_parameters

@@ -4,7 +4,7 @@ Each rule takes the proposed :class:`crane_common.parameter_schema.Params` (the 
 values merged with the request) and returns the reason to refuse it, or None.
 """
 
-from crane_control.backstepping import BacksteppingGains, check_sampled_stability
+from crane_control.backstepping_gains import BacksteppingGains, check_sampled_stability
 from crane_control.teleop_mapping import TeleopMapping
 
 
