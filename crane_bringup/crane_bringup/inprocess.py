@@ -112,6 +112,7 @@ class InProcessLab:
         from crane_control.position_control import PositionControlCore
         from crane_estimation.pipeline import EstimatorCore, SensorDriverCore
         from crane_sim.plant import Plant
+        from crane_common.parameter_schema import node_parameters
         from crane_winch.winch_control import WinchControlCore
 
         if scenario.preset != self.preset:
@@ -134,8 +135,8 @@ class InProcessLab:
         position = PositionControlCore.from_preset(
             self.preset, params=params, load_mass_kg=assumed,
             control_period_s=self.control_period_s, **position_kwargs)
-        settings = {'preset': self.preset, 'load_mass': assumed,
-                    'control_period': self.control_period_s}
+        settings = node_parameters('crane_winch', 'winch_controller', self.preset, {
+            'load_mass': assumed, 'control_period': self.control_period_s}).as_dict()
         settings.update(self.winch_settings)
         winch = WinchControlCore(settings)
         return dict(plant=plant, driver=driver, estimator=estimator, position=position,

@@ -60,11 +60,12 @@ Implementation choices (the thesis is silent; crane_control README, design notes
   ``crane_control._generated_backstepping.law`` (printed by
   ``crane_control.codegen.generate_backstepping``; test_backstepping_law compares the
   two).
-* ``lab`` default gains (``LAB_GAINS``) keep Table 6.3's P1, P2, K_i and the
-  upper arm's stiffness A1 A2 + P1/P2 but give it A1 = A2 = -50 instead of
+* the ``lab`` gains (``default_gains('lab')``, the node's schema) keep Table 6.3's P1,
+  P2, K_i and the upper arm's stiffness A1 A2 + P1/P2 but give it A1 = A2 = -50 instead of
   -500, -5 (Table 6.3's upper arm is unstable with a 100 Hz zero-order hold,
   :func:`sampled_spectral_radius`), and the lower arm A2 = -20 instead of -5
-  (stiffer against the actuator friction); see the comment at ``LAB_GAINS``.
+  (stiffer against the actuator friction); see the comment at ``gains`` in
+  position_controller_parameters.yaml.
   ``TABLE_6_3_GAINS`` keeps the table.
 """
 
@@ -72,7 +73,7 @@ import math
 
 from crane_control import _generated_backstepping
 from crane_control.backstepping_gains import (BacksteppingGains, check_sampled_stability,
-                                              default_gains, LAB_GAINS, NUM_JOINTS)
+                                              default_gains, NUM_JOINTS)
 from crane_control.backstepping_law import vector_law
 import numpy as np
 
@@ -147,7 +148,7 @@ class BacksteppingController:
     :param actuators: an ``ActuatorModel`` (``force_to_current``,
         ``current_to_force``, ``current_limit_a``).
     :param gains: :class:`BacksteppingGains` or a dict for
-        :meth:`BacksteppingGains.from_values`; default ``LAB_GAINS``.
+        :meth:`BacksteppingGains.from_values`; default ``default_gains('lab')``.
     :param feedforward: use x_d', x_d'' (ERRATA 16: True in ``lab``, False in
         ``thesis``).
     :param load_mass_kg: load mass the controller assumes [kg], >= 0.
@@ -176,7 +177,7 @@ class BacksteppingController:
         self.actuators = actuators
         self.g = float(model.g)
         if gains is None:
-            gains = LAB_GAINS
+            gains = default_gains('lab')
         if isinstance(gains, dict):
             gains = BacksteppingGains.from_values(**gains)
         if not isinstance(gains, BacksteppingGains):
@@ -235,8 +236,9 @@ class BacksteppingController:
     def from_preset(cls, preset='lab', load_mass_kg=0.0, params=None, **kwargs):
         """Build model, actuators and controller for ``'lab'`` or ``'thesis'``.
 
-        Defaults per preset: gains ``LAB_GAINS`` / Table 4.1, feed-forward on / off
-        (ERRATA 16), initial g_hat = g / 0 (ERRATA 23).  ``kwargs`` override.
+        Defaults per preset: the node parameters' gains (:func:`default_gains`) and
+        ``reference_feedforward`` (ERRATA 16: on / off), initial g_hat = g / 0 (ERRATA
+        23).  ``kwargs`` override.
         """
         from crane_description.actuators import ActuatorModel
         from crane_description.crane_model import CraneModel
@@ -247,7 +249,10 @@ class BacksteppingController:
         model = CraneModel(params)
         actuators = ActuatorModel(params)
         kwargs.setdefault('gains', default_gains(name))
-        kwargs.setdefault('feedforward', name == 'lab')
+        if 'feedforward' not in kwargs:
+            from crane_common.parameter_schema import node_parameters
+            kwargs['feedforward'] = node_parameters(
+                'crane_control', 'position_controller', name)['reference_feedforward']
         kwargs.setdefault('initial_gravity_estimate_m_s2', model.g if name == 'lab' else 0.0)
         return cls(model, actuators, load_mass_kg=load_mass_kg, **kwargs)
 

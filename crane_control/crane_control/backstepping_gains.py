@@ -3,8 +3,9 @@
 P1, P2 are diagonal and positive; A1, A2 solve A^T P + P A = -Q (eq. 2.30), which for
 diagonal matrices is A = -Q / (2P) (ERRATA 20, :func:`lyapunov_gain`).  K_i scales the
 scalar integral state (ERRATA 18).  :func:`sampled_spectral_radius` checks a gain set
-against the zero-order hold of the control period; ``LAB_GAINS`` are chosen with it
-(comment there).  :class:`crane_control.backstepping.BacksteppingController` uses them.
+against the zero-order hold of the control period; the lab gains are chosen with it
+(position_controller_parameters.yaml).
+:class:`crane_control.backstepping.BacksteppingController` uses them.
 """
 
 import math
@@ -13,40 +14,23 @@ import numpy as np
 
 NUM_JOINTS = 3
 
-# Table 4.1 (simulation, ``thesis`` preset): A1 = A2 = lyap(0.01 I, I) = -50 I.
-THESIS_GAINS = {'p1': (0.01, 0.01, 0.01), 'p2': (0.01, 0.01, 0.01),
-                'q1': (1.0, 1.0, 1.0), 'q2': (1.0, 1.0, 1.0), 'k_i': 400.0}
-# Table 6.3 (lab tuning) verbatim: A1 = diag(-5, -50, -500), A2 = -5 I.
+# Table 6.3 (lab tuning) verbatim: A1 = diag(-5, -50, -500), A2 = -5 I.  The lab preset
+# departs from it (position_controller_parameters.yaml, the comment at ``gains``).
 TABLE_6_3_GAINS = {'p1': (0.1, 0.01, 0.001), 'p2': (0.1, 0.1, 0.1),
                    'q1': (1.0, 1.0, 1.0), 'q2': (1.0, 1.0, 1.0), 'k_i': 50.0}
-# ``lab`` default: Table 6.3's P1, P2 and K_i, with Q1 = diag(1, 1, 0.1), Q2 = diag(1, 4, 10),
-# so A1 = diag(-5, -50, -50), A2 = diag(-5, -20, -50).  Each joint's error obeys
-# e'' = (A1 + A2) e' - (A1 A2 + P1/P2) e (kd = -(A1 + A2), kp = A1 A2 + P1/P2):
-# * upper arm: kp = 2500.01 1/s^2 as Table 6.3 (the stiffness that breaks the self-locking
-#   upper actuator loose within about 1 deg: a scalar xi cannot remove both arms' stuck
-#   offsets), kd = 100 1/s (Table 6.3: 505, unstable with a 10 ms zero-order hold, kd T < 2;
-#   sampled_spectral_radius 4.13 there, 0.70 here).  A1 = -100, A2 = -25 (kd 125,
-#   radius 0.78) has the same stiffness, but in the loop with the estimator its sampled
-#   damping is at most 0.35, and it is unstable with the Table 6.1 low-pass lag in the
-#   feedback (kd < tau kp, crane_estimation.pipeline.ESTIMATOR_DEFAULTS).
-# * lower arm: A2 = -20 instead of -5 (kp 1000.1 instead of 250.1 1/s^2, kd 70): with
-#   estimator feedback and friction the lower arm otherwise stays stuck 1.2 deg short after
-#   the lift ramp (the scalar xi balances the upper arm's opposite offset).
-# Closed-loop damping with the estimator (raw-gyro Kalman input, rate low-pass 0.02 s,
-# crane_estimation.pipeline.ESTIMATOR_DEFAULTS; per-joint linear model at 10 ms): lower
-# 0.38, upper 0.25, both 1.0 with the rate low-pass off (tau <= dt).
-# crane_control/test/test_lab_estimator_loop.py runs the lab with the estimator.
-LAB_GAINS = {'p1': (0.1, 0.01, 0.001), 'p2': (0.1, 0.1, 0.1),
-             'q1': (1.0, 1.0, 0.1), 'q2': (1.0, 4.0, 10.0), 'k_i': 50.0}
+GAIN_KEYS = ('p1', 'p2', 'q1', 'q2', 'k_i')
 
 
 def default_gains(preset):
-    """Return the default gain dict of a preset: ``LAB_GAINS`` or Table 4.1 ('thesis')."""
-    if preset == 'lab':
-        return dict(LAB_GAINS)
-    if preset == 'thesis':
-        return dict(THESIS_GAINS)
-    raise ValueError("preset must be 'lab' or 'thesis', got %r" % (preset,))
+    """Return the gain dict of ``preset``: the position controller's ``gains.*`` parameters.
+
+    The lab's are the schema defaults; the thesis' (Table 4.1: P = 0.01 I, Q = I, K_i = 400,
+    so A1 = A2 = -50 I) are position_controller_thesis.yaml.
+    """
+    from crane_common.parameter_schema import node_parameters
+    params = node_parameters('crane_control', 'position_controller', preset)
+    return {key: params['gains.' + key] if key == 'k_i' else tuple(params['gains.' + key])
+            for key in GAIN_KEYS}
 
 
 def _diag3(name, value, positive=True, negative=False):

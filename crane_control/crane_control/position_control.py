@@ -39,19 +39,8 @@ from crane_control.open_loop import OpenLoopDrive
 from crane_control.position_references import make_generator, ReferenceInputs
 from crane_control.reference import JointReference
 from crane_control.safety import (DEFAULT_PARK_BAND_RAD, DEFAULT_STALL_ERROR_RAD,
-                                  DEFAULT_STALL_TRAVEL_RAD, default_park_timeout_s,
-                                  default_stall_timeout_s, HOLD_ESTOP, HOLD_STALE, positive,
+                                  DEFAULT_STALL_TRAVEL_RAD, HOLD_ESTOP, HOLD_STALE, positive,
                                   SafetySupervisor)
-
-
-#: Default reference margin from each joint limit [rad]: the stop-sensor distance of
-#: crane.yaml (end_stops.sensor_distance_deg = 2, 1, 1 deg) plus 1 deg, so a shaped
-#: reference never asks for a pose inside a stop sensor's band (our choice).
-DEFAULT_LIMIT_MARGIN_RAD = (math.radians(3.0), math.radians(2.0), math.radians(2.0))
-#: Default speed limit of shaped moves [rad/s]: the Fig. 4.2 ramp (8 deg/s).
-DEFAULT_MAX_JOINT_SPEED_RAD_S = (math.radians(8.0),) * NUM_JOINTS
-#: Default acceleration limit of shaped moves [rad/s^2] (thesis silent).
-DEFAULT_MAX_JOINT_ACCELERATION_RAD_S2 = (0.5,) * NUM_JOINTS
 
 
 class CycleOutput:
@@ -195,34 +184,34 @@ class PositionControlCore(ReferenceInputs):
         self._engaged = [False, True, True]
 
     @classmethod
-    def from_preset(cls, preset='lab', params=None, load_mass_kg=0.0,
-                    limit_margin_rad=DEFAULT_LIMIT_MARGIN_RAD,
-                    max_joint_speed_rad_s=DEFAULT_MAX_JOINT_SPEED_RAD_S,
-                    max_joint_acceleration_rad_s2=DEFAULT_MAX_JOINT_ACCELERATION_RAD_S2,
-                    stream_timeout_s=0.5, state_timeout_s=0.1, control_period_s=0.01,
-                    max_step_s=0.1, resume_ramp_s=0.5, stall_timeout_s=None,
-                    stall_travel_rad=DEFAULT_STALL_TRAVEL_RAD,
-                    stall_error_rad=DEFAULT_STALL_ERROR_RAD, limit_current_at_stops=True,
-                    park_timeout_s=None, park_band_rad=DEFAULT_PARK_BAND_RAD,
-                    **controller_kwargs):
+    def from_preset(cls, preset='lab', params=None, load_mass_kg=0.0, **settings):
         """Build the controller (``BacksteppingController.from_preset``) and the generator.
 
-        ``params`` is a parameter dict (``load_parameters``); default: the preset's.
-        ``stall_timeout_s`` / ``park_timeout_s`` None = the preset's
-        (:func:`default_stall_timeout_s`, :func:`default_park_timeout_s`).
-        ``controller_kwargs`` go to ``BacksteppingController.from_preset`` (gains,
-        feedforward, anti_windup, ...); ``control_period_s`` also makes it reject
-        gains unstable at that period.
+        The settings default to the position controller node's parameters of ``preset``
+        (its schema, then position_controller_thesis.yaml; :func:`core_settings`); keyword
+        ``settings`` (the names of :func:`core_settings`) override them.  ``params`` is a
+        crane-parameter dict (``load_parameters``); default: the preset's.
+        ``load_mass_kg`` is the load the controller assumes [kg].
         """
+        from crane_common.parameter_schema import node_parameters
+        kwargs = core_settings(node_parameters('crane_control', 'position_controller', preset))
+        kwargs.update(settings)
+        kwargs['load_mass_kg'] = load_mass_kg
+        return cls.from_settings(preset, params, **kwargs)
+
+    @classmethod
+    def from_settings(cls, preset, params, load_mass_kg, limit_margin_rad,
+                      max_joint_speed_rad_s, max_joint_acceleration_rad_s2, stream_timeout_s,
+                      state_timeout_s, control_period_s, max_step_s, resume_ramp_s,
+                      stall_timeout_s, stall_travel_rad, stall_error_rad,
+                      limit_current_at_stops, park_timeout_s, park_band_rad,
+                      **controller_kwargs):
+        """Build the core from every setting (:func:`core_settings` names)."""
         controller_kwargs.setdefault('control_period_s', control_period_s)
         controller = BacksteppingController.from_preset(
             preset, load_mass_kg=load_mass_kg, params=params, **controller_kwargs)
         generator = make_generator(controller.model, limit_margin_rad, max_joint_speed_rad_s,
                                    max_joint_acceleration_rad_s2, stream_timeout_s)
-        if stall_timeout_s is None:
-            stall_timeout_s = default_stall_timeout_s(preset)
-        if park_timeout_s is None:
-            park_timeout_s = default_park_timeout_s(preset)
         return cls(controller, generator, state_timeout_s=state_timeout_s,
                    control_period_s=control_period_s, max_step_s=max_step_s,
                    resume_ramp_s=resume_ramp_s, stall_timeout_s=stall_timeout_s,
@@ -440,3 +429,26 @@ class PositionControlCore(ReferenceInputs):
                 ref = JointReference(ref.position, (rate,) + tuple(ref.velocity[1:]),
                                      (accel,) + tuple(ref.acceleration[1:]))
         return currents, forces, requested, saturated, ref
+
+
+def core_settings(params):
+    """Return the :meth:`PositionControlCore.from_settings` keywords of node parameters.
+
+    ``params``: the position controller node's parameters (its schema's names).
+    """
+    from crane_control.validators import gains_from_params
+    period = params['control_period']
+    return dict(
+        load_mass_kg=params['load_mass'], limit_margin_rad=tuple(params['limit_margin']),
+        max_joint_speed_rad_s=tuple(params['max_joint_speed']),
+        max_joint_acceleration_rad_s2=tuple(params['max_joint_acceleration']),
+        stream_timeout_s=params['stream_timeout'], state_timeout_s=params['state_timeout'],
+        control_period_s=period, max_step_s=max(0.1, period),
+        resume_ramp_s=params['resume_ramp'], stall_timeout_s=params['stall_timeout'],
+        stall_travel_rad=params['stall_travel'], stall_error_rad=params['stall_error'],
+        park_timeout_s=params['park_timeout'], park_band_rad=params['park_band'],
+        limit_current_at_stops=params['limit_current_at_stops'],
+        gains=gains_from_params(params), feedforward=params['reference_feedforward'],
+        anti_windup=params['anti_windup'],
+        integral_reset_on_crossing=params['integral_reset_on_crossing'],
+        gain_transition_s=params['gain_transition'])

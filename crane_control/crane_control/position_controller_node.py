@@ -25,14 +25,13 @@ from crane_common.ros_params import (command_publisher_qos, declare_parameters, 
 from crane_common.stamps import IN_ORDER, RESTART, SourceRestartDetector
 from crane_control import validators
 from crane_control.joint_state import JOINT_NAMES, NoFeedbackError, parse_joint_state
-from crane_control.position_control import PositionControlCore
+from crane_control.position_control import core_settings, PositionControlCore
 from crane_control.safety import HOLD_PARKED
 from crane_description.parameters import load_parameters
 from crane_msgs.msg import (ActuatorCurrents, ControllerStatus, DigitalInputs, JointReference,
                             WinchFeedback)
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-
 
 
 #: Reference samples for future control instants the node keeps at most.
@@ -62,21 +61,8 @@ class PositionControllerNode(Node):
         for detector in (self._joint_stamps, self._winch_stamps):
             detector.tolerance_s = p['restart_tolerance']
         gains = validators.gains_from_params(p)
-        self.core = PositionControlCore.from_preset(
-            self.preset, params=load_parameters(source), load_mass_kg=p['load_mass'],
-            limit_margin_rad=p['limit_margin'], max_joint_speed_rad_s=p['max_joint_speed'],
-            max_joint_acceleration_rad_s2=p['max_joint_acceleration'],
-            stream_timeout_s=p['stream_timeout'], state_timeout_s=p['state_timeout'],
-            control_period_s=p['control_period'],
-            max_step_s=max(0.1, p['control_period']), resume_ramp_s=p['resume_ramp'],
-            stall_timeout_s=p['stall_timeout'], stall_travel_rad=p['stall_travel'],
-            stall_error_rad=p['stall_error'],
-            park_timeout_s=p['park_timeout'], park_band_rad=p['park_band'],
-            limit_current_at_stops=p['limit_current_at_stops'],
-            gains=gains, feedforward=p['reference_feedforward'],
-            anti_windup=p['anti_windup'],
-            integral_reset_on_crossing=p['integral_reset_on_crossing'],
-            gain_transition_s=p['gain_transition'])
+        self.core = PositionControlCore.from_settings(self.preset, load_parameters(source),
+                                                      **core_settings(p))
         self.core.load_transition_s = float(p['load_transition'])
         self.controller = self.core.controller
         self._sample_since_tick = False

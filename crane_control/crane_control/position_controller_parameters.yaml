@@ -44,6 +44,22 @@ position_controller:
     type: bool
     default_value: true
     description: "use x_d', x_d'' in alpha1 [bool]: ERRATA 16 (lab on, thesis off)"
+  # gains: the lab keeps Table 6.3's P1, P2 and K_i, with Q1 = diag(1, 1, 0.1), Q2 = diag(1,
+  # 4, 10), so A1 = diag(-5, -50, -50), A2 = diag(-5, -20, -50).  Each joint's error obeys
+  # e'' = (A1 + A2) e' - (A1 A2 + P1/P2) e (kd = -(A1 + A2), kp = A1 A2 + P1/P2):
+  # * upper arm: kp = 2500.01 1/s^2 as Table 6.3 (the stiffness that breaks the self-locking
+  #   upper actuator loose within about 1 deg: a scalar xi cannot remove both arms' stuck
+  #   offsets), kd = 100 1/s (Table 6.3: 505, unstable with a 10 ms zero-order hold, kd T < 2;
+  #   sampled spectral radius 4.13 there, 0.70 here).  A1 = -100, A2 = -25 (kd 125, radius
+  #   0.78) has the same stiffness, but with the estimator in the loop its sampled damping
+  #   is at most 0.35, and it is unstable with the Table 6.1 low-pass lag in the feedback
+  #   (kd < tau kp; the estimator's rate_tau).
+  # * lower arm: A2 = -20 instead of -5 (kp 1000.1 instead of 250.1 1/s^2, kd 70): with
+  #   estimator feedback and friction the lower arm otherwise stays stuck 1.2 deg short
+  #   after the lift ramp (the scalar xi balances the upper arm's opposite offset).
+  # Closed-loop damping with the estimator (raw-gyro Kalman input, rate low-pass 0.02 s;
+  # per-joint linear model at 10 ms): lower 0.38, upper 0.25.  test_lab_estimator_loop.py
+  # runs the lab with the estimator.
   gains:
     p1:
       type: double_array

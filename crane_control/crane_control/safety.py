@@ -63,30 +63,11 @@ HOLD_STALE = 'joint_states stale'
 HOLD_STALLED = 'stalled'
 HOLD_PARKED = 'parked'
 
-#: Stall guard defaults (our choices; the thesis has none): still = moved less than
-#: 1 deg (the estimate's noise peaks at ~0.5 deg), off by more than 0.5 deg; ``lab``
-#: after 5 s, ``thesis`` off (its actuators are not self-locking).
+#: Constructor defaults of the stall guard and park rule, equal to the node schema's
+#: (position_controller_parameters.yaml, which gives the reasons; test_safety checks it).
 DEFAULT_STALL_TRAVEL_RAD = math.radians(1.0)
 DEFAULT_STALL_ERROR_RAD = math.radians(0.5)
-STALL_TIMEOUT_S = {'lab': 5.0, 'thesis': 0.0}
-
-
 DEFAULT_PARK_BAND_RAD = math.radians(0.5)
-PARK_TIMEOUT_S = {'lab': 5.0, 'thesis': 0.0}
-
-
-def default_park_timeout_s(preset):
-    """Return the preset's park rule delay [s] (0 = off)."""
-    if preset not in PARK_TIMEOUT_S:
-        raise ValueError("preset must be 'lab' or 'thesis', got %r" % (preset,))
-    return PARK_TIMEOUT_S[preset]
-
-
-def default_stall_timeout_s(preset):
-    """Return the preset's stall guard delay [s] (0 = off)."""
-    if preset not in STALL_TIMEOUT_S:
-        raise ValueError("preset must be 'lab' or 'thesis', got %r" % (preset,))
-    return STALL_TIMEOUT_S[preset]
 
 
 def non_negative(name, value):

@@ -15,10 +15,13 @@ from scipy.linalg import solve_continuous_lyapunov
 
 from crane_control.backstepping import BacksteppingController
 from crane_control.backstepping_gains import (
-    BacksteppingGains, default_gains, LAB_GAINS, lyapunov_gain, sampled_spectral_radius,
-    TABLE_6_3_GAINS, THESIS_GAINS)
+    BacksteppingGains, default_gains, lyapunov_gain, sampled_spectral_radius,
+    TABLE_6_3_GAINS)
 from crane_control.closed_loop import simulate
 from crane_control.reference import JointReference
+
+LAB_GAINS = default_gains('lab')          # the node schema's defaults
+THESIS_GAINS = default_gains('thesis')    # Table 4.1 (position_controller_thesis.yaml)
 
 
 class StandInModel:
@@ -139,7 +142,7 @@ def test_default_gains_match_tables():
     np.testing.assert_allclose(lab.a2, (-5.0, -20.0, -50.0))
     table = BacksteppingGains.from_values(**TABLE_6_3_GAINS)
     # stiffness kp = A1 A2 + P1/P2: Table 6.3's on the base and the upper arm; the lower
-    # arm is 4x stiffer against its self-locking friction (LAB_GAINS docstring)
+    # arm is 4x stiffer against its self-locking friction (position_controller_parameters.yaml)
 
     def stiffness(g):
         return [a1 * a2 + p1 / p2 for a1, a2, p1, p2 in zip(g.a1, g.a2, g.p1, g.p2)]

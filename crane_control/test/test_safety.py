@@ -464,3 +464,12 @@ def test_source_restart_resets_the_wound_up_integral():
     core.restart()
     first = core.update(0.0, q, (0.0,) * 3)
     assert first.gravity_estimate_m_s2 == pytest.approx(g, rel=1e-3)
+
+
+def test_constructor_defaults_are_the_node_schema_defaults():
+    from crane_common.parameter_schema import package_schema
+    from crane_control import safety
+    defaults = package_schema('crane_control', 'position_controller').defaults()
+    assert safety.DEFAULT_STALL_TRAVEL_RAD == defaults['stall_travel']
+    assert safety.DEFAULT_STALL_ERROR_RAD == defaults['stall_error']
+    assert safety.DEFAULT_PARK_BAND_RAD == defaults['park_band']

@@ -22,17 +22,6 @@ import yaml
 
 PRESETS = ('lab', 'thesis')
 
-DEFAULT_LOAD_MASS_KG = {'lab': 0.0, 'thesis': 16.0}
-"""Load on the wire per preset [kg]: the default of the plant's true ``load_mass`` and of
-the controllers' assumed ``load_mass`` alike (one value, so the nodes of a preset agree).
-lab: the empty hook; thesis: Table 3.1 m_l, the load of the thesis' simulations (Sec.
-4.1.4, 4.2.5)."""
-
-
-def default_load_mass(preset):
-    """Return :data:`DEFAULT_LOAD_MASS_KG` of ``preset`` (a crane-parameter file: lab's)."""
-    return DEFAULT_LOAD_MASS_KG.get(preset, DEFAULT_LOAD_MASS_KG['lab'])
-
 
 def default_parameter_file():
     """Return the path of the installed (or source-tree) ``crane.yaml``."""

@@ -7,7 +7,6 @@ sample of a simulated winch (WinchModel, exact exponential step, 10 ms samples w
 """
 
 import math
-import os
 import re
 
 import numpy as np
