@@ -1,6 +1,6 @@
 """Accuracy table of the estimation chain (thesis §6.1 targets), in-process, several seeds.
 
-Runs :func:`crane_estimation.plot_filters.simulate` (plant -> SensorDriverCore ->
+Runs :func:`crane_bringup.plot_filters.simulate` (plant -> SensorDriverCore ->
 EstimatorCore, the numbers of the sensor_driver + estimator nodes) per seed: 30 s at
 rest, then both joints ramp at 8 deg/s (lower up, upper folding) for 3 s.  Prints per
 seed the standstill RMS angle error (5-10 s), the gyro bias error at 30 s and the max
@@ -8,15 +8,14 @@ angle error during the ramp, against the acceptance bounds 0.5 deg, 0.05 deg/s, 
 
 ``--ros``: the same protocol over ROS, as ``crane_estimation/test/test_estimation_over_ros.py``
 runs it (its :func:`run_lab` and :func:`figures` are used): plant (lab preset, default
-noise, seeded, lockstep with ``/clock``), sensor_driver and estimator (``kalman_backend``
-= ``--backend``) as processes from install/, in a leased private ROS domain; the probe
+noise, seeded, lockstep with ``/clock``), sensor_driver and estimator as processes from
+install/, in a leased private ROS domain; the probe
 node answers every ``estimator/state`` with the currents of that stamp (zero at rest, a
 velocity PI on ``sim/joint_states`` in the ramp); windows relative to the start of the
 lockstep phase t0.  Prints the same table and then each figure with its bound and
 pass/miss.  Default seed over ROS: the test's (11).
 
-Usage: ``source env.sh && python bench/estimator_accuracy.py [--seeds 0 1 2 ...]
-[--backend filterpy|scalar] [--ros]``.
+Usage: ``source env.sh && python bench/estimator_accuracy.py [--seeds 0 1 2 ...] [--ros]``.
 """
 
 import argparse
@@ -28,7 +27,7 @@ import time
 
 import numpy as np
 
-from crane_estimation.plot_filters import simulate
+from crane_bringup.plot_filters import simulate
 
 DEG = math.pi / 180.0
 BOUNDS = {'rms': 0.5, 'bias': 0.05, 'ramp': 2.0}
@@ -44,20 +43,16 @@ def over_ros_module():
     return module
 
 
-def evaluate_over_ros(module, seed, backend):
+def evaluate_over_ros(module, seed):
     """Return the accuracy figures of one seeded run over ROS, and the run's details."""
     with tempfile.TemporaryDirectory(prefix='estimator_accuracy_ros_') as log_dir:
-        run = module.run_lab(log_dir, backend=backend, seed=seed, print_logs=False)
-    if run['backend'] != backend:
-        raise RuntimeError('the estimator runs kalman_backend %r, not %r'
-                           % (run['backend'], backend))
+        run = module.run_lab(log_dir, seed=seed, print_logs=False)
     return module.figures(run), run
 
 
-def evaluate(seed, backend='filterpy'):
+def evaluate(seed):
     """Return the accuracy figures of one seeded run (deg, deg/s)."""
-    run = simulate(seed=seed, rest_s=30.0, ramp_s=3.0, after_s=0.5,
-                   estimator_overrides={'kalman_backend': backend})
+    run = simulate(seed=seed, rest_s=30.0, ramp_s=3.0, after_s=0.5)
     t = run['t']
     rest = (t >= 5.0) & (t < 10.0)
     ramp = (t >= 30.0) & (t < 33.0)
@@ -76,7 +71,6 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--seeds', type=int, nargs='+', default=None,
                         help='seeds (default: 0-4 in-process, the test seed 11 with --ros)')
-    parser.add_argument('--backend', default='filterpy', choices=('filterpy', 'scalar'))
     parser.add_argument('--ros', action='store_true',
                         help='over ROS: plant, sensor_driver, estimator as processes')
     args = parser.parse_args(argv)
@@ -92,12 +86,12 @@ def main(argv=None):
     start = time.perf_counter()
     for seed in seeds:
         if args.ros:
-            r, run = evaluate_over_ros(module, seed, args.backend)
+            r, run = evaluate_over_ros(module, seed)
             details.append('seed %d: ROS_DOMAIN_ID %d, lockstep from t0 = %.2f s of plant '
                            'time, %.1f s wall' % (
                                seed, run['domain_id'], run['t0'], run['wall_s']))
         else:
-            r = evaluate(seed, args.backend)
+            r = evaluate(seed)
         print('| %d | %.3f | %.3f | %+.4f | %+.4f | %.3f | %.3f |' % (
             seed, r['q2_rms'], r['q3_rms'], r['b2_err'], r['b3_err'], r['q2_ramp'],
             r['q3_ramp']))
@@ -109,8 +103,8 @@ def main(argv=None):
         BOUNDS['ramp']))
     if args.ros:
         print('%d runs of %.1f s simulated over ROS (plant lockstep + sensor_driver + '
-              'estimator processes) in %.1f s wall (%s backend)' % (
-                  len(seeds), module.END_S, time.perf_counter() - start, args.backend))
+              'estimator processes) in %.1f s wall' % (
+                  len(seeds), module.END_S, time.perf_counter() - start))
         for line in details:
             print('  ' + line)
         print()
@@ -124,8 +118,8 @@ def main(argv=None):
                 label, worst[key], unit, BOUNDS[key],
                 'pass' if worst[key] <= BOUNDS[key] else 'MISS'))
     else:
-        print('%d runs of 33.5 s simulated in %.1f s wall (%s backend)' % (
-            len(seeds), time.perf_counter() - start, args.backend))
+        print('%d runs of 33.5 s simulated in %.1f s wall' % (
+            len(seeds), time.perf_counter() - start))
     return 0 if all(worst[k] <= BOUNDS[k] for k in BOUNDS) else 1
 
 

@@ -37,6 +37,7 @@ setup(
         'console_scripts': [
             'crane = crane_bringup.cli:main',
             'container = crane_bringup.container:main',
+            'plot_filters = crane_bringup.plot_filters:main',
             'fault_relay = crane_bringup.test_nodes.fault_relay:main',
         ],
     },

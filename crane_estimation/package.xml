@@ -18,15 +18,15 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
-  <!-- plot_filters runs the in-process plant -->
-  <exec_depend>crane_sim</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
-  <!-- filterpy (Kalman backend) is pip-installed (requirements.txt); no rosdep key. -->
+  <!-- filterpy (the Kalman filter, eqs. 5.6-5.15) is pip-installed (requirements.txt); no
+       rosdep key. -->
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-yaml</test_depend>
+  <!-- the chain tests feed the estimator from the simulator's sensor emulation -->
+  <test_depend>crane_sim</test_depend>
   <!-- Not declared, on purpose: the multi-node tests use the workspace's shared harness
        crane_bringup.testing (and some cross-check with a neighbour package's code), but
        crane_bringup depends on this package, and a test_depend back would be a cycle that

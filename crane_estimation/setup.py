@@ -36,7 +36,6 @@ setup(
         'console_scripts': [
             'sensor_driver = crane_estimation.sensor_driver_node:main',
             'estimator = crane_estimation.estimator_node:main',
-            'plot_filters = crane_estimation.plot_filters:main',
         ],
     },
 )

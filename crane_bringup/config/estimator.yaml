@@ -1,5 +1,5 @@
 # Defaults of the `estimator` node (crane_estimation): imu/* -> joint_states, estimator/state.
-# See crane_estimation/README.md. Equal to the code defaults (crane_estimation.pipeline.ESTIMATOR_DEFAULTS).
+# See crane_estimation/README.md. Equal to the code defaults (crane_estimation.estimator_parameters.ESTIMATOR_DEFAULTS).
 # All filter constants can be changed at runtime (`ros2 param set`); tau, K, R, Q act on the next
 # sample without resetting the filter state.
 /**/estimator:
@@ -9,7 +9,7 @@
     lowpass_gain: 1.0             # low-pass passband gain K of every gyro [-], eq. 5.5, Table 6.1
     lower_arm:
       tau: 0.1                    # low-pass time constant of Gyro 1 [s], Table 6.1 (ERRATA 47: 1.59 Hz, not 10 Hz); with kalman_gyro_input raw it feeds only estimator/state
-      rate_tau: 0.02              # low-pass of (raw gyro - bias) published as the joint rate [s]; departure: Table 6.1's 0.1 s lag destabilises the loop (pipeline.ESTIMATOR_DEFAULTS); 0 = the Table 6.1 low-pass output
+      rate_tau: 0.02              # low-pass of (raw gyro - bias) published as the joint rate [s]; departure: Table 6.1's 0.1 s lag destabilises the loop (estimator_parameters.ESTIMATOR_DEFAULTS); 0 = the Table 6.1 low-pass output
       measurement_variance: 0.0015230870989335428   # Kalman R [rad^2] = 5 deg^2, Table 6.2 (ERRATA 48)
       process_noise: [3.046174197867086e-08, 9.138522593601256e-08]  # Kalman Q diag [rad^2/s, (rad/s)^2/s] = 1e-4, 3e-4 deg^2, Table 6.2, times dt (eq. 5.10)
     upper_arm:
@@ -28,7 +28,6 @@
     max_gyro_bias: 0.08726646259971647  # bound of each arm's gyro-bias estimate [rad/s]: 5 deg/s, 10x Fig. 6.1's 0.5 deg/s (constrained Kalman filter); 0 = unbounded; design choice (crane_estimation README)
     max_angular_rate: 10.0        # an imu rate beyond +-this is rejected [rad/s]: above the gyros' -500..+300 deg/s on the +-10 V ADC (Table 5.1); design choice
     max_specific_force: 250.0     # an imu specific force beyond +-this is rejected [m/s^2]: above the accelerometers' -23..+17 g on the +-10 V ADC (Table 5.2); design choice
-    kalman_backend: scalar        # Kalman implementation [-]: scalar | filterpy (same equations; scalar 11 us vs 59 us per sample, as in-process); changing it resets the filters
     sensor_timeout: 0.1           # no valid sample of a sensor for longer -> its joint leaves joint_states [s]; 10 PLC cycles (thesis silent)
     restart_tolerance: 1.0        # an imu stamp further back than this before the last processed one is a restart of the source: filters, pairing and warm-up start over from it; less far back: late, rejected and counted [s]; 100 PLC cycles, design choice (crane_common/stamps.py)
     warmup: 0.5                   # after start and estimator/reset the arm joints are withheld from joint_states (empty messages) this long while the filters converge [s]; 0 = off; design choice (a restarted estimator's first estimates jolted the controller)

@@ -1,5 +1,5 @@
 # Defaults of the `sensor_driver` node (crane_estimation): io/adc SINT16 counts -> imu/* (SI).
-# See crane_estimation/README.md. Equal to the code defaults (crane_estimation.pipeline.driver_defaults).
+# See crane_estimation/README.md. Equal to the code defaults (crane_estimation.sensor_driver.driver_defaults).
 # The sensor constants (sensitivity, offsets, axis signs, noise stds) default from
 # crane_description/config/crane.yaml `sensors` (Tables 5.1, 5.2; physical constants live only there);
 # they are listed commented out below: uncomment one to override it for this node (a recalibrated

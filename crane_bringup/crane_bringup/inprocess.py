@@ -2,8 +2,8 @@
 
 :class:`InProcessLab` runs a :class:`crane_bringup.scenarios.Scenario` through
 
-``Plant`` (crane_sim) -> ``SensorDriverCore`` + ``EstimatorCore`` (crane_estimation.pipeline,
-via ``run_chain``) -> ``PositionControlCore`` (crane_control.position_control) and
+``Plant`` (crane_sim) -> ``SensorDriverCore`` + ``EstimatorCore`` (crane_estimation, via
+``estimation_chain.run_chain``) -> ``PositionControlCore`` (crane_control.position_control) and
 ``WinchControlCore`` (crane_winch.winch_control) -> back to the plant,
 
 in the lockstep order of the nodes (scenarios.py timing contract): at period k the
@@ -25,9 +25,9 @@ controller gets the joints the estimator node would publish (``EstimatorOutput.n
 during the estimator's ``warmup`` after start (0.5 s) the arm joints are withheld and
 the controller holds, as over ROS (``estimator_overrides={'warmup': 0.0}`` turns it off).
 
-The estimator runs with the node's default ``kalman_backend='scalar'``; nothing is
-converted to messages (the Imu sign round trip is lossless, pipeline.py), so the runs over
-ROS give the same numbers.
+The estimator's Kalman filter is filterpy's, as in the node; nothing is converted to
+messages (the Imu sign round trip is lossless, crane_estimation.sensor_driver), so the
+runs over ROS give the same numbers.
 
 Units: SI, radians, seconds.
 """
@@ -136,7 +136,6 @@ class InProcessLab:
     :param controller_load_mass_kg: load the controllers assume; None = the scenario's.
     :param control_period_s: control period [s]; the timing contract fixes 0.01 (other
         values are for studies, e.g. the thesis soft landing at 1 ms).
-    :param kalman_backend: estimator Kalman implementation ('scalar' | 'filterpy').
     :param position_control: extra keyword arguments of ``PositionControlCore.from_preset``.
         With ``friction=False`` the park rule is off unless given here: nothing holds
         the arms at zero current without the self-locking friction.
@@ -149,7 +148,7 @@ class InProcessLab:
 
     def __init__(self, preset='lab', load_mass_kg=None, seed=0, feedback=None, friction=None,
                  noise_scale=1.0, controller_load_mass_kg=None, control_period_s=None,
-                 kalman_backend='scalar', position_control=None, winch_settings=None,
+                 position_control=None, winch_settings=None,
                  load_follows_slack_wire=True, estimator_overrides=None):
         """Validate and store the settings; the cores are built per run."""
         if preset not in scenario_defs.PRESETS:
@@ -172,7 +171,6 @@ class InProcessLab:
         self.noise_scale = float(noise_scale)
         self.controller_load_mass_kg = controller_load_mass_kg
         self.control_period_s = float(control_period_s)
-        self.kalman_backend = kalman_backend
         self.position_control = dict(position_control or {})
         self.winch_settings = dict(winch_settings or {})
         self.load_follows_slack_wire = bool(load_follows_slack_wire)
@@ -188,7 +186,8 @@ class InProcessLab:
     def build(self, scenario):
         """Return the wired cores for ``scenario`` (dict: plant, driver, estimator, ...)."""
         from crane_control.position_control import PositionControlCore
-        from crane_estimation.pipeline import EstimatorCore, SensorDriverCore
+        from crane_estimation.estimator import EstimatorCore
+        from crane_estimation.sensor_driver import SensorDriverCore
         from crane_sim.plant import Plant
         from crane_winch.winch_control import WinchControlCore
 
@@ -204,8 +203,7 @@ class InProcessLab:
                       ground_height=scenario.ground_height, seed=self.seed,
                       noise_scale=self.noise_scale)
         driver = SensorDriverCore.from_parameters(params.get('sensors'))
-        estimator = EstimatorCore.from_parameters(
-            params, dict({'kalman_backend': self.kalman_backend}, **self.estimator_overrides))
+        estimator = EstimatorCore.from_parameters(params, self.estimator_overrides)
         position_kwargs = dict(self.position_control)
         if self.friction is False:
             position_kwargs.setdefault('park_timeout_s', 0.0)
@@ -228,7 +226,8 @@ class InProcessLab:
         :param duration_s: run only the first ``duration_s`` seconds (None = all).
         """
         from crane_common.ros_params import stamp_ns_to_seconds
-        from crane_estimation.pipeline import EstimatorCore, run_chain
+        from crane_bringup.estimation_chain import run_chain
+        from crane_estimation.estimator import EstimatorCore
 
         if isinstance(scenario, str):
             scenario = scenario_defs.build(scenario, self.preset)

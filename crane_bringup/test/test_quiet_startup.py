@@ -103,8 +103,8 @@ def _imu(stamp_ns, rate_rad_s, force_m_s2):
     """Return an imu/* sample as the sensor_driver publishes it (None: not available)."""
     from sensor_msgs.msg import Imu
 
-    from crane_estimation.pipeline import (IMU_PITCH_SIGN, NOT_AVAILABLE,
-                                           UNMEASURED_AXIS_VARIANCE)
+    from crane_estimation.sensor_driver import (IMU_PITCH_SIGN, NOT_AVAILABLE,
+                                                UNMEASURED_AXIS_VARIANCE)
     msg = Imu()
     msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
     msg.orientation_covariance[0] = NOT_AVAILABLE

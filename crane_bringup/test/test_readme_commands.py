@@ -181,10 +181,10 @@ def _parameter_names(node):
         from crane_control.teleop_node import parameter_specs
         specs = parameter_specs()
     elif node == 'estimator':
-        from crane_estimation.pipeline import estimator_parameter_specs
+        from crane_estimation.estimator_parameters import estimator_parameter_specs
         specs = estimator_parameter_specs()
     elif node == 'sensor_driver':
-        from crane_estimation.pipeline import driver_parameter_specs
+        from crane_estimation.sensor_driver import driver_parameter_specs
         specs = driver_parameter_specs(load_parameters('lab')['sensors'])
     else:
         raise AssertionError('no parameter list for node %r' % node)

@@ -83,13 +83,14 @@ TABLE_6_3_GAINS = {'p1': (0.1, 0.01, 0.001), 'p2': (0.1, 0.1, 0.1),
 #   sampled_spectral_radius 4.13 there, 0.70 here).  The previous lab choice A1 = -100,
 #   A2 = -25 (kd 125, radius 0.78) has the same stiffness, but in the loop with the
 #   estimator its sampled damping is at most 0.35, and it was unstable with the Table 6.1
-#   low-pass lag in the feedback (kd < tau kp, crane_estimation.pipeline.ESTIMATOR_DEFAULTS).
+#   low-pass lag in the feedback (kd < tau kp,
+#   crane_estimation.estimator_parameters.ESTIMATOR_DEFAULTS).
 # * lower arm: A2 = -20 instead of -5 (kp 1000.1 instead of 250.1 1/s^2, kd 70): with
 #   estimator feedback and friction the lower arm otherwise stays stuck 1.2 deg short after
 #   the lift ramp (the scalar xi balances the upper arm's opposite offset).
 # Closed-loop damping with the estimator (raw-gyro Kalman input, rate low-pass 0.02 s,
-# crane_estimation.pipeline.ESTIMATOR_DEFAULTS; per-joint linear model at 10 ms): lower
-# 0.38, upper 0.25, both 1.0 with the rate low-pass off (tau <= dt).
+# crane_estimation.estimator_parameters.ESTIMATOR_DEFAULTS; per-joint linear model at
+# 10 ms): lower 0.38, upper 0.25, both 1.0 with the rate low-pass off (tau <= dt).
 # crane_control/test/test_lab_estimator_loop.py runs the lab with the estimator.
 LAB_GAINS = {'p1': (0.1, 0.01, 0.001), 'p2': (0.1, 0.1, 0.1),
              'q1': (1.0, 1.0, 0.1), 'q2': (1.0, 4.0, 10.0), 'k_i': 50.0}

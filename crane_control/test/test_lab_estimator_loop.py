@@ -1,7 +1,7 @@
 """Lab preset closed loop with the estimator in the feedback (in-process, node pipeline).
 
 Acceptance of the lab tuning (``crane_control.backstepping.LAB_GAINS`` with the estimator
-defaults ``crane_estimation.pipeline.ESTIMATOR_DEFAULTS``), run through
+defaults ``crane_estimation.estimator_parameters.ESTIMATOR_DEFAULTS``), run through
 ``crane_bringup.inprocess.InProcessLab`` (plant -> sensor driver -> estimator -> position
 controller, exactly as the nodes), seed 0, sensor noise on:
 

@@ -1,7 +1,7 @@
 """The ``estimator`` node: imu/* -> joint_states and estimator/state (thesis §5.2.3-5.2.4, §6.1).
 
-A thin wrapper of :class:`crane_estimation.pipeline.EstimatorCore` (low-pass eq. 5.5,
-tilt eq. 5.2, Kalman eqs. 5.6-5.15 per arm; ERRATA 46-48).  Event-driven: the
+A thin wrapper of :class:`crane_estimation.estimator.EstimatorCore` (low-pass eq. 5.5,
+tilt eq. 5.2, Kalman eqs. 5.6-5.15 per arm on filterpy; ERRATA 46-48).  Event-driven: the
 ``imu/lower_arm`` and ``imu/upper_arm`` samples of one stamp (and ``imu/base`` when a
 base gyro reports) are processed together as soon as all have arrived; a part later
 than ``sync_tolerance`` (node clock) counts as missing.  A field with
@@ -30,9 +30,9 @@ from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 
-from crane_estimation.pipeline import (ESTIMATOR_DEFAULTS, estimator_parameter_specs,
-                                       EstimatorCore, IMU_PITCH_SIGN, IMU_SLEW_SIGN,
-                                       NOT_AVAILABLE)
+from crane_estimation.estimator import EstimatorCore
+from crane_estimation.estimator_parameters import ESTIMATOR_DEFAULTS, estimator_parameter_specs
+from crane_estimation.sensor_driver import IMU_PITCH_SIGN, IMU_SLEW_SIGN, NOT_AVAILABLE
 from crane_estimation.sensor_driver_node import model_specs, spin_node
 
 WATCHDOG_PERIOD_S = 0.05
@@ -76,8 +76,8 @@ class EstimatorNode(Node):
         self._joint_names = []
         self.diagnostics.before_publish = self._diagnostic_values
         self.diagnostics.set_status(OK, 'waiting for imu/lower_arm and imu/upper_arm')
-        self.get_logger().info('estimator up: preset %s, Kalman backend %s, warm-up %g s' % (
-            model['preset'], self.params['kalman_backend'], self.params['warmup']))
+        self.get_logger().info('estimator up: preset %s, warm-up %g s' % (
+            model['preset'], self.params['warmup']))
 
     def _now_s(self):
         # timeouts and the pairing run on a node time that a /clock jumping back
@@ -91,9 +91,6 @@ class EstimatorNode(Node):
             self.core.apply(changed)
         except ValueError as error:  # validated by the specs already; never raise
             self.get_logger().error('parameter change not applied: %s' % error)
-            return
-        if 'kalman_backend' in changed:
-            self.get_logger().info('kalman_backend changed: filters re-initialised')
 
     def _on_reset(self, request, response):
         self.core.reset()
@@ -207,7 +204,7 @@ class EstimatorNode(Node):
         if invalid != self._invalid:
             for joint, reason in sorted(invalid.items()):
                 if self._invalid.get(joint) is None:
-                    # the warm-up (pipeline: 'initialising: ...') is the normal start: INFO
+                    # the warm-up (EstimatorCore: 'initialising: ...') is the normal start: INFO
                     # one call site per severity: rclpy refuses a second severity at a
                     # call site ("Logger severity cannot be changed between calls")
                     text = '%s not valid, left out of joint_states: %s' % (joint, reason)

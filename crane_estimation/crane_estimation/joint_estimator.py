@@ -11,43 +11,35 @@ One :class:`ArmEstimator` per arm chains, per sample:
 4. rate output = low-pass output - bias estimate (what Fig. 6.1 shows), or, with
    ``rate_output_tau_s``, a separate low-pass (eq. 5.5) of the raw gyro - bias.
 
-Two options beyond the thesis (both off by default here, so the class reproduces
-§5.2 / Tables 6.1-6.2; the ``estimator`` node's lab defaults switch them on, see
-``crane_estimation.pipeline.ESTIMATOR_DEFAULTS`` and the README):
+Three options beyond the thesis (off by default here, so the class reproduces §5.2 /
+Tables 6.1-6.2; the ``estimator`` node's lab defaults switch them on, see
+``crane_estimation.estimator_parameters.ESTIMATOR_DEFAULTS`` and the README):
 
 * ``tilt_gate_rate_rad_s``: eq. 5.2 holds only quasi-statically (ERRATA 46); while the
-  raw gyro rate exceeds the gate (raw, not bias-corrected: a wrong bias estimate must
-  not lock the tilt out for good; for the upper arm also the lower arm's gyro, since
-  the upper accelerometer rides on the lower arm), or the gyro sample is missing/saturated
-  (within ``sensor_timeout_s``), the tilt update is skipped and the filter only
-  predicts with the gyro.  The arm accelerations of a fast motion (e.g. an arm falling
-  onto an end stop, or a large reference step) otherwise put tens of degrees of tilt
-  error into the slow Table 6.2 filter, which then needs ~20 s to recover.
+  raw gyro rate exceeds the gate (raw, not bias-corrected, so a wrong bias estimate
+  cannot lock the tilt out for good; for the upper arm also the lower arm's gyro, since
+  the upper accelerometer rides on the lower arm), or the gyro sample is
+  missing/saturated (within ``sensor_timeout_s``), the tilt update is skipped and the
+  filter only predicts with the gyro: the arm accelerations of a fast motion would put
+  tens of degrees of tilt error into the slow Table 6.2 filter.
 * ``missing_rate_std_rad_s``: while the gyro sample is missing or saturated the
-  prediction holds the last rate (ZOH), which is wrong by an unknown amount (above the
-  +-300 deg/s rail); the angle variance then grows by (std * dt)^2 per sample, so the
-  filter re-locks on the tilt within a few samples once the motion has ended instead
-  of trusting a lost angle.
-
-A third option, ``max_bias_rad_s`` (inf by default here; the node's lab default 5 deg/s):
-the bias estimate is projected onto [-max, +max] after every step (a constrained
-Kalman filter; the gyro's bias is known to be small, Fig. 6.1: 0.5 deg/s).  Without it
-a violent start-up (friction off, the arms fall onto their end stops during the 0.5 s
-warm-up) put 36-45 deg/s into the upper arm's bias estimate; while the arm then moved
-at that rate the tilt gate (raw rate above it) kept the tilt from correcting it, the
-bias-corrected rate read 0, the estimate froze, and the position controller drove the
-arm from one end stop to the other (over ROS, crane_control test_control_over_ros).
+  prediction holds the last rate (ZOH), wrong by an unknown amount (above the
+  +-300 deg/s rail); the angle variance grows by (std * dt)^2 per sample, so the filter
+  re-locks on the tilt within a few samples once the motion has ended.
+* ``max_bias_rad_s``: the bias estimate is projected onto [-max, +max] after every step
+  (a constrained Kalman filter; the gyro's bias is small, Fig. 6.1: 0.5 deg/s).  An
+  unbounded estimate can take up the rate of a violent start-up; while the arm then
+  moves at that rate the tilt gate keeps the tilt from correcting it, the
+  bias-corrected rate reads 0 and the estimate of the moving arm freezes
+  (``test_bias_bound_keeps_a_moving_arm_estimate_moving``).
 
 The arm sensors read *absolute* inclination and rate (ERRATA 46): the upper-arm
 estimator tracks theta_u = theta2 + theta3, and :class:`JointEstimator` returns the
 relative joint angle theta3 = theta_u - theta2 and rate theta3_dot = w_u - w_2.
 
-Base (theta1): the lab's base gyro was defective (§5.1.3), so it is optional.  With a
-base gyro, :class:`BaseEstimator` integrates (rate - bias) from an initial angle; the
-bias comes from a standstill calibration (sensors.StandstillCalibration) and is not
-observable afterwards, so the base angle drifts without bound (bias error x time) and
-has no absolute reference.  Without a base gyro theta1 stays at its initial value and
-is flagged invalid.
+Base (theta1): :class:`~crane_estimation.base_estimator.BaseEstimator` integrates the
+optional base gyro (the lab's was defective, §5.1.3); without a base gyro theta1 stays
+at its initial value and is flagged invalid.
 
 Validity: an arm is valid once it has been initialised by an accelerometer sample and
 both of its sensors delivered a valid sample within ``sensor_timeout_s``.  A missing
@@ -55,21 +47,19 @@ gyro sample holds the last low-pass output (zero-order hold) until the timeout, 
 the filter predicts with zero rate (input = bias estimate), so a dead gyro does not
 integrate a stale rate forever.
 
-Units: s, rad, rad/s, m/s^2.  Scalar Python except the 2x2 filterpy Kalman steps.
+Units: s, rad, rad/s, m/s^2.  Scalar Python except the filterpy Kalman steps.
 """
 
 import math
 
+from crane_estimation.base_estimator import (BaseEstimator, check_optional_sample,
+                                             check_positive, DEFAULT_SENSOR_TIMEOUT_S,
+                                             KALMAN_GYRO_INPUTS)
 from crane_estimation.kalman import DEFAULT_Q_RAD2, DEFAULT_R_RAD2, GyroBiasKalman
 from crane_estimation.lowpass import LowPassFilter
 from crane_estimation.sensors import tilt_angle_rad
 
 JOINT_NAMES = ('base_joint', 'lower_arm_joint', 'upper_arm_joint')
-KALMAN_GYRO_INPUTS = ('lowpass', 'raw')
-
-DEFAULT_SENSOR_TIMEOUT_S = 0.1
-"""Default sensor_timeout [s]: 10 missed samples at the 100 Hz PLC cycle (thesis silent)."""
-
 DEFAULT_NOMINAL_DT_S = 0.01
 """Step assumed for the very first sample [s] (PLC cycle ~10 ms, §6.1)."""
 
@@ -79,23 +69,6 @@ def _positive_or_inf(name, value, inf_means):
     value = float(value)
     if not value > 0.0:
         raise ValueError('%s must be > 0 (inf = %s), got %r' % (name, inf_means, value))
-    return value
-
-
-def _check_positive(name, value):
-    value = float(value)
-    if not (math.isfinite(value) and value > 0.0):
-        raise ValueError('%s must be finite and > 0, got %r' % (name, value))
-    return value
-
-
-def _check_optional_sample(name, value):
-    if value is None:
-        return None
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError('%s must be finite or None (missing/saturated), got %r'
-                         % (name, value))
     return value
 
 
@@ -138,7 +111,6 @@ class ArmEstimator:
     :param kalman_gyro_input: 'lowpass' (default, ERRATA 48 reference) or 'raw'.
     :param gravity_m_s2: g used by the tilt (eq. 5.2) [m/s^2].
     :param sensor_timeout_s: validity timeout [s].
-    :param kalman_backend: 'filterpy' (default) or 'scalar' (same equations, faster).
     :param rate_output_tau_s: time constant [s] of a separate low-pass (eq. 5.5, gain
         ``lowpass_gain``) of the raw gyro for the rate output; None (default) = the rate
         output is the Kalman-input low-pass (``tau_s``) minus the bias, as Fig. 6.1.
@@ -153,9 +125,9 @@ class ArmEstimator:
     def __init__(self, tau_s=0.1, lowpass_gain=1.0, measurement_variance_rad2=DEFAULT_R_RAD2,
                  process_noise_rad2=DEFAULT_Q_RAD2, initial_covariance=None,
                  initial_bias_rad_s=0.0, kalman_gyro_input='lowpass', gravity_m_s2=9.81,
-                 sensor_timeout_s=DEFAULT_SENSOR_TIMEOUT_S, kalman_backend='filterpy',
-                 rate_output_tau_s=None, tilt_gate_rate_rad_s=math.inf,
-                 missing_rate_std_rad_s=0.0, max_bias_rad_s=math.inf):
+                 sensor_timeout_s=DEFAULT_SENSOR_TIMEOUT_S, rate_output_tau_s=None,
+                 tilt_gate_rate_rad_s=math.inf, missing_rate_std_rad_s=0.0,
+                 max_bias_rad_s=math.inf):
         self.max_bias_rad_s = max_bias_rad_s
         self.lowpass = LowPassFilter(tau_s, lowpass_gain)
         self.rate_lowpass = None
@@ -163,10 +135,9 @@ class ArmEstimator:
         self.tilt_gate_rate_rad_s = tilt_gate_rate_rad_s
         self.missing_rate_std_rad_s = missing_rate_std_rad_s
         self.kalman = GyroBiasKalman(measurement_variance_rad2, process_noise_rad2,
-                                     initial_covariance, 0.0, initial_bias_rad_s,
-                                     backend=kalman_backend)
+                                     initial_covariance, 0.0, initial_bias_rad_s)
         self.kalman_gyro_input = kalman_gyro_input
-        self.gravity_m_s2 = _check_positive('gravity_m_s2', gravity_m_s2)
+        self.gravity_m_s2 = check_positive('gravity_m_s2', gravity_m_s2)
         self.sensor_timeout_s = sensor_timeout_s
         self._initial_bias_rad_s = float(initial_bias_rad_s)
         self.reset()
@@ -191,7 +162,7 @@ class ArmEstimator:
 
     @sensor_timeout_s.setter
     def sensor_timeout_s(self, value):
-        self._sensor_timeout_s = _check_positive('sensor_timeout_s', value)
+        self._sensor_timeout_s = check_positive('sensor_timeout_s', value)
 
     @property
     def rate_output_tau_s(self):
@@ -297,8 +268,8 @@ class ArmEstimator:
             accelerometer) or None; only the tilt gate uses it.
         :returns: ArmEstimate.
         """
-        gyro = _check_optional_sample('gyro_rate_rad_s', gyro_rate_rad_s)
-        accel = _check_optional_sample('specific_force_m_s2', specific_force_m_s2)
+        gyro = check_optional_sample('gyro_rate_rad_s', gyro_rate_rad_s)
+        accel = check_optional_sample('specific_force_m_s2', specific_force_m_s2)
         timeout = self._sensor_timeout_s
         if gyro is not None:
             self._last_gyro_t = t_s
@@ -349,85 +320,6 @@ class ArmEstimator:
         angle_var, bias_var = kalman.variances
         return ArmEstimate(kalman.angle_rad, rate, bias, angle_var, bias_var, innovation,
                            accel_angle, self.initialized and gyro_fresh and accel_fresh)
-
-
-class BaseEstimate:
-    """Base (theta1) estimate: ``angle_rad``, ``rate_rad_s``, ``bias_rad_s``, ``valid``."""
-
-    __slots__ = ('angle_rad', 'rate_rad_s', 'bias_rad_s', 'valid')
-
-    def __init__(self, angle_rad, rate_rad_s, bias_rad_s, valid):
-        self.angle_rad = angle_rad
-        self.rate_rad_s = rate_rad_s
-        self.bias_rad_s = bias_rad_s
-        self.valid = valid
-
-    def __repr__(self):
-        return 'BaseEstimate(angle_rad=%r, rate_rad_s=%r, bias_rad_s=%r, valid=%r)' % (
-            self.angle_rad, self.rate_rad_s, self.bias_rad_s, self.valid)
-
-
-class BaseEstimator:
-    """Dead-reckoning of theta1 from the (optional) base gyro.
-
-    theta1 += (rate - bias) dt, with the bias from a standstill calibration; the
-    integrated signal is the one chosen by ``gyro_input`` (as for the arms).  There is
-    no absolute base sensor, so the angle error grows as (bias error) x time plus a
-    random walk of the gyro noise; re-zero with :meth:`reset` at a known heading.
-
-    :param bias_rad_s: gyro zero-rate bias [rad/s] (from calibration).
-    :param tau_s: low-pass time constant [s].
-    :param initial_angle_rad: theta1 at start [rad].
-    :param gyro_input: 'lowpass' or 'raw'.
-    :param sensor_timeout_s: validity timeout [s].
-    """
-
-    def __init__(self, bias_rad_s=0.0, tau_s=0.1, initial_angle_rad=0.0, gyro_input='lowpass',
-                 sensor_timeout_s=DEFAULT_SENSOR_TIMEOUT_S):
-        if gyro_input not in KALMAN_GYRO_INPUTS:
-            raise ValueError('gyro_input must be one of %s, got %r'
-                             % (KALMAN_GYRO_INPUTS, gyro_input))
-        self.lowpass = LowPassFilter(tau_s)
-        self.gyro_input = gyro_input
-        self.bias_rad_s = bias_rad_s
-        self.sensor_timeout_s = _check_positive('sensor_timeout_s', sensor_timeout_s)
-        self.reset(initial_angle_rad)
-
-    @property
-    def bias_rad_s(self):
-        """Gyro bias [rad/s] subtracted before integration; settable."""
-        return self._bias
-
-    @bias_rad_s.setter
-    def bias_rad_s(self, value):
-        value = float(value)
-        if not math.isfinite(value):
-            raise ValueError('base gyro bias must be finite, got %r' % value)
-        self._bias = value
-
-    def reset(self, angle_rad=0.0):
-        """Set theta1 [rad] and clear the gyro history."""
-        angle_rad = float(angle_rad)
-        if not math.isfinite(angle_rad):
-            raise ValueError('base angle must be finite, got %r' % angle_rad)
-        self.angle_rad = angle_rad
-        self.lowpass.reset()
-        self._last_t = None
-        self._last_raw = None
-
-    def update(self, t_s, dt_s, gyro_rate_rad_s):
-        """Integrate one sample (None = missing/saturated) and return a BaseEstimate."""
-        gyro = _check_optional_sample('base gyro_rate_rad_s', gyro_rate_rad_s)
-        if gyro is not None:
-            self._last_t = t_s
-            self._last_raw = gyro
-            self.lowpass.step(gyro, dt_s)
-        fresh = self._last_t is not None and t_s - self._last_t <= self.sensor_timeout_s
-        if not fresh:
-            return BaseEstimate(self.angle_rad, 0.0, self._bias, False)
-        signal = self.lowpass.value if self.gyro_input == 'lowpass' else self._last_raw
-        self.angle_rad += (signal - self._bias) * dt_s
-        return BaseEstimate(self.angle_rad, self.lowpass.value - self._bias, self._bias, True)
 
 
 class JointEstimate:
@@ -481,7 +373,7 @@ class JointEstimator:
         if 'tau_s' in common:
             base_kwargs.setdefault('tau_s', common['tau_s'])
         self.base = BaseEstimator(**base_kwargs)
-        self.nominal_dt_s = _check_positive('nominal_dt_s', nominal_dt_s)
+        self.nominal_dt_s = check_positive('nominal_dt_s', nominal_dt_s)
         self._last_t = None
 
     @property
@@ -491,7 +383,7 @@ class JointEstimator:
 
     @sensor_timeout_s.setter
     def sensor_timeout_s(self, value):
-        value = _check_positive('sensor_timeout_s', value)
+        value = check_positive('sensor_timeout_s', value)
         self.lower.sensor_timeout_s = value
         self.upper.sensor_timeout_s = value
         self.base.sensor_timeout_s = value

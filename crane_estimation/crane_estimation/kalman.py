@@ -9,15 +9,16 @@ Model (5.6/5.7, ERRATA 48: gyro = theta_dot + b, so the bias is subtracted)::
 
 with the accelerometer tilt (eq. 5.2) as measurement y_k.  Prediction
 P = F P F^T + Q dt (5.10, Q scaled by dt as printed), scalar innovation covariance
-S = H P H^T + R (5.12), gain, update (5.13-5.15).  Built on
-``filterpy.kalman.KalmanFilter`` (its update uses the Joseph form of 5.15, which is
-algebraically equal and stays symmetric).  filterpy shapes: x is (2, 1); the input is
-passed as a (1, 1) column.
+S = H P H^T + R (5.12), gain, update (5.13-5.15).  The equations run in
+``filterpy.kalman.KalmanFilter`` (DESIGN.md); its update uses the Joseph form of 5.15,
+which is algebraically equal and stays symmetric.  filterpy shapes: x is (2, 1); the
+input and the measurement are (1, 1) columns.
 
-``backend='scalar'`` runs the same equations on Python floats (printed form of 5.15),
-about 0.5 us instead of 19 us per step, for in-process batch simulations; both
-backends are tested against a hand-written implementation of 5.6-5.15 and agree to
-rounding.
+Per-step cost: F, B and Q dt are rewritten in place only when dt changes, the input and
+measurement columns are preallocated, the measurement matrix is handed to
+``update`` (so filterpy does not reshape z), and S is 1 x 1, so the filter's documented
+``inv`` hook is the reciprocal instead of ``numpy.linalg.inv``.  The tests compare the
+filter with a scalar transcription of 5.6-5.15 to rounding.
 
 Tuning (Table 6.2) is given in degrees (ERRATA 48): R = 5 deg^2,
 Q = diag(1e-4, 3e-4) deg^2 (per second, since it is multiplied by dt).  The defaults
@@ -41,8 +42,6 @@ THESIS_Q_DEG2 = (1.0e-4, 3.0e-4)
 
 DEFAULT_R_RAD2 = THESIS_R_DEG2 * DEG2_TO_RAD2
 DEFAULT_Q_RAD2 = (THESIS_Q_DEG2[0] * DEG2_TO_RAD2, THESIS_Q_DEG2[1] * DEG2_TO_RAD2)
-
-BACKENDS = ('filterpy', 'scalar')
 
 
 def _as_process_noise(q):
@@ -81,6 +80,11 @@ def _as_covariance(p):
     return p
 
 
+def _reciprocal(s):
+    """Inverse of the 1 x 1 innovation covariance S (5.13): 1 / S."""
+    return 1.0 / s
+
+
 class GyroBiasKalman:
     """Angle + gyro-bias Kalman filter of one arm, eqs. 5.6-5.15 (ERRATA 48).
 
@@ -90,29 +94,30 @@ class GyroBiasKalman:
     :param initial_covariance: P0, (2, 2) PSD (default identity).
     :param initial_angle_rad: theta_0 [rad].
     :param initial_bias_rad_s: b_0 [rad/s].
-    :param backend: 'filterpy' (default, filterpy.kalman.KalmanFilter) or 'scalar'.
+
+    ``filter`` is the ``filterpy.kalman.KalmanFilter`` that holds x, P and runs the steps.
     """
 
     def __init__(self, measurement_variance_rad2=DEFAULT_R_RAD2,
                  process_noise_rad2=DEFAULT_Q_RAD2, initial_covariance=None,
-                 initial_angle_rad=0.0, initial_bias_rad_s=0.0, backend='filterpy'):
-        if backend not in BACKENDS:
-            raise ValueError('backend must be one of %s, got %r' % (BACKENDS, backend))
-        self.backend = backend
+                 initial_angle_rad=0.0, initial_bias_rad_s=0.0):
+        # Imported here: filterpy.kalman pulls in scipy.stats (about 1 s of CPU), which a
+        # module that only needs the defaults or the parameter specs does not pay.
+        from filterpy.kalman import KalmanFilter
         self._r = _as_measurement_variance(measurement_variance_rad2)
         self._q = _as_process_noise(process_noise_rad2)
         self._q_scalars = (float(self._q[0, 0]), float(self._q[0, 1]), float(self._q[1, 1]))
         self._p0 = np.eye(2) if initial_covariance is None else _as_covariance(
             initial_covariance)
-        self._kf = None
-        if backend == 'filterpy':
-            # Imported here: filterpy pulls in scipy.stats (~0.9 s of CPU at every node
-            # start), and the nodes default to the scalar backend.
-            from filterpy.kalman import KalmanFilter
-            self._kf = KalmanFilter(dim_x=2, dim_z=1, dim_u=1)
-            self._kf.H = np.array([[1.0, 0.0]])
-            self._kf.R = np.array([[self._r]])
-            self._u = np.zeros((1, 1))
+        kf = self.filter = KalmanFilter(dim_x=2, dim_z=1, dim_u=1)
+        kf.H = np.array([[1.0, 0.0]])
+        kf.R = np.array([[self._r]])
+        kf.F = np.eye(2)
+        kf.B = np.zeros((2, 1))
+        kf.Q = np.zeros((2, 2))
+        kf.inv = _reciprocal
+        self._u = np.zeros((1, 1))
+        self._z = np.zeros((1, 1))
         self._dt = None
         self.reset(initial_angle_rad, initial_bias_rad_s)
 
@@ -125,8 +130,7 @@ class GyroBiasKalman:
     @measurement_variance_rad2.setter
     def measurement_variance_rad2(self, value):
         self._r = _as_measurement_variance(value)
-        if self._kf is not None:
-            self._kf.R = np.array([[self._r]])
+        self.filter.R = np.array([[self._r]])
 
     @property
     def process_noise_rad2(self):
@@ -137,8 +141,8 @@ class GyroBiasKalman:
     def process_noise_rad2(self, value):
         self._q = _as_process_noise(value)
         self._q_scalars = (float(self._q[0, 0]), float(self._q[0, 1]), float(self._q[1, 1]))
-        if self._kf is not None and self._dt is not None:
-            self._kf.Q = self._q * self._dt
+        if self._dt is not None:
+            self._set_dt(self._dt)
 
     # ---- state ----
     def reset(self, initial_angle_rad=0.0, initial_bias_rad_s=0.0, initial_covariance=None):
@@ -149,43 +153,30 @@ class GyroBiasKalman:
                              % (angle, bias))
         if initial_covariance is not None:
             self._p0 = _as_covariance(initial_covariance)
-        if self._kf is not None:
-            self._kf.x = np.array([[angle], [bias]])
-            self._kf.P = self._p0.copy()
-        else:
-            self._x0, self._x1 = angle, bias
-            self._p00, self._p01, self._p11 = (float(self._p0[0, 0]), float(self._p0[0, 1]),
-                                               float(self._p0[1, 1]))
+        self.filter.x = np.array([[angle], [bias]])
+        self.filter.P = self._p0.copy()
         self.innovation_rad = None
         self.innovation_variance_rad2 = None
 
     @property
     def angle_rad(self):
         """Angle estimate theta [rad]."""
-        if self._kf is None:
-            return self._x0
-        return float(self._kf.x[0, 0])
+        return float(self.filter.x[0, 0])
 
     @property
     def bias_rad_s(self):
         """Gyro bias estimate b [rad/s] (gyro = theta_dot + b)."""
-        if self._kf is None:
-            return self._x1
-        return float(self._kf.x[1, 0])
+        return float(self.filter.x[1, 0])
 
     @property
     def covariance(self):
         """Copy of P (2, 2)."""
-        if self._kf is None:
-            return np.array([[self._p00, self._p01], [self._p01, self._p11]])
-        return self._kf.P.copy()
+        return self.filter.P.copy()
 
     @property
     def variances(self):
         """(angle variance [rad^2], bias variance [(rad/s)^2]): the diagonal of P."""
-        if self._kf is None:
-            return self._p00, self._p11
-        p = self._kf.P
+        p = self.filter.P
         return float(p[0, 0]), float(p[1, 1])
 
     def set_bias(self, bias_rad_s):
@@ -193,29 +184,31 @@ class GyroBiasKalman:
         bias = float(bias_rad_s)
         if not math.isfinite(bias):
             raise ValueError('bias must be finite, got %r' % bias)
-        if self._kf is None:
-            self._x1 = bias
-        else:
-            self._kf.x[1, 0] = bias
+        self.filter.x[1, 0] = bias
 
     def set_angle(self, angle_rad):
         """Overwrite the angle state (e.g. from the first accelerometer sample)."""
         angle = float(angle_rad)
         if not math.isfinite(angle):
             raise ValueError('angle must be finite, got %r' % angle)
-        if self._kf is None:
-            self._x0 = angle
-        else:
-            self._kf.x[0, 0] = angle
+        self.filter.x[0, 0] = angle
 
     # ---- filter steps ----
     def _set_dt(self, dt_s):
-        if self._dt is not None and abs(dt_s - self._dt) <= 1e-12:
-            return
+        """Write F (F12 = -dt), B = [dt, 0]^T and Q dt (5.6, 5.10) for a new step length.
+
+        Element by element: sample times from integer stamps give a dt that differs in its
+        last bits from step to step, and four float stores cost less than an array op.
+        """
         self._dt = dt_s
-        self._kf.F = np.array([[1.0, -dt_s], [0.0, 1.0]])
-        self._kf.B = np.array([[dt_s], [0.0]])
-        self._kf.Q = self._q * dt_s
+        kf = self.filter
+        kf.F[0, 1] = -dt_s
+        kf.B[0, 0] = dt_s
+        q00, q01, q11 = self._q_scalars
+        qdt = kf.Q
+        qdt[0, 0] = q00 * dt_s
+        qdt[0, 1] = qdt[1, 0] = q01 * dt_s
+        qdt[1, 1] = q11 * dt_s
 
     def predict(self, gyro_rate_rad_s, dt_s, extra_angle_noise_rad2_s=0.0):
         """Run the a priori step (5.6, 5.10) with the gyro reading as input.
@@ -232,28 +225,15 @@ class GyroBiasKalman:
         if not (extra_angle_noise_rad2_s >= 0.0 and math.isfinite(extra_angle_noise_rad2_s)):
             raise ValueError('extra angle noise must be finite and >= 0 [rad^2/s], got %r'
                              % (extra_angle_noise_rad2_s,))
-        if self._kf is None:
-            q00, q01, q11 = self._q_scalars
-            q00 += extra_angle_noise_rad2_s
-            p01, p11 = self._p01, self._p11
-            self._x0 += dt_s * (gyro_rate_rad_s - self._x1)         # (5.6), F12 = -dt
-            self._p00 += dt_s * (dt_s * p11 - 2.0 * p01 + q00)      # (5.10)
-            self._p01 = p01 + dt_s * (q01 - p11)
-            self._p11 = p11 + dt_s * q11
-            return
-        self._set_dt(dt_s)
+        if dt_s != self._dt:
+            self._set_dt(dt_s)
         self._u[0, 0] = gyro_rate_rad_s
         if extra_angle_noise_rad2_s:
-            nominal = self._kf.Q
             inflated = self._q.copy()
             inflated[0, 0] += extra_angle_noise_rad2_s
-            self._kf.Q = inflated * self._dt
-            try:
-                self._kf.predict(u=self._u)
-            finally:
-                self._kf.Q = nominal
-            return
-        self._kf.predict(u=self._u)
+            self.filter.predict(u=self._u, Q=inflated * dt_s)
+        else:
+            self.filter.predict(u=self._u)
 
     def update(self, angle_measurement_rad):
         """Measurement step (5.11-5.15); returns the innovation [rad].
@@ -263,22 +243,11 @@ class GyroBiasKalman:
         if not math.isfinite(angle_measurement_rad):
             raise ValueError('angle measurement must be finite, got %r'
                              % (angle_measurement_rad,))
-        if self._kf is None:
-            innovation = angle_measurement_rad - self._x0
-            p00, p01 = self._p00, self._p01
-            s = p00 + self._r
-            k0, k1 = p00 / s, p01 / s
-            self._x0 += k0 * innovation
-            self._x1 += k1 * innovation
-            self._p00 = (1.0 - k0) * p00
-            self._p01 = (1.0 - k0) * p01
-            self._p11 -= k1 * p01
-            self.innovation_rad = innovation
-            self.innovation_variance_rad2 = s
-            return innovation
-        self._kf.update(angle_measurement_rad)
-        self.innovation_rad = float(self._kf.y[0, 0])
-        self.innovation_variance_rad2 = float(self._kf.S[0, 0])
+        kf = self.filter
+        self._z[0, 0] = angle_measurement_rad
+        kf.update(self._z, H=kf.H)
+        self.innovation_rad = float(kf.y[0, 0])
+        self.innovation_variance_rad2 = float(kf.S[0, 0])
         return self.innovation_rad
 
     def step(self, gyro_rate_rad_s, angle_measurement_rad, dt_s, extra_angle_noise_rad2_s=0.0):

@@ -1,9 +1,9 @@
 """The ``sensor_driver`` node: io/adc SINT16 counts -> sensor_msgs/Imu per arm (thesis §5.2).
 
-A thin wrapper of :class:`crane_estimation.pipeline.SensorDriverCore` (eq. 5.1,
+A thin wrapper of :class:`crane_estimation.sensor_driver.SensorDriverCore` (eq. 5.1,
 Tables 5.1/5.2, ERRATA 45).  On every ``io/adc`` frame it publishes ``imu/lower_arm``,
 ``imu/upper_arm`` (and ``imu/base`` when a base gyro is wired) stamped with the frame's
-stamp.  Field convention (see pipeline.py): ``angular_velocity.y = -pitch rate`` (the
+stamp.  Field convention (see sensor_driver.py): ``angular_velocity.y = -pitch rate`` (the
 arm frames' joint axis is y and raising is a rotation about -y), base
 ``angular_velocity.z = -theta1_dot``, ``linear_acceleration.x`` = specific force along
 the arm; ``orientation_covariance[0] = -1``.  A saturated (ADC rail) or missing
@@ -31,10 +31,10 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu
 from std_srvs.srv import Trigger
 
-from crane_estimation.pipeline import (check_driver_parameters, driver_parameter_specs,
-                                       IMU_PITCH_SIGN, IMU_SLEW_SIGN, NOT_AVAILABLE, OK as
-                                       READING_OK, SensorDriverCore, SLOT_KIND,
-                                       UNMEASURED_AXIS_VARIANCE)
+from crane_estimation.sensor_driver import (check_driver_parameters, driver_parameter_specs,
+                                            IMU_PITCH_SIGN, IMU_SLEW_SIGN, NOT_AVAILABLE,
+                                            OK as READING_OK, SensorDriverCore, SLOT_KIND,
+                                            UNMEASURED_AXIS_VARIANCE)
 
 
 def model_specs():

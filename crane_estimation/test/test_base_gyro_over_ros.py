@@ -31,7 +31,8 @@ from sensor_msgs.msg import Imu, JointState
 
 from crane_common.ros_params import sensor_qos
 from crane_estimation import adc
-from crane_estimation.pipeline import IMU_SLEW_SIGN, NOT_AVAILABLE, UNMEASURED_AXIS_VARIANCE
+from crane_estimation.sensor_driver import (IMU_SLEW_SIGN, NOT_AVAILABLE,
+                                            UNMEASURED_AXIS_VARIANCE)
 
 pytestmark = [pytest.mark.ros, pytest.mark.realtime]
 

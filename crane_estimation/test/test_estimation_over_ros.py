@@ -19,10 +19,8 @@ The true gyro biases are reproduced in-process from the same seed (the bias rand
 of :class:`crane_sim.sensor_emulation.SensorEmulator` depends only on the seed and the
 sample times, not on the motion), so the run needs no ``sim/gyro_bias`` subscription.
 
-The run uses the estimator's ``filterpy`` Kalman backend (``kalman_backend``; the node
-default ``scalar`` runs the same equations and is checked over ROS by the scenario
-tests, crane_bringup/test/test_scenarios_over_ros.py).  ``bench/estimator_accuracy.py
---ros`` prints the same figures as a table (:func:`run_lab`, :func:`figures`).
+``bench/estimator_accuracy.py --ros`` prints the same figures as a table
+(:func:`run_lab`, :func:`figures`).
 """
 
 import math
@@ -136,12 +134,11 @@ class LabController:
         self.pub.publish(command)
 
 
-def run_lab(log_dir, backend='scalar', seed=SEED, print_logs=True):
+def run_lab(log_dir, seed=SEED, print_logs=True):
     """Run the chain for END_S simulated seconds; return the matched records.
 
     Also used by ``bench/estimator_accuracy.py --ros`` (the same protocol as a table).
 
-    :param backend: the estimator's ``kalman_backend`` parameter.
     :param print_logs: print the node logs at the end (on failure they are in the error).
     """
     graph = RosTestGraph(log_dir=log_dir)
@@ -151,11 +148,9 @@ def run_lab(log_dir, backend='scalar', seed=SEED, print_logs=True):
         # the chain first, so that no sample is lost while it starts; the plant then
         # waits for the test node's command of every sample (lockstep)
         graph.start('crane_estimation', 'sensor_driver', parameters={'use_sim_time': True})
-        graph.start('crane_estimation', 'estimator', parameters={
-            'use_sim_time': True, 'kalman_backend': backend})
+        graph.start('crane_estimation', 'estimator', parameters={'use_sim_time': True})
         graph.wait_for_node('sensor_driver', 30.0)
         graph.wait_for_node('estimator', 30.0)
-        node_backend = graph.get_parameters('estimator', ['kalman_backend'])['kalman_backend']
         graph.spin_until(lambda: graph.node.count_subscribers('io/adc') >= 1
                          and graph.node.count_subscribers('imu/upper_arm') >= 1
                          and graph.node.count_publishers('estimator/state') >= 1, 30.0,
@@ -187,7 +182,7 @@ def run_lab(log_dir, backend='scalar', seed=SEED, print_logs=True):
     data = np.array(rows)
     return {'t': data[:, 0], 'q2': data[:, 1], 'q3': data[:, 2], 'q2_est': data[:, 3],
             'q3_est': data[:, 4], 'w2': data[:, 5], 'w3': data[:, 6],
-            'states': controller.states, 't0': t0, 'seed': seed, 'backend': node_backend,
+            'states': controller.states, 't0': t0, 'seed': seed,
             'truth_late': controller.truth_late, 'wall_s': wall_s,
             'domain_id': graph.domain_id}
 
@@ -232,20 +227,10 @@ def figures(run):
     return out
 
 
-#: Kalman backend of the estimator in these runs (the issue's filterpy).
-BACKEND = 'filterpy'
-
-
 @pytest.fixture(scope='module')
 def lab_run(tmp_path_factory):
-    """Run the lab with the filterpy Kalman backend.
-
-    The node default ``scalar`` is the same equations (equal to 1e-10 in-process,
-    test_pipeline); it runs over ROS in every scenario test, and lab_day's filters part
-    checks these accuracies with it.
-    """
-    run = run_lab(str(tmp_path_factory.mktemp('lab_run')), backend=BACKEND)
-    assert run['backend'] == BACKEND
+    """Run the lab: plant, sensor_driver and estimator over ROS, lockstep."""
+    run = run_lab(str(tmp_path_factory.mktemp('lab_run')))
     print('samples whose sim/joint_states came after estimator/state: %d' % run['truth_late'])
     return run
 
@@ -270,7 +255,7 @@ def test_standstill_rms_angle_error(lab_run):
     got = figures(r)
     for joint in ('q2', 'q3'):
         rms = got[joint + '_rms']
-        print('%s backend: standstill %s RMS error %.3f deg' % (r['backend'], joint, rms))
+        print('standstill %s RMS error %.3f deg' % (joint, rms))
         assert rms <= 0.5, '%s RMS error %.3f deg' % (joint, rms)
 
 
@@ -281,8 +266,8 @@ def test_gyro_bias_estimates_after_30_s(lab_run):
     for arm, key, b_est, b_true in zip(('lower', 'upper'), ('b2_err', 'b3_err'), estimate,
                                        truth):
         error = got[key]
-        print('%s backend: %s gyro bias at %.2f s: estimate %.4f, true %.4f deg/s (error '
-              '%.4f)' % (lab_run['backend'], arm, t, b_est / DEG, b_true / DEG, error))
+        print('%s gyro bias at %.2f s: estimate %.4f, true %.4f deg/s (error %.4f)'
+              % (arm, t, b_est / DEG, b_true / DEG, error))
         assert abs(error) <= 0.05, '%s bias error %.4f deg/s' % (arm, error)
 
 
@@ -300,5 +285,5 @@ def test_ramp_8_deg_s_angle_error(lab_run):
     got = figures(r)
     for joint in ('q2', 'q3'):
         error = got[joint + '_ramp']
-        print('%s backend: ramp %s max error %.3f deg' % (r['backend'], joint, error))
+        print('ramp %s max error %.3f deg' % (joint, error))
         assert error <= 2.0, '%s max error %.3f deg' % (joint, error)

@@ -1,7 +1,7 @@
 """Node tests of ``estimator``: synthetic imu/* pairs from the test node -> joint_states.
 
 Every numeric check compares the node with an in-process
-:class:`crane_estimation.pipeline.EstimatorCore` fed the same samples (same numbers by
+:class:`crane_estimation.estimator.EstimatorCore` fed the same samples (same numbers by
 construction), and with the known signals.
 """
 
@@ -14,8 +14,10 @@ from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 
 from crane_common.ros_params import sensor_qos
-from crane_estimation.pipeline import (ESTIMATOR_DEFAULTS, EstimatorCore, IMU_PITCH_SIGN,
-                                       NOT_AVAILABLE, UNMEASURED_AXIS_VARIANCE)
+from crane_estimation.estimator import EstimatorCore
+from crane_estimation.estimator_parameters import ESTIMATOR_DEFAULTS
+from crane_estimation.sensor_driver import (IMU_PITCH_SIGN, NOT_AVAILABLE,
+                                            UNMEASURED_AXIS_VARIANCE)
 
 pytestmark = pytest.mark.ros
 
@@ -176,7 +178,6 @@ def test_parameter_changes_take_effect_without_reset(ros_graph):
     ({'upper_arm.process_noise': [1e-8, -1e-8]}, 'process_noise'),
     ({'upper_arm.process_noise': [1e-8, 1e-8, 1e-8]}, '2 elements'),
     ({'kalman_gyro_input': 'median'}, 'lowpass|raw'),
-    ({'kalman_backend': 'numba'}, 'filterpy|scalar'),
     ({'sensor_timeout': 0.0}, '> 0'),
 ])
 def test_invalid_parameters_rejected_with_reason(ros_graph, values, fragment):
@@ -311,5 +312,5 @@ def test_starts_with_bringup_defaults_in_namespace(ros_graph):
     ros_graph.start('crane_estimation', 'estimator', namespace='/crane',
                     params_files=[config / 'estimator.yaml'])
     got = ros_graph.get_parameters('/crane/estimator', ['lower_arm.tau', 'sensor_timeout',
-                                                        'kalman_backend'])
-    assert got == {'lower_arm.tau': 0.1, 'sensor_timeout': 0.1, 'kalman_backend': 'scalar'}
+                                                        'kalman_gyro_input'])
+    assert got == {'lower_arm.tau': 0.1, 'sensor_timeout': 0.1, 'kalman_gyro_input': 'raw'}

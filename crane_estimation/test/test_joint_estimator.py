@@ -272,12 +272,26 @@ def test_other_seeds_also_meet_the_standstill_targets():
             assert np.sqrt(np.mean(err ** 2)) / DEG <= 0.5
 
 
-def test_scalar_kalman_backend_gives_the_same_estimates():
-    ref = run_chain(3.0, 45.0 * DEG, -45.0 * DEG, seed=9)
-    fast = run_chain(3.0, 45.0 * DEG, -45.0 * DEG, seed=9, estimator=JointEstimator(
-        arm_kwargs={'kalman_backend': 'scalar'}))
+def test_the_chain_on_filterpy_equals_the_chain_on_the_scalar_oracle(scalar_kalman):
+    """The lab's arm estimators (raw input, tilt gate, bias bound) on filterpy and on 5.6-5.15.
+
+    Both arms run once with filterpy's filter and once with the scalar oracle in its place
+    (the same R, Q, P0); a ramp drives the tilt gate, so gated and updated steps mix.
+    """
+    def ramp(t):
+        return smooth_ramp(t, 2.0, 4.0, 40.0 * DEG)
+    kwargs = dict(kalman_gyro_input='raw', tilt_gate_rate_rad_s=0.5, max_bias_rad_s=0.05,
+                  missing_rate_std_rad_s=5.0, rate_output_tau_s=0.02,
+                  initial_covariance=[[1.5e-3, 0.0], [0.0, 1.2e-3]])
+    ref = run_chain(5.0, 45.0 * DEG, -45.0 * DEG, ramp=ramp, seed=9,
+                    estimator=JointEstimator(arm_kwargs=kwargs))
+    oracle_chain = JointEstimator(arm_kwargs=kwargs)
+    for arm in (oracle_chain.lower, oracle_chain.upper):
+        arm.kalman = scalar_kalman(arm.kalman.measurement_variance_rad2,
+                                   arm.kalman.process_noise_rad2, kwargs['initial_covariance'])
+    oracle = run_chain(5.0, 45.0 * DEG, -45.0 * DEG, ramp=ramp, seed=9, estimator=oracle_chain)
     for key in ('q2_est', 'q3_est', 'w2_est', 'w3_est', 'b_lower_est', 'b_upper_est'):
-        np.testing.assert_allclose(fast[key], ref[key], rtol=0, atol=1e-10)
+        np.testing.assert_allclose(ref[key], oracle[key], rtol=0, atol=1e-12)
 
 
 @pytest.mark.parametrize('bound', [5.0 * DEG, math.inf])
@@ -288,9 +302,8 @@ def test_bias_bound_keeps_a_moving_arm_estimate_moving(bound):
     estimate: bounded (5 deg/s) it follows within 5 deg/s, unbounded it stays frozen.
     """
     from crane_estimation.joint_estimator import ArmEstimator
-    arm = ArmEstimator(kalman_gyro_input='raw', kalman_backend='scalar',
-                       tilt_gate_rate_rad_s=0.5, initial_covariance=[[1.5e-3, 0.0],
-                                                                     [0.0, 1.2e-3]],
+    arm = ArmEstimator(kalman_gyro_input='raw', tilt_gate_rate_rad_s=0.5,
+                       initial_covariance=[[1.5e-3, 0.0], [0.0, 1.2e-3]],
                        max_bias_rad_s=bound)
     g = 9.81
     arm.update(0.0, DT, 0.5 * DEG, g * math.sin(0.0))

@@ -10,7 +10,7 @@ from std_srvs.srv import Trigger
 
 from crane_common.ros_params import sensor_qos
 from crane_estimation import adc
-from crane_estimation.pipeline import IMU_PITCH_SIGN
+from crane_estimation.sensor_driver import IMU_PITCH_SIGN
 
 pytestmark = pytest.mark.ros
 

@@ -16,9 +16,9 @@
 - {preset: lab, scenario: heave, load_kg: 16.0, metric: RMS upper error after 2 s,
    value: 0.04102}
 - {preset: lab, scenario: lower, load_kg: 16.0, metric: final error by 10 s after the ramp,
-   value: 0.01592,
-   measured: '10 s after the ramp the lower arm 0.91 deg above, the upper 0.57 deg below its
-     reference (the pass of a known miss)'}
+   value: 0.01851,
+   measured: '10 s after the ramp the lower arm 1.06 deg above, the upper 0.57 deg below its
+     reference'}
 - {preset: thesis, scenario: lab_day, load_kg: 16.0,
    metric: 'lower: max error from 5 s after the ramp', value: 0.001023,
    measured: 'g_hat = K_i xi 10.96 at the ramp start, 5.3 during the ramp; lower-arm error

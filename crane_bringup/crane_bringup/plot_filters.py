@@ -1,13 +1,13 @@
 """Fig. 6.1-style plot: raw vs filtered angle and rate of both arms (thesis §6.1).
 
 Runs the lab in-process (``crane_sim.plant.Plant`` -> io/adc counts ->
-:class:`~crane_estimation.pipeline.SensorDriverCore` ->
-:class:`~crane_estimation.pipeline.EstimatorCore`, exactly the numbers of the
+:class:`~crane_estimation.sensor_driver.SensorDriverCore` ->
+:class:`~crane_estimation.estimator.EstimatorCore`, exactly the numbers of the
 ``sensor_driver`` and ``estimator`` nodes): the crane stands still, then both joints
 ramp at 8 deg/s (a velocity PI on the true rate stands in for the position
 controller), then stand still again.  Saves a PNG (matplotlib Agg).
 
-Usage: ``ros2 run crane_estimation plot_filters [--out PATH] [--seed N]``
+Usage: ``ros2 run crane_bringup plot_filters [--out PATH] [--seed N]``
 (default ``docs/figures/fig_6_1_filters.png``).  :func:`simulate` is also used by
 ``bench/estimator_accuracy.py``.
 
@@ -18,7 +18,9 @@ import argparse
 import math
 import os
 
-from crane_estimation.pipeline import EstimatorCore, run_chain, SensorDriverCore
+from crane_bringup.estimation_chain import run_chain
+from crane_estimation.estimator import EstimatorCore
+from crane_estimation.sensor_driver import SensorDriverCore
 
 DEG = math.pi / 180.0
 RAMP_GAINS = {1: (5.0, 200.0), 2: (5.0 / 3.0, 200.0 / 3.0)}

@@ -1,112 +1,22 @@
-"""ROS-free tests of crane_estimation.pipeline (the sensor_driver / estimator cores)."""
+"""ROS-free tests of crane_estimation.estimator (the estimator core) and its parameters."""
 
 import math
-import pathlib
 
-import numpy as np
 import pytest
-import yaml
 
-from crane_description.parameters import load_parameters
-from crane_estimation import adc
-from crane_estimation.pipeline import (CRANE_YAML_DRIVER_KEYS, driver_defaults,
-                                       driver_parameter_specs, ESTIMATOR_DEFAULTS,
-                                       estimator_parameter_specs, EstimatorCore, MISSING, OK,
-                                       run_chain, SATURATED, SensorDriverCore)
+from crane_estimation.estimator import EstimatorCore
+from crane_estimation.estimator_parameters import ESTIMATOR_DEFAULTS, estimator_parameter_specs
 
 DEG = math.pi / 180.0
-CONFIG = pathlib.Path(__file__).resolve().parents[2] / 'crane_bringup' / 'config'
-CHANNELS = ['gyro_lower_arm', 'gyro_upper_arm', 'accel_lower_arm', 'accel_upper_arm']
-SENSORS = load_parameters('lab')['sensors']
 
 #: These tests look at the filters from the first sample on; the warmup hold of
 #: joint_states has its own test.
 NO_WARMUP = {'warmup': 0.0}
 
 
-def _flatten(tree, prefix=''):
-    out = {}
-    for key, value in tree.items():
-        if isinstance(value, dict):
-            out.update(_flatten(value, prefix + key + '.'))
-        else:
-            out[prefix + key] = value
-    return out
-
-
-@pytest.mark.parametrize('name, defaults, specs', [
-    ('sensor_driver', driver_defaults(SENSORS), driver_parameter_specs(SENSORS)),
-    ('estimator', ESTIMATOR_DEFAULTS, estimator_parameter_specs()),
-])
-def test_config_yaml_equals_code_defaults(name, defaults, specs):
-    text = (CONFIG / ('%s.yaml' % name)).read_text()
-    values = _flatten(yaml.safe_load(text)['/**/' + name]['ros__parameters'])
-    assert values.pop('preset') == 'lab' and values.pop('crane_parameters') == ''
-    for key, value in values.items():
-        assert key in defaults, 'unknown key %s in %s.yaml' % (key, name)
-        assert value == pytest.approx(defaults[key], rel=1e-15) if isinstance(
-            value, (float, list)) else value == defaults[key], key
-        assert key in {s.name for s in specs}
-    missing = set(defaults) - set(values)
-    # only the crane.yaml-derived sensor constants are left out (shown commented out)
-    assert all(key.split('.')[-1] in CRANE_YAML_DRIVER_KEYS for key in missing), missing
-    for spec in specs:       # every default passes its own validation
-        assert spec.validate(spec.default) is None, spec.name
-
-
-def test_driver_converts_flags_rails_and_missing():
-    core = SensorDriverCore.from_parameters(SENSORS)
-    counts = [adc.volts_to_counts(2.5 + 0.025 * 4.0), 32767, adc.volts_to_counts(1.75),
-              -32768]
-    readings, ignored = core.process(CHANNELS, counts)
-    assert ignored == []
-    assert readings['lower_arm_gyro'].status == OK
-    assert readings['lower_arm_gyro'].value == pytest.approx(4.0 * DEG, abs=0.0122 * DEG)
-    assert readings['lower_arm_accel'].value == pytest.approx(0.5 * 9.80665, abs=6.1e-3)
-    assert readings['upper_arm_gyro'].status == SATURATED
-    assert readings['upper_arm_gyro'].value is None
-    assert readings['upper_arm_accel'].status == SATURATED
-    readings, _ = core.process(CHANNELS[:3], counts[:3])
-    assert readings['upper_arm_accel'].status == MISSING
-    assert 'base_gyro' not in readings and not core.has_base_gyro
-
-
-@pytest.mark.parametrize('channels, counts, match', [
-    (CHANNELS, [0, 0, 0], 'channel names but'),
-    (CHANNELS + ['pot'], [0] * 5, 'unknown ADC channel'),
-    (CHANNELS[:3] + CHANNELS[:1], [0] * 4, 'duplicate'),
-    (CHANNELS, [0, 0, 0, 40000], 'int16'),
-])
-def test_driver_rejects_malformed_frames(channels, counts, match):
-    core = SensorDriverCore.from_parameters(SENSORS)
-    with pytest.raises(ValueError, match=match):
-        core.process(channels, counts)
-
-
-def test_driver_mapping_and_non_strict():
-    core = SensorDriverCore.from_parameters(SENSORS, {'strict_channels': False})
-    _, ignored = core.process(CHANNELS + ['pot'], [0] * 5)
-    assert ignored == ['pot']
-    with pytest.raises(ValueError, match='mapped to both'):
-        core.apply({'channels.upper_arm_gyro': 'gyro_lower_arm'})
-    core.apply({'channels.base_gyro': 'gyro_base'})
-    assert core.has_base_gyro
-
-
-def test_driver_calibration_window():
-    core = SensorDriverCore.from_parameters(SENSORS, {'calibration.samples': 20})
-    with pytest.raises(ValueError, match='only 0 of 20'):
-        core.calibrate()
-    rng = np.random.default_rng(3)
-    base = [adc.volts_to_counts(v) for v in (2.51, 2.49, 1.8, 1.4)]
-    for _ in range(30):
-        core.process(CHANNELS, [c + int(rng.integers(-2, 3)) for c in base])
-    offsets = core.calibrate()
-    assert offsets['lower_arm_gyro.offset_v'] == pytest.approx(2.51, abs=2 * adc.VOLTS_PER_COUNT)
-    assert offsets['upper_arm_gyro.offset_v'] == pytest.approx(2.49, abs=2 * adc.VOLTS_PER_COUNT)
-    core.process(CHANNELS, [32767] + base[1:])           # a rail restarts the window
-    with pytest.raises(ValueError, match='saturated'):
-        core.calibrate()
+def test_config_yaml_equals_code_defaults(node_config):
+    # every estimator parameter is in estimator.yaml (none comes from crane.yaml)
+    assert node_config('estimator', ESTIMATOR_DEFAULTS, estimator_parameter_specs()) == set()
 
 
 def _sample(k, core, part, stamp0=10_000_000_000):
@@ -154,8 +64,6 @@ def test_estimator_apply_keeps_state_and_rejects():
         core.apply({'lower_arm.tau': -1.0})
     with pytest.raises(ValueError, match='unknown'):
         core.apply({'gain': 1.0})
-    core.apply({'kalman_backend': 'filterpy'})        # structural: re-initialised
-    assert not core.joint.lower.initialized
 
 
 def test_invalid_joint_left_out_with_reason():
@@ -166,16 +74,6 @@ def test_invalid_joint_left_out_with_reason():
     assert out.names == []
     assert 'accelerometer' in out.invalid['lower_arm_joint']
     assert 'needs the lower arm' in out.invalid['upper_arm_joint']
-
-
-def test_run_chain_is_the_node_computation():
-    driver = SensorDriverCore.from_parameters(SENSORS)
-    core = EstimatorCore.from_parameters(load_parameters('lab'), NO_WARMUP)
-    volts = (2.5125, 2.5125, 1.5 + 0.5 * math.sin(0.8), 1.5)
-    counts = [adc.volts_to_counts(v) for v in volts]
-    _, out = run_chain(driver, core, 0.0, CHANNELS, counts)
-    assert out.positions[0] == pytest.approx(math.asin(math.sin(0.8) * 9.80665 / 9.81),
-                                             abs=1e-3)
 
 
 def test_warmup_withholds_the_arm_joints_after_start_and_reset():
@@ -281,18 +179,6 @@ def test_estimator_stamps_back_within_the_tolerance_are_late_not_a_restart():
     assert _frame(200, core, 0, 0.7) == []
     assert core.counters['source_restarts'] == 0 and core.counters['late_samples'] == 2
     assert len(_frame(300, core, 0, 0.7)) == 1
-
-
-def test_driver_reset_empties_the_calibration_window():
-    """A restarted io/adc source: the standstill window of the old source is dropped."""
-    core = SensorDriverCore.from_parameters(SENSORS, {'calibration.samples': 20})
-    base = [adc.volts_to_counts(v) for v in (2.51, 2.49, 1.8, 1.4)]
-    for _ in range(30):
-        core.process(CHANNELS, base)
-    assert core.calibrate()
-    core.reset()
-    with pytest.raises(ValueError, match='only 0 of 20'):
-        core.calibrate()
 
 
 def test_restart_tolerance_is_a_parameter():
