@@ -174,10 +174,10 @@ def _parameter_names(node):
         return set(schemas[0].names())
     if node == 'estimator':
         from crane_estimation.estimator_node import model_specs
-        from crane_estimation.pipeline import estimator_parameter_specs
+        from crane_estimation.estimator_parameters import estimator_parameter_specs
         specs = model_specs() + estimator_parameter_specs()
     elif node == 'sensor_driver':
-        from crane_estimation.pipeline import driver_parameter_specs
+        from crane_estimation.sensor_driver import driver_parameter_specs
         from crane_estimation.sensor_driver_node import model_specs
         specs = model_specs() + driver_parameter_specs(load_parameters('lab')['sensors'])
     else:
