@@ -57,7 +57,7 @@ class Probe:
 
     def __init__(self, context, namespace, stages=False):
         import rclpy
-        from crane_common.ros_params import command_qos, publisher_qos
+        from crane_common.qos import command_qos, publisher_qos
         from crane_control.reference import SineReference
         from crane_msgs.msg import ActuatorCurrents, AdcFrame, JointReference
         from std_msgs.msg import Float64

@@ -6,7 +6,7 @@ that do nothing but pass the sample's stamp on: each skeleton publishes a messag
 serialized once at start-up, with the stamp of the sample that triggered it patched into
 its first eight bytes after the encapsulation header (``header.stamp`` is the first field
 of every message here).  The executor loop is the nodes' own
-(:func:`crane_common.ros_params.run_node`: EventsExecutor, ``spin_once(0.1)``), the
+(:func:`crane_common.node_run.run_node`: EventsExecutor, ``spin_once(0.1)``), the
 environment and Fast DDS profile the lab's (``crane_bringup.launcher.Lab``).
 
 What runs per 10 ms period (the real-time lab of ``bench_latency_cpu.py``):
@@ -132,8 +132,7 @@ def _reader_types():
 
 def skeleton_node(name):
     """Return the skeleton rclpy node of lab node ``name`` (one of :data:`NODES`)."""
-    from crane_common.ros_params import command_qos, latched_qos, publisher_qos, \
-        sensor_qos
+    from crane_common.qos import command_qos, latched_qos, publisher_qos, sensor_qos
     from rclpy.node import Node
 
     if name not in GRAPH:
@@ -191,7 +190,7 @@ def skeleton_lab(graph, env, log_dir):
 
 def main(argv=None):
     """Run the skeleton of the node named by the first argument."""
-    from crane_common.ros_params import run_node
+    from crane_common.node_run import run_node
     argv = list(sys.argv if argv is None else argv)
     if len(argv) < 2 or argv[1] not in NODES:
         sys.stderr.write('usage: graph_skeleton.py NODE [--ros-args ...]; NODE one of %s\n'

@@ -18,6 +18,8 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
+    # the fault relay test node's parameter schema (crane_common.parameter_schema)
+    package_data={'crane_bringup.test_nodes': ['*_parameters.yaml']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),

@@ -2,7 +2,6 @@
 # launch/sim.launch.py, launch/hardware.launch.py and `crane up`
 # (crane_bringup.graph). A node's defaults (the lab preset) are its parameter schema,
 # <package>/<package>/<node>_parameters.yaml; each node gets, in this order:
-#   --params-file config/<config>              (nodes with a `config` file)
 #   --params-file <package>/<name>_<preset>.yaml  (the preset's overrides, if the file exists)
 #   -p preset:=<preset>                     (nodes with `model: true`)
 #   -p use_sim_time:=true                   (all nodes, when the plant runs in lockstep)
@@ -39,13 +38,11 @@ nodes:
     package: crane_estimation
     executable: sensor_driver
     plugin: crane_estimation.sensor_driver_node:SensorDriverNode
-    config: sensor_driver.yaml
     model: true
   - name: estimator          # imu/* -> joint_states, estimator/state (crane_estimation)
     package: crane_estimation
     executable: estimator
     plugin: crane_estimation.estimator_node:EstimatorNode
-    config: estimator.yaml
     model: true
   - name: position_controller  # backstepping joint control with integral action (crane_control)
     package: crane_control

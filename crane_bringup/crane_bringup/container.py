@@ -76,7 +76,7 @@ class Container:
                 node_class = load_plugin(plugin)
                 self.nodes.append(node_class(cli_args=list(ros_args)))
             except BaseException as exc:
-                from crane_common.ros_params import startup_error_parts
+                from crane_common.node_run import startup_error_parts
                 self.destroy()
                 raise RuntimeError('container: node %s (%s) failed to start: %s; fix: %s' % (
                     (name, plugin) + startup_error_parts(exc))) from exc
@@ -141,13 +141,13 @@ def main(argv=None):
     from rclpy.executors import ExternalShutdownException
     from rclpy.utilities import remove_ros_args
 
-    from crane_common.ros_params import make_executor, start_node
+    from crane_common.node_run import make_executor, start_node
 
     argv = sys.argv if argv is None else argv
     try:
         plain_argv = remove_ros_args(argv)
     except Exception as exc:  # noqa: B902 - rcl refuses the --ros-args: one line, exit 1
-        from crane_common.ros_params import exit_on_startup_error, ros_arguments_error
+        from crane_common.node_run import exit_on_startup_error, ros_arguments_error
         exit_on_startup_error('container', ros_arguments_error(exc))
     options = _parser().parse_args(plain_argv[1:])
     if options.spec is not None:

@@ -61,18 +61,16 @@ def share_directory():
 class NodeEntry:
     """One node of the graph and how to start it."""
 
-    def __init__(self, entry, config_dir):
+    def __init__(self, entry):
         self.name = entry['name']
         self.package = entry['package']
         self.executable = entry['executable']
         self.plugin = entry.get('plugin')  # 'module:Class' of the node (container.py)
-        self.config = entry.get('config')
         self.model = bool(entry.get('model', False))
         self.simulation_only = bool(entry.get('simulation_only', False))
         self.optional = bool(entry.get('optional', False))
         # the node has a `load_mass` parameter: the true load (plant) or the assumed one
         self.load_mass = bool(entry.get('load_mass', False))
-        self._config_dir = config_dir
 
     def parameter_files(self, preset):
         """Return the parameter files for ``preset``, in the order they are applied.
@@ -82,13 +80,8 @@ class NodeEntry:
         (:func:`crane_common.parameter_schema.preset_file`).
         """
         from crane_common.parameter_schema import preset_file
-        files = []
-        if self.config:
-            files.append(os.path.join(self._config_dir, self.config))
         path = preset_file(self.package, self.name, preset)
-        if path:
-            files.append(path)
-        return files
+        return [path] if path else []
 
     def parameter_overrides(self, preset, use_sim_time, extra=None):
         """Return the ``name -> value`` parameters set on the command line."""
@@ -213,7 +206,7 @@ def load_graph(path=None, namespace=None):
     path = path or os.path.join(config_dir, 'nodes.yaml')
     with open(path) as stream:
         data = yaml.safe_load(stream)
-    nodes = [NodeEntry(entry, os.path.dirname(os.path.abspath(path)))
+    nodes = [NodeEntry(entry)
              for entry in data['nodes']]
     namespace = check_namespace(namespace or data.get('namespace', '/crane'))
     return Graph(namespace, nodes, config_dir, data.get('feedback'))

@@ -201,7 +201,7 @@ class _Loop:
 
     def __init__(self, scenario, cores, feedback, period, load_follows_slack_wire):
         """Take the wired cores (:meth:`InProcessLab.build`) and the run's settings."""
-        from crane_common.ros_params import stamp_ns_to_seconds
+        from crane_common.stamps import stamp_ns_to_seconds
         from crane_bringup.estimation_chain import run_chain
         from crane_estimation.estimator import EstimatorCore
 

@@ -14,16 +14,10 @@ from crane_bringup.graph import load_graph
 from crane_common.parameter_schema import package_schema, replace_readme_table
 
 
-#: The lab nodes that declare ParameterSpec lists (crane_common.parameter_specs) instead
-#: of a schema.
-WITHOUT_SCHEMA = ('sensor_driver', 'estimator')
-
-
 def lab_schemas(graph=None):
-    """Return ``[(entry, schema)]`` of every lab node with a schema (hardware included)."""
+    """Return ``[(entry, schema)]`` of every lab node (hardware included)."""
     graph = graph or load_graph()
-    return [(entry, package_schema(entry.package, entry.name)) for entry in graph.nodes
-            if entry.name not in WITHOUT_SCHEMA]
+    return [(entry, package_schema(entry.package, entry.name)) for entry in graph.nodes]
 
 
 def readme_tables(root, graph=None):

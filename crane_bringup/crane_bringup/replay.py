@@ -2,7 +2,7 @@
 
 The recorded CDR bytes are re-published unchanged (``Publisher.publish`` of rclpy takes
 ``bytes`` and hands them to ``publish_raw``), on publishers of the recorded type with the
-project's sensor QoS (RELIABLE, KEEP_LAST 5: ``crane_common.ros_params.sensor_qos``),
+project's sensor QoS (RELIABLE, KEEP_LAST 5: ``crane_common.qos.sensor_qos``),
 at the recorded timing: message ``k`` goes out ``(log_time_k - log_time_0) / rate``
 seconds (steady clock) after the first one.  With ``clock=True`` a ``/clock``
 (rosgraph_msgs/Clock) carrying the message's recorded header stamp (MCAP publish_time)
@@ -68,7 +68,7 @@ def namespace_remap(chosen, wanted, namespace):
 
 def _sensor_qos():
     try:
-        from crane_common.ros_params import sensor_qos
+        from crane_common.qos import sensor_qos
         return sensor_qos()
     except ImportError:  # the same profile, when crane_common is not installed
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy

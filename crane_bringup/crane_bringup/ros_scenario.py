@@ -76,7 +76,7 @@ class _Runner:
     def __init__(self, scenario, context, namespace, recording_path, progress):
         import rclpy
         from crane_common.cdr_views import create_view_subscription
-        from crane_common.ros_params import command_qos, latched_qos, sensor_qos
+        from crane_common.qos import command_qos, latched_qos, sensor_qos
         from crane_msgs.action import SoftLand
         from crane_msgs.msg import AdcFrame, JointReference
         from rclpy.action import ActionClient

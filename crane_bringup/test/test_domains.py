@@ -58,7 +58,7 @@ def test_the_installed_profile_is_the_one_the_nodes_generate_under_subnet():
 
 PROBE = """
 import rclpy
-from crane_common.ros_params import init_rclpy
+from crane_common.node_run import init_rclpy
 init_rclpy()
 node = rclpy.create_node('shm_probe')
 node.create_publisher(__import__('std_msgs.msg').msg.Bool, 'shm_probe', 10)
@@ -82,7 +82,7 @@ def _shared_memory_ports(env):
 def test_a_lab_process_opens_no_shared_memory_port(tmp_path):
     """LOCALHOST: a process that starts as the nodes do opens no shared-memory port.
 
-    The probe calls ``ros_params.init_rclpy`` (every node's and the container's start-up).
+    The probe calls ``node_run.init_rclpy`` (every node's and the container's start-up).
     The second half is the reason (crane_common/dds_transport.py): with a profile of
     the user's in force the range stays LOCALHOST, rmw_fastrtps sets its own transports and
     the participant opens shared-memory ports, whatever the profile says.  If an rmw update

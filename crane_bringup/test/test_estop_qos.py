@@ -13,7 +13,7 @@ import re
 import time
 
 from builtin_interfaces.msg import Time
-from crane_common.ros_params import command_qos, latched_qos, sensor_qos
+from crane_common.qos import command_qos, latched_qos, sensor_qos
 from crane_msgs.msg import ActuatorCurrents, ControllerStatus, WinchCommand, WinchFeedback
 import pytest
 import rclpy

@@ -134,7 +134,7 @@ def test_malformed_frame_raises():
 # ----------------------------------------------------------------------------- node
 @pytest.mark.ros
 def test_node_forwards_corrupts_on_parameter_and_rejects_bad_sets(ros_graph):
-    from crane_common.ros_params import publisher_qos, sensor_qos
+    from crane_common.qos import publisher_qos, sensor_qos
     from crane_msgs.msg import AdcFrame, DigitalInputs
     ros_graph.start('crane_bringup', 'fault_relay', namespace='/crane')
     adc_out = ros_graph.collect(AdcFrame, '/crane/io/adc', sensor_qos())

@@ -3,7 +3,7 @@
 Two namespaces made for this test (``ip netns``; needs root and iproute2, and fails
 loudly without them), joined by a veth pair with 10.224.0.1/24 and 10.224.0.2/24: two
 hosts on one subnet, with only their loopback besides.  In each a process starts as every
-lab node does (``crane_common.ros_params.init_rclpy``: the lab's Fast DDS settings,
+lab node does (``crane_common.node_run.init_rclpy``: the lab's Fast DDS settings,
 no profile exported); one publishes, the other must receive, in each direction:
 
 * ``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET``: multicast discovery over the link;
@@ -26,7 +26,7 @@ pytestmark = [pytest.mark.ros]
 
 NODE = '''
 import sys, time
-from crane_common.ros_params import init_rclpy
+from crane_common.node_run import init_rclpy
 import rclpy
 from std_msgs.msg import String
 role, seconds, text = sys.argv[1], float(sys.argv[2]), sys.argv[3]

@@ -7,7 +7,7 @@ files only override parameters the schema declares, with valid values.
 import os
 
 from crane_bringup.graph import load_graph
-from crane_bringup.parameter_docs import lab_schemas, readme_tables, WITHOUT_SCHEMA
+from crane_bringup.parameter_docs import lab_schemas, readme_tables
 from crane_common.parameter_schema import read_params_file
 import pytest
 
@@ -16,9 +16,8 @@ GRAPH = load_graph()
 SCHEMAS = lab_schemas(GRAPH)
 
 
-def test_every_lab_node_has_a_schema_or_is_listed_without():
-    assert {entry.name for entry, _ in SCHEMAS} | set(WITHOUT_SCHEMA) == {
-        entry.name for entry in GRAPH.nodes}
+def test_every_lab_node_has_a_schema():
+    assert {entry.name for entry, _ in SCHEMAS} == {entry.name for entry in GRAPH.nodes}
     for entry, schema in SCHEMAS:
         assert schema.node == entry.name and schema.parameters, entry.name
 

@@ -71,7 +71,7 @@ def test_an_empty_joint_states_sample_is_no_rejection(ros_graph):
     from sensor_msgs.msg import JointState
 
     from crane_bringup.testing.fuzzing import diagnostic_counters
-    from crane_common.ros_params import publisher_qos
+    from crane_common.qos import publisher_qos
     teleop = ros_graph.start('crane_control', 'teleop', namespace='/crane')
     diagnostics = ros_graph.collect(DiagnosticArray, '/diagnostics')
     publisher = ros_graph.publisher(JointState, '/crane/joint_states', publisher_qos())
@@ -129,7 +129,7 @@ def test_a_joint_invalid_after_the_warm_up_is_a_warning_and_the_estimator_runs_o
     """
     from sensor_msgs.msg import Imu, JointState
 
-    from crane_common.ros_params import sensor_qos
+    from crane_common.qos import sensor_qos
     estimator = ros_graph.start('crane_estimation', 'estimator', parameters={
         'warmup': 0.2, 'sensor_timeout': 0.1, 'sync_tolerance': 0.5})
     joints = ros_graph.collect(JointState, 'joint_states', sensor_qos())

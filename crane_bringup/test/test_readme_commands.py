@@ -167,22 +167,9 @@ def test_the_hint_for_a_dead_node_starts_it_in_the_lab_namespace(composed):
 
 
 def _parameter_names(node):
-    """Return the parameter names the lab node ``node`` declares (its schema or specs)."""
-    from crane_description.parameters import load_parameters
-    schemas = [schema for entry, schema in lab_schemas() if entry.name == node]
-    if schemas:
-        return set(schemas[0].names())
-    if node == 'estimator':
-        from crane_estimation.estimator_node import model_specs
-        from crane_estimation.estimator_parameters import estimator_parameter_specs
-        specs = model_specs() + estimator_parameter_specs()
-    elif node == 'sensor_driver':
-        from crane_estimation.sensor_driver import driver_parameter_specs
-        from crane_estimation.sensor_driver_node import model_specs
-        specs = model_specs() + driver_parameter_specs(load_parameters('lab')['sensors'])
-    else:
-        raise AssertionError('no parameter list for node %r' % node)
-    return {spec.name for spec in specs}
+    """Return the parameter names the lab node ``node`` declares (its schema)."""
+    [schema] = [schema for entry, schema in lab_schemas() if entry.name == node]
+    return set(schema.names())
 
 
 def _param_commands():

@@ -270,7 +270,7 @@ def test_parse_field_path_rejects(text):
 # -- Recorder in a ROS graph -----------------------------------------------------------------
 @pytest.mark.ros
 def test_recorder_round_trip_in_a_ros_graph(ros_graph, tmp_path):
-    from crane_common.ros_params import sensor_qos
+    from crane_common.qos import sensor_qos
     from rosbags.highlevel import AnyReader
     pubs = {
         '/crane/io/adc': ros_graph.publisher(AdcFrame, '/crane/io/adc', sensor_qos()),

@@ -14,7 +14,7 @@ import re
 import sys
 import time
 
-from crane_common.ros_params import sensor_qos
+from crane_common.qos import sensor_qos
 from crane_estimation import adc
 from crane_msgs.msg import (ActuatorCurrents, AdcFrame, DigitalInputs, WinchCommand,
                             WinchFeedback)

@@ -42,7 +42,7 @@ def test_two_labs_in_one_domain_do_not_hear_each_other(ros_graph):
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Bool
 
-    from crane_common.ros_params import latched_qos
+    from crane_common.qos import latched_qos
     names = [node.name for node in load_graph().select(simulation=True)]
     for namespace, extra in (('/crane_a', []), ('/crane_b', ['--load', '6'])):
         ros_graph.start_process([_crane(), 'up', '--composed', '--namespace', namespace]

@@ -1,7 +1,7 @@
 """The Fast DDS settings every lab process applies to itself before ``rclpy.init``.
 
 ROS-free (environment and XML only).  :func:`apply_lab_transport` is called by
-``ros_params.run_node`` (every node executable), the composed lab's container and the
+``node_run.run_node`` (every node executable), the composed lab's container and the
 tools that own a participant (the test harness, ``crane scenario``, the benches), so the
 lab takes its transport settings however it is started (``ros2 launch``, ``ros2 run``,
 ``crane up``), without anything exported in the user's shell.

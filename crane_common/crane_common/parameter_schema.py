@@ -36,6 +36,7 @@ ROS-free (PyYAML only): the in-process lab and the README generator use it witho
 """
 
 import array
+import copy
 import importlib
 import importlib.resources
 import math
@@ -368,6 +369,29 @@ class Schema:
     def names(self):
         """Return the parameter names in file order."""
         return [p.name for p in self.parameters]
+
+    def select(self, names, keep=True):
+        """Return a schema of the parameters in ``names`` (``keep=False``: all others)."""
+        names = set(names)
+        return Schema(self.node, [p for p in self.parameters if (p.name in names) == keep],
+                      self.path)
+
+    def with_defaults(self, defaults):
+        """Return a copy whose parameters in ``defaults`` (name -> value) default to them.
+
+        For defaults that come from elsewhere at start-up (the sensor driver's
+        calibration from crane.yaml); each is coerced and validated (ValueError).
+        """
+        parameters = []
+        for param in self.parameters:
+            if param.name in defaults:
+                param = copy.copy(param)
+                param.default = param.coerce(defaults[param.name])
+                reason = param.validate(param.default)
+                if reason is not None:
+                    raise ValueError(reason)
+            parameters.append(param)
+        return Schema(self.node, parameters, self.path)
 
     def defaults(self):
         """Return a fresh dict name -> default value (the lab preset)."""

@@ -139,17 +139,6 @@ class SourceRestartDetector:
                    self.last_ns / NANOSECONDS))
 
 
-def restart_tolerance_spec(default=DEFAULT_RESTART_TOLERANCE_S, streams='the input'):
-    """Return the ``restart_tolerance`` ParameterSpec of a node (one wording for all)."""
-    from crane_common.ros_params import ParameterSpec
-    return ParameterSpec('restart_tolerance', float(default),
-                         'a stamp of %s further back than this before the last accepted '
-                         'one is a restart of its source (a replay played again, a driver '
-                         'restarted): logged once, state reset, the new samples used; one '
-                         'less far back is out of order (rejected, counted); 0 = every '
-                         'step back is a restart [s]' % streams, 0.0, 3600.0)
-
-
 class MonotonicTime:
     """Node time that never goes back: the clock plus the sum of its backward jumps.
 
@@ -199,3 +188,28 @@ class MonotonicTime:
             value = self._last_s         # a step back within the tolerance
         self._last_s = value
         return value
+
+
+def stamp_to_seconds(stamp):
+    """Return a builtin_interfaces/Time as float seconds."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def stamp_ns_to_seconds(stamp_ns):
+    """Return :func:`stamp_to_seconds` of the Time of ``stamp_ns`` (integer ns), same float.
+
+    For code that runs a node's core without messages (the in-process lab): the core then
+    gets the very sample time the node computes from the stamp.
+    """
+    sec, nanosec = divmod(stamp_ns, 1000000000)
+    return sec + nanosec * 1e-9
+
+
+def all_finite(values):
+    """Return True if every element of ``values`` is a finite number."""
+    return all(math.isfinite(v) for v in values)
+
+
+def stamp_to_ns(stamp):
+    """Return a builtin_interfaces/Time as integer nanoseconds."""
+    return stamp.sec * 1000000000 + stamp.nanosec

@@ -2,7 +2,7 @@
 
 import inspect
 
-from crane_common.ros_params import _WithMessageInfo, EstopSampleOrder
+from crane_common.estop import EstopSampleOrder, _WithMessageInfo
 
 
 def test_each_sample_is_passed_on_once_and_never_an_older_one():

@@ -169,3 +169,14 @@ def test_a_key_given_twice_is_a_schema_error():
     with pytest.raises(SchemaError, match='twice'):
         Schema.from_yaml('node_a:\n  g:\n    a: {type: int, default_value: 1, description: x}\n'
                          '  g:\n    b: {type: int, default_value: 1, description: x}\n')
+
+
+def test_a_schema_part_and_start_up_defaults():
+    schema = Schema.from_yaml(SCHEMA)
+    assert schema.select(['rate']).names() == ['rate']
+    assert schema.select(['rate'], keep=False).names() == ['gains.p']
+    moved = schema.with_defaults({'rate': 2})
+    assert moved.defaults() == {'rate': 2.0, 'gains.p': [1.0, 2.0]}
+    assert schema.defaults()['rate'] == 1.0          # the original is unchanged
+    with pytest.raises(ValueError, match='rate'):
+        schema.with_defaults({'rate': 99.0})

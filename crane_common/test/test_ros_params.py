@@ -4,7 +4,8 @@ import math
 
 from crane_bringup.testing import DomainLease
 from crane_common.parameter_schema import Schema
-from crane_common.ros_params import declare_parameters, stamp_ns_to_seconds, stamp_to_seconds
+from crane_common.ros_params import declare_parameters
+from crane_common.stamps import stamp_ns_to_seconds, stamp_to_seconds
 import pytest
 import rclpy
 from rclpy.parameter import Parameter
@@ -153,7 +154,7 @@ def test_an_exclusive_integer_bound_moves_the_range_end(node):
 
 
 def test_an_invalid_start_up_value_is_a_startup_error(node):
-    from crane_common.ros_params import StartupError
+    from crane_common.node_run import StartupError
     context = node.context
     bad = rclpy.create_node('ros_params_bad', context=context, start_parameter_services=False,
                             parameter_overrides=[Parameter('group.rate', value=0.0)])

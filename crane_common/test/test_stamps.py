@@ -124,12 +124,3 @@ def test_monotonic_time_jump_callback_then_reading_counts_once():
     assert time.now_s(0.0) == pytest.approx(50.0)
     assert time.jumps == 1
     assert not time.jumped(5.0) and time.jumps == 1     # a forward jump is not absorbed
-
-
-def test_restart_tolerance_parameter_spec():
-    from crane_common.stamps import restart_tolerance_spec
-    spec = restart_tolerance_spec(streams='io/adc')
-    assert spec.name == 'restart_tolerance' and spec.default == 1.0
-    assert 'io/adc' in spec.description and '[s]' in spec.description
-    assert spec.validate(0.0) is None and spec.validate(2.5) is None
-    assert spec.validate(-0.1) and spec.validate(float('nan'))

@@ -6,7 +6,7 @@ off in ``thesis``, ERRATA 16).  Event driven: each ``joint_states`` message runs
 cycle and publishes ``io/actuator_currents`` stamped with the joint_states stamp
 (the lockstep contract) and ``position_controller/status``.  A watchdog timer on
 the node clock detects stale joint_states; ``estop`` (Bool, any publisher QoS:
-:func:`crane_common.ros_params.subscribe_estop`) and stale
+:func:`crane_common.estop.subscribe_estop`) and stale
 input give zero current (the self-locking actuators hold the arms), and so does a stall
 (``stall_timeout``: an arm at the current limit that does not move).
 
@@ -19,9 +19,11 @@ import math
 from crane_common.cdr_views import create_view_subscription
 from crane_common.parameter_schema import package_schema
 from crane_common.ros_diagnostics import NodeDiagnostics, OK, WARN
-from crane_common.ros_params import (command_publisher_qos, declare_parameters, NodeTime,
-                                     publisher_qos, run_node, sensor_qos, stamp_to_seconds,
-                                     subscribe_estop)
+from crane_common.estop import subscribe_estop
+from crane_common.node_run import NodeTime, run_node
+from crane_common.qos import command_publisher_qos, publisher_qos, sensor_qos
+from crane_common.ros_params import declare_parameters
+from crane_common.stamps import stamp_to_seconds
 from crane_common.stamps import IN_ORDER, RESTART, SourceRestartDetector
 from crane_control import validators
 from crane_control.joint_state import JOINT_NAMES, NoFeedbackError, parse_joint_state

@@ -21,10 +21,11 @@ import math
 from crane_common.cdr_views import create_view_subscription
 from crane_common.ros_diagnostics import NodeDiagnostics, OK, WARN
 from crane_common.parameter_schema import package_schema
-from crane_common.ros_params import (command_publisher_qos, declare_parameters, latched_qos,
-                                     run_node, sensor_qos)
-from crane_common.ros_params import NodeTime
-from crane_common.ros_params import subscribe_estop
+from crane_common.node_run import run_node
+from crane_common.qos import command_publisher_qos, latched_qos, sensor_qos
+from crane_common.ros_params import declare_parameters
+from crane_common.node_run import NodeTime
+from crane_common.estop import subscribe_estop
 from crane_control import validators
 from crane_control.joint_state import parse_joint_state
 from crane_control.teleop_control import TeleopCore

@@ -33,7 +33,7 @@ import math
 import time
 
 from crane_bringup.graph import base_gyro_parameters
-from crane_common.ros_params import command_qos, sensor_qos
+from crane_common.qos import command_qos, sensor_qos
 from crane_msgs.msg import JointReference
 from diagnostic_msgs.msg import DiagnosticArray
 import pytest

@@ -21,7 +21,7 @@ import os
 import time
 
 from crane_bringup.graph import load_graph
-from crane_common.ros_params import command_qos
+from crane_common.qos import command_qos
 from crane_description.crane_model import CraneModel
 from crane_description.parameters import load_parameters
 from crane_msgs.msg import ActuatorCurrents, JointReference, WinchCommand

@@ -16,7 +16,7 @@ without feedback"):
 
 import math
 
-from crane_common.ros_params import command_qos, sensor_qos
+from crane_common.qos import command_qos, sensor_qos
 from crane_msgs.msg import ActuatorCurrents, ControllerStatus, JointReference
 from diagnostic_msgs.msg import DiagnosticArray
 import pytest

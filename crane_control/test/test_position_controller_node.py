@@ -10,7 +10,7 @@ import re
 import time
 
 from crane_bringup.graph import load_graph
-from crane_common.ros_params import command_qos, latched_qos, sensor_qos
+from crane_common.qos import command_qos, latched_qos, sensor_qos
 from crane_control.backstepping_gains import BacksteppingGains, default_gains
 from crane_msgs.msg import ActuatorCurrents, ControllerStatus, DigitalInputs, JointReference
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus

@@ -6,7 +6,7 @@ autorepeat), the estimator (joint_states) and a SoftLand action server.
 
 import math
 
-from crane_common.ros_params import command_qos, latched_qos, sensor_qos
+from crane_common.qos import command_qos, latched_qos, sensor_qos
 from crane_msgs.action import SoftLand
 from crane_msgs.msg import JointReference
 import pytest

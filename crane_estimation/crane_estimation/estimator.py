@@ -15,8 +15,8 @@ Units: SI, radians.
 import math
 
 from crane_common.stamps import classify_stamp, NANOSECONDS, RESTART
-from crane_estimation.estimator_parameters import (ARMS, ESTIMATOR_DEFAULTS,
-                                                   estimator_specs_by_name)
+from crane_estimation.estimator_parameters import (ARMS, check_estimator_settings,
+                                                   estimator_defaults)
 from crane_estimation.joint_estimator import JointEstimator
 
 PARTS = ('lower_arm', 'upper_arm', 'base')
@@ -67,12 +67,12 @@ class EstimatorCore:
     :meth:`poll` from a watchdog (flushes a sample whose partner is later than
     ``sync_tolerance``).
 
-    :param values: parameter dict as :data:`ESTIMATOR_DEFAULTS` (missing keys default).
+    :param values: filter settings as :func:`estimator_defaults` (missing keys default).
     :param gravity_m_s2: g of the tilt (eq. 5.2) [m/s^2] (crane.yaml crane.gravity_m_s2).
     """
 
     def __init__(self, values=None, gravity_m_s2=9.81):
-        self.values = dict(ESTIMATOR_DEFAULTS)
+        self.values = estimator_defaults()
         self.values.update(values or {})
         self.gravity_m_s2 = float(gravity_m_s2)
         self.counters = {'late_samples': 0, 'duplicate_samples': 0, 'incomplete_samples': 0,
@@ -88,7 +88,7 @@ class EstimatorCore:
     def from_parameters(cls, params=None, overrides=None):
         """Build from a ``load_parameters()`` dict (for g) and estimator parameter overrides."""
         gravity = 9.81 if params is None else float(params['crane']['gravity_m_s2'])
-        values = dict(ESTIMATOR_DEFAULTS)
+        values = estimator_defaults()
         values.update(overrides or {})
         return cls(values, gravity)
 
@@ -135,17 +135,11 @@ class EstimatorCore:
         :raises ValueError: invalid value (checked by the cores).
         """
         merged = dict(self.values)
-        merged.update(changed)
         joint = self.joint
         arms = {'lower_arm': joint.lower, 'upper_arm': joint.upper}
         # validate everything first, then commit (a rejected change leaves no trace)
-        specs = estimator_specs_by_name()
-        for key, value in changed.items():
-            if key not in ESTIMATOR_DEFAULTS:
-                raise ValueError('unknown estimator parameter %r' % (key,))
-            reason = specs[key].validate(value)
-            if reason is not None:
-                raise ValueError(reason)
+        changed = check_estimator_settings(changed)
+        merged.update(changed)
         self.values = merged
         for arm, estimator in arms.items():
             if arm + '.tau' in changed:

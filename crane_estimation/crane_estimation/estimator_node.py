@@ -22,8 +22,9 @@ import math
 from builtin_interfaces.msg import Time
 from crane_common.cdr_views import create_view_subscription
 from crane_common.ros_diagnostics import ERROR, NodeDiagnostics, OK, WARN
-from crane_common.ros_params import (declare_parameters, NodeTime, publisher_qos,
-                                     sensor_qos)
+from crane_common.node_run import NodeTime
+from crane_common.qos import publisher_qos, sensor_qos
+from crane_common.ros_params import declare_parameters
 from crane_description.parameters import load_parameters
 from crane_msgs.msg import EstimatorState
 from rclpy.node import Node
@@ -31,9 +32,9 @@ from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 
 from crane_estimation.estimator import EstimatorCore
-from crane_estimation.estimator_parameters import ESTIMATOR_DEFAULTS, estimator_parameter_specs
+from crane_estimation.estimator_parameters import estimator_schema, MODEL_PARAMETERS
 from crane_estimation.sensor_driver import IMU_PITCH_SIGN, IMU_SLEW_SIGN, NOT_AVAILABLE
-from crane_estimation.sensor_driver_node import model_specs, spin_node
+from crane_estimation.sensor_driver_node import spin_node
 
 WATCHDOG_PERIOD_S = 0.05
 """Watchdog period [s] (node clock): flushes late pairs, detects stale input (20 Hz)."""
@@ -50,11 +51,10 @@ class EstimatorNode(Node):
         super().__init__('estimator', **kwargs)
         self.diagnostics = NodeDiagnostics(self)
         self._time = NodeTime(self)
-        model = declare_parameters(self, model_specs())
+        self.params = declare_parameters(self, estimator_schema(), on_change=self._on_change)
+        model = self.params
         self.crane = load_parameters(model['crane_parameters'] or model['preset'])
-        self.params = declare_parameters(self, estimator_parameter_specs(),
-                                         on_change=self._on_change)
-        values = {k: v for k, v in self.params.items() if k in ESTIMATOR_DEFAULTS}
+        values = {k: v for k, v in self.params.items() if k not in MODEL_PARAMETERS}
         self.core = EstimatorCore.from_parameters(self.crane, values)
         qos = sensor_qos()
         self.pub_joints = self.create_publisher(JointState, 'joint_states', publisher_qos())
@@ -86,7 +86,7 @@ class EstimatorNode(Node):
 
     # ------------------------------------------------------------------ parameters
     def _on_change(self, changed):
-        changed = {k: v for k, v in changed.items() if k in ESTIMATOR_DEFAULTS}
+        changed = {k: v for k, v in changed.items() if k not in MODEL_PARAMETERS}
         try:
             self.core.apply(changed)
         except ValueError as error:  # validated by the specs already; never raise

@@ -5,9 +5,10 @@ sensor slot, an SI value, the voltage and a status ``ok`` / ``saturated`` / ``mi
 eq. 5.1 (ERRATA 45), then Table 5.1 (gyro) / Table 5.2 (accelerometer) via
 :mod:`crane_estimation.sensors`.  A channel at an ADC rail is *saturated*: its value is
 None, never a number.  The channel -> slot mapping, sensitivities, offsets, axis signs
-and noise stds are parameters (:func:`driver_parameter_specs`, defaults from crane.yaml
-``sensors``).  A rolling :class:`~crane_estimation.sensors.StandstillCalibration` window
-gives the gyros' zero-rate offsets on request (:meth:`SensorDriverCore.calibrate`).
+and noise stds are parameters (sensor_driver_parameters.yaml; the calibration defaults
+from crane.yaml ``sensors``, :func:`calibration_defaults`).  A rolling
+:class:`~crane_estimation.sensors.StandstillCalibration` window gives the gyros' zero-rate
+offsets on request (:meth:`SensorDriverCore.calibrate`).
 The node only converts messages, so the in-process lab and the node graph give the
 same numbers.
 
@@ -24,8 +25,7 @@ saturated or missing has ``covariance[0] = -1`` and value 0 (REP-145 "not availa
 Units: SI, radians; counts [-], volts [V].
 """
 
-from crane_common.ros_params import ParameterSpec
-from crane_common.stamps import DEFAULT_RESTART_TOLERANCE_S, restart_tolerance_spec
+from crane_common.parameter_schema import package_schema
 from crane_estimation import adc
 from crane_estimation.sensors import (AccelerometerConversion, DEG_TO_RAD, GyroConversion,
                                       STANDARD_GRAVITY_M_S2, StandstillCalibration)
@@ -58,68 +58,36 @@ SLOT_STANDARD_CHANNEL = {'base_gyro': 'gyro_base', 'lower_arm_gyro': 'gyro_lower
                          'upper_arm_accel': 'accel_upper_arm'}
 """crane.yaml / plant channel name of each slot (its sensor parameters are keyed by it)."""
 
-DEFAULT_CHANNEL_MAP = {'base_gyro': '', 'lower_arm_gyro': 'gyro_lower_arm',
-                       'upper_arm_gyro': 'gyro_upper_arm',
-                       'lower_arm_accel': 'accel_lower_arm',
-                       'upper_arm_accel': 'accel_upper_arm'}
-"""Code default of ``channels.*``: the lab wiring; '' = not fitted (base gyro, §5.1.3)."""
-
-DEFAULT_FRAME_IDS = {'base': 'base_imu', 'lower_arm': 'lower_arm_imu',
-                     'upper_arm': 'upper_arm_imu'}
-
-DEFAULT_CALIBRATION_SAMPLES = 200
-"""Standstill window [samples]: 2 s at the 100 Hz PLC cycle (StandstillCalibration default)."""
-
 OK, SATURATED, MISSING = 'ok', 'saturated', 'missing'
 
-_FALLBACK_SENSORS = {
-    'gyro': {'sensitivity_v_per_deg_s': 0.025, 'offset_v': 2.5},
-    'accelerometer': {'sensitivity_v_per_g': 0.5, 'zero_g_offset_v': 1.5,
-                      'g_unit_m_s2': STANDARD_GRAVITY_M_S2},
-    'axis_signs': {},
-    'noise': {'gyro_noise_std_deg_s': {}, 'accel_noise_std_g': {}},
-}
-"""Tables 5.1/5.2 (used only when no crane.yaml ``sensors`` section is given)."""
+MODEL_PARAMETERS = ('preset', 'crane_parameters')
+"""The node parameters that select the crane model; the others are the driver's settings."""
+
+CRANE_YAML_DRIVER_KEYS = ('sensitivity_v_per_deg_s', 'offset_v', 'sensitivity_v_per_g',
+                          'zero_g_offset_v', 'axis_sign', 'noise_std_rad_s', 'noise_std_m_s2')
+"""Per-slot parameter suffixes whose start-up defaults are crane.yaml ``sensors``."""
 
 
-def _check_sign(value):
-    if value not in (1.0, -1.0):
-        return 'axis_sign must be +1.0 or -1.0, got %r' % (value,)
-    return None
+def driver_schema():
+    """Return the node's parameter schema (sensor_driver_parameters.yaml)."""
+    return package_schema('crane_estimation', 'sensor_driver')
 
 
-def _check_nonempty(value):
-    if not value:
-        return 'frame_id must not be empty'
-    return None
+def calibration_defaults(sensor_params):
+    """Return the per-slot calibration defaults of crane.yaml ``sensors`` (name -> value).
 
-
-def _sensor_section(sensor_params):
-    return _FALLBACK_SENSORS if sensor_params is None else sensor_params
-
-
-def driver_defaults(sensor_params=None):
-    """Return the sensor_driver parameter defaults (name -> value).
-
-    Wiring, frames and the calibration window are code defaults; sensitivities, offsets,
-    axis signs and noise stds come from crane.yaml ``sensors`` (Tables 5.1, 5.2; the
-    physical constants live only there).
-
-    :param sensor_params: ``load_parameters(preset)['sensors']`` (None: Tables 5.1/5.2).
+    Sensitivities, offsets, axis signs and noise stds are physical constants of the
+    sensors (Tables 5.1, 5.2), written once in crane.yaml: the node declares its
+    calibration parameters with these defaults (the schema's defaults are the lab
+    preset's values, checked equal by test_sensor_driver_core).
     """
-    sp = _sensor_section(sensor_params)
-    gyro, accel = sp['gyro'], sp['accelerometer']
-    signs = sp.get('axis_signs') or {}
-    noise = sp.get('noise') or {}
+    gyro, accel = sensor_params['gyro'], sensor_params['accelerometer']
+    signs = sensor_params.get('axis_signs') or {}
+    noise = sensor_params.get('noise') or {}
     gyro_noise = noise.get('gyro_noise_std_deg_s') or {}
     accel_noise = noise.get('accel_noise_std_g') or {}
     g_unit = float(accel.get('g_unit_m_s2', STANDARD_GRAVITY_M_S2))
-    values = {'channels.' + slot: DEFAULT_CHANNEL_MAP[slot] for slot in SLOTS}
-    values['strict_channels'] = True
-    for arm, frame in DEFAULT_FRAME_IDS.items():
-        values['frame_id.' + arm] = frame
-    values['calibration.samples'] = DEFAULT_CALIBRATION_SAMPLES
-    values['restart_tolerance'] = DEFAULT_RESTART_TOLERANCE_S
+    values = {}
     for slot in SLOTS:
         channel = SLOT_STANDARD_CHANNEL[slot]
         sign = float(signs.get(channel, 1.0))
@@ -136,62 +104,17 @@ def driver_defaults(sensor_params=None):
     return values
 
 
-CRANE_YAML_DRIVER_KEYS = ('sensitivity_v_per_deg_s', 'offset_v', 'sensitivity_v_per_g',
-                          'zero_g_offset_v', 'axis_sign', 'noise_std_rad_s', 'noise_std_m_s2')
-"""Driver parameter suffixes whose defaults come from crane.yaml (not in sensor_driver.yaml)."""
+def driver_defaults(sensor_params=None):
+    """Return the driver settings' defaults (name -> value), without the model parameters.
 
-
-def driver_parameter_specs(sensor_params=None):
-    """Return the ParameterSpec list of the sensor_driver (without preset/crane_parameters)."""
-    d = driver_defaults(sensor_params)
-    specs = []
-    for slot in SLOTS:
-        specs.append(ParameterSpec(
-            'channels.' + slot, d['channels.' + slot],
-            'ADC channel name (AdcFrame.channels) wired to the %s; empty = not fitted [-]'
-            % slot.replace('_', ' ')))
-    specs += [
-        ParameterSpec('strict_channels', d['strict_channels'],
-                      'true: reject an io/adc frame holding a channel no channels.* names; '
-                      'false: ignore such channels [bool]'),
-        ParameterSpec('calibration.samples', d['calibration.samples'],
-                      'standstill window of sensor_driver/calibrate [samples]', 10, 100000),
-        restart_tolerance_spec(d['restart_tolerance'], 'io/adc'),
-    ]
-    for arm in ('base', 'lower_arm', 'upper_arm'):
-        specs.append(ParameterSpec('frame_id.' + arm, d['frame_id.' + arm],
-                                   'frame_id of imu/%s [-]' % arm, check=_check_nonempty))
-    for slot in SLOTS:
-        label = slot.replace('_', ' ')
-        if SLOT_KIND[slot] == 'gyro':
-            specs += [
-                ParameterSpec(slot + '.sensitivity_v_per_deg_s',
-                              d[slot + '.sensitivity_v_per_deg_s'],
-                              '%s sensitivity (Table 5.1) [V/(deg/s)]' % label, 1e-6, 100.0),
-                ParameterSpec(slot + '.offset_v', d[slot + '.offset_v'],
-                              '%s zero-rate output (Table 5.1; set by calibrate) [V]' % label,
-                              -10.0, 10.0),
-                ParameterSpec(slot + '.axis_sign', d[slot + '.axis_sign'],
-                              '%s mounting sign: +1 = positive volts for a raising arm '
-                              '(base: positive theta1_dot) [-]' % label, check=_check_sign),
-                ParameterSpec(slot + '.noise_std_rad_s', d[slot + '.noise_std_rad_s'],
-                              '%s white-noise std for the Imu covariance [rad/s]' % label,
-                              0.0, 10.0),
-            ]
-        else:
-            specs += [
-                ParameterSpec(slot + '.sensitivity_v_per_g', d[slot + '.sensitivity_v_per_g'],
-                              '%s sensitivity (Table 5.2) [V/g]' % label, 1e-6, 100.0),
-                ParameterSpec(slot + '.zero_g_offset_v', d[slot + '.zero_g_offset_v'],
-                              '%s output at 0 g (Table 5.2) [V]' % label, -10.0, 10.0),
-                ParameterSpec(slot + '.axis_sign', d[slot + '.axis_sign'],
-                              '%s mounting sign: +1 = output rises when the arm points up [-]'
-                              % label, check=_check_sign),
-                ParameterSpec(slot + '.noise_std_m_s2', d[slot + '.noise_std_m_s2'],
-                              '%s white-noise std for the Imu covariance [m/s^2]' % label,
-                              0.0, 100.0),
-            ]
-    return specs
+    The schema's defaults; with ``sensor_params`` (``load_parameters(preset)['sensors']``)
+    the calibration from it (:func:`calibration_defaults`).
+    """
+    values = {name: value for name, value in driver_schema().defaults().items()
+              if name not in MODEL_PARAMETERS}
+    if sensor_params is not None:
+        values.update(calibration_defaults(sensor_params))
+    return values
 
 
 def check_driver_parameters(values):
@@ -245,15 +168,15 @@ class SensorDriverCore:
 
     @classmethod
     def from_parameters(cls, sensor_params=None, overrides=None):
-        """Build from crane.yaml ``sensors`` (None: Tables 5.1/5.2) plus parameter overrides."""
-        sp = _sensor_section(sensor_params)
+        """Build from crane.yaml ``sensors`` (None: the schema's Tables 5.1/5.2) plus overrides."""
+        sp = sensor_params or {}
         values = driver_defaults(sensor_params)
         values.update(overrides or {})
         adc_params = sp.get('adc') or {}
         volts_per_count = (float(adc_params.get('voltage_range_v', adc.VOLTAGE_RANGE_V))
                            / float(adc_params.get('counts_span', adc.COUNTS_SPAN)))
-        return cls(values, sp['accelerometer'].get('g_unit_m_s2', STANDARD_GRAVITY_M_S2),
-                   volts_per_count)
+        g_unit = (sp.get('accelerometer') or {}).get('g_unit_m_s2', STANDARD_GRAVITY_M_S2)
+        return cls(values, g_unit, volts_per_count)
 
     def _build(self):
         v = self.values

@@ -18,10 +18,9 @@ of the last ``calibration.samples`` frames, if they show a standstill, as the ne
 
 from crane_common.cdr_views import create_view_subscription
 from crane_common.ros_diagnostics import NodeDiagnostics, OK, WARN
-from crane_common.ros_params import (declare_parameters, ParameterSpec, publisher_qos,
-                                     run_node, sensor_qos)
-from crane_common.ros_params import check_parameter_file as _check_parameter_file
-from crane_common.ros_params import check_preset as _check_preset
+from crane_common.node_run import run_node
+from crane_common.qos import publisher_qos, sensor_qos
+from crane_common.ros_params import declare_parameters
 from crane_common.stamps import (DUPLICATE, OUT_OF_ORDER, RESTART,
                                  SourceRestartDetector)
 from crane_description.parameters import load_parameters
@@ -31,20 +30,11 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu
 from std_srvs.srv import Trigger
 
-from crane_estimation.sensor_driver import (check_driver_parameters, driver_parameter_specs,
-                                            IMU_PITCH_SIGN, IMU_SLEW_SIGN, NOT_AVAILABLE,
+from crane_estimation.sensor_driver import (calibration_defaults, check_driver_parameters,
+                                            driver_schema, IMU_PITCH_SIGN, IMU_SLEW_SIGN,
+                                            MODEL_PARAMETERS, NOT_AVAILABLE,
                                             OK as READING_OK, SensorDriverCore, SLOT_KIND,
                                             UNMEASURED_AXIS_VARIANCE)
-
-
-def model_specs():
-    """Return the preset / crane_parameters specs shared by both estimation nodes."""
-    return [
-        ParameterSpec('preset', 'lab', "physical parameter preset, 'lab' or 'thesis' "
-                      '(ERRATA.md) [-]', check=_check_preset, read_only=True),
-        ParameterSpec('crane_parameters', '', "crane-parameter YAML overriding the preset "
-                      "('' = the preset) [path]", check=_check_parameter_file, read_only=True),
-    ]
 
 
 def _variances(measured_index, variance):
@@ -67,14 +57,16 @@ class SensorDriverNode(Node):
     def __init__(self, **kwargs):
         super().__init__('sensor_driver', **kwargs)
         self.diagnostics = NodeDiagnostics(self)
-        # preset first: the sensor defaults come from crane.yaml (one source of truth)
-        model = declare_parameters(self, model_specs())
+        # the model first: the calibration defaults are its crane.yaml sensors
+        schema = driver_schema()
+        model = declare_parameters(self, schema.select(MODEL_PARAMETERS))
         self.crane = load_parameters(model['crane_parameters'] or model['preset'])
         sensors = self.crane['sensors']
-        self._specs = driver_parameter_specs(sensors)
-        self.params = declare_parameters(self, self._specs, on_change=self._on_change,
+        settings = schema.select(MODEL_PARAMETERS, keep=False).with_defaults(
+            calibration_defaults(sensors))
+        self.params = declare_parameters(self, settings, on_change=self._on_change,
                                          check_all=check_driver_parameters)
-        self.core = SensorDriverCore.from_parameters(sensors, self.params)
+        self.core = SensorDriverCore.from_parameters(sensors, self.params.as_dict())
         self._not_available = _not_available()
         self._imu_messages = {}       # arm -> the reused Imu message
         self._imu_covariances = {}    # arm -> [gyro, accel] covariance lists it holds

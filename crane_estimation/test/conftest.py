@@ -1,11 +1,6 @@
-"""Test support of crane_estimation: the scalar Kalman oracle and the node config files."""
-
-import pathlib
+"""Test support of crane_estimation: the scalar Kalman oracle of eqs. 5.6-5.15."""
 
 import pytest
-import yaml
-
-CONFIG = pathlib.Path(__file__).resolve().parents[2] / 'crane_bringup' / 'config'
 
 
 class ScalarGyroBiasKalman:
@@ -96,37 +91,3 @@ class ScalarGyroBiasKalman:
 def scalar_kalman():
     """Return the :class:`ScalarGyroBiasKalman` class (the oracle of eqs. 5.6-5.15)."""
     return ScalarGyroBiasKalman
-
-
-def _flatten(tree, prefix=''):
-    out = {}
-    for key, value in tree.items():
-        if isinstance(value, dict):
-            out.update(_flatten(value, prefix + key + '.'))
-        else:
-            out[prefix + key] = value
-    return out
-
-
-@pytest.fixture
-def node_config():
-    """Return a check: node name, defaults, specs -> the defaults its config leaves out.
-
-    Every key of ``crane_bringup/config/<name>.yaml`` (besides preset and crane_parameters)
-    is a declared parameter whose value equals the code default, and every default passes
-    its own spec's validation.
-    """
-    def check(name, defaults, specs):
-        text = (CONFIG / ('%s.yaml' % name)).read_text()
-        values = _flatten(yaml.safe_load(text)['/**/' + name]['ros__parameters'])
-        assert values.pop('preset') == 'lab' and values.pop('crane_parameters') == ''
-        names = {s.name for s in specs}
-        for key, value in values.items():
-            assert key in defaults, 'unknown key %s in %s.yaml' % (key, name)
-            assert value == pytest.approx(defaults[key], rel=1e-15) if isinstance(
-                value, (float, list)) else value == defaults[key], key
-            assert key in names
-        for spec in specs:       # every default passes its own validation
-            assert spec.validate(spec.default) is None, spec.name
-        return set(defaults) - set(values)
-    return check

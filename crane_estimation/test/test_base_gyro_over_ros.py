@@ -29,7 +29,7 @@ from crane_msgs.msg import AdcFrame
 import pytest
 from sensor_msgs.msg import Imu, JointState
 
-from crane_common.ros_params import sensor_qos
+from crane_common.qos import sensor_qos
 from crane_estimation import adc
 from crane_estimation.sensor_driver import (IMU_SLEW_SIGN, NOT_AVAILABLE,
                                             UNMEASURED_AXIS_VARIANCE)

@@ -32,7 +32,7 @@ import pytest
 from sensor_msgs.msg import JointState
 
 from crane_bringup.testing import RosTestGraph
-from crane_common.ros_params import command_qos, sensor_qos
+from crane_common.qos import command_qos, sensor_qos
 from crane_description.parameters import load_parameters
 from crane_sim.sensor_emulation import SensorEmulator
 

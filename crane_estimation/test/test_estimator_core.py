@@ -5,18 +5,12 @@ import math
 import pytest
 
 from crane_estimation.estimator import EstimatorCore
-from crane_estimation.estimator_parameters import ESTIMATOR_DEFAULTS, estimator_parameter_specs
 
 DEG = math.pi / 180.0
 
 #: These tests look at the filters from the first sample on; the warmup hold of
 #: joint_states has its own test.
 NO_WARMUP = {'warmup': 0.0}
-
-
-def test_config_yaml_equals_code_defaults(node_config):
-    # every estimator parameter is in estimator.yaml (none comes from crane.yaml)
-    assert node_config('estimator', ESTIMATOR_DEFAULTS, estimator_parameter_specs()) == set()
 
 
 def _sample(k, core, part, stamp0=10_000_000_000):

@@ -13,9 +13,9 @@ import pytest
 from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 
-from crane_common.ros_params import sensor_qos
+from crane_common.qos import sensor_qos
 from crane_estimation.estimator import EstimatorCore
-from crane_estimation.estimator_parameters import ESTIMATOR_DEFAULTS
+from crane_estimation.estimator_parameters import estimator_defaults
 from crane_estimation.sensor_driver import (IMU_PITCH_SIGN, NOT_AVAILABLE,
                                             UNMEASURED_AXIS_VARIANCE)
 
@@ -208,7 +208,7 @@ def test_reset_service_reinitialises(ros_graph):
     # (propagated one step)
     assert list(state.angle) == pytest.approx([45.0 * DEG, 0.0], abs=1e-12)
     assert list(state.gyro_bias) == [0.0, 0.0]
-    assert state.bias_variance[0] == pytest.approx(ESTIMATOR_DEFAULTS['initial_covariance'][1],
+    assert state.bias_variance[0] == pytest.approx(estimator_defaults()['initial_covariance'][1],
                                                    rel=1e-3)
 
 

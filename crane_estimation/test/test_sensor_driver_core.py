@@ -7,8 +7,8 @@ import pytest
 
 from crane_description.parameters import load_parameters
 from crane_estimation import adc
-from crane_estimation.sensor_driver import (CRANE_YAML_DRIVER_KEYS, driver_defaults,
-                                            driver_parameter_specs, MISSING, OK, SATURATED,
+from crane_estimation.sensor_driver import (calibration_defaults, CRANE_YAML_DRIVER_KEYS,
+                                            driver_schema, MISSING, OK, SATURATED,
                                             SensorDriverCore)
 
 DEG = math.pi / 180.0
@@ -16,11 +16,13 @@ CHANNELS = ['gyro_lower_arm', 'gyro_upper_arm', 'accel_lower_arm', 'accel_upper_
 SENSORS = load_parameters('lab')['sensors']
 
 
-def test_config_yaml_equals_code_defaults(node_config):
-    missing = node_config('sensor_driver', driver_defaults(SENSORS),
-                          driver_parameter_specs(SENSORS))
-    # only the crane.yaml-derived sensor constants are left out (shown commented out)
-    assert all(key.split('.')[-1] in CRANE_YAML_DRIVER_KEYS for key in missing), missing
+@pytest.mark.parametrize('preset', ['lab', 'thesis'])
+def test_the_schema_calibration_defaults_are_the_crane_yaml_sensors(preset):
+    """The schema shows the lab's crane.yaml values; the node declares crane.yaml's."""
+    schema = driver_schema().defaults()
+    from_crane = calibration_defaults(load_parameters(preset)['sensors'])
+    assert from_crane and all(key.split('.')[-1] in CRANE_YAML_DRIVER_KEYS for key in from_crane)
+    assert {key: schema[key] for key in from_crane} == pytest.approx(from_crane, rel=1e-15)
 
 
 def test_driver_converts_flags_rails_and_missing():

@@ -8,7 +8,7 @@ import pytest
 from sensor_msgs.msg import Imu
 from std_srvs.srv import Trigger
 
-from crane_common.ros_params import sensor_qos
+from crane_common.qos import sensor_qos
 from crane_estimation import adc
 from crane_estimation.sensor_driver import IMU_PITCH_SIGN
 

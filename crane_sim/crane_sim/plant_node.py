@@ -26,9 +26,10 @@ from builtin_interfaces.msg import Time as TimeMsg
 from crane_common.cdr_views import create_view_subscription
 from crane_common.ros_diagnostics import NodeDiagnostics, OK, WARN
 from crane_common.parameter_schema import package_schema
-from crane_common.ros_params import (command_qos, declare_parameters, latched_qos,
-                                     make_executor, publisher_qos, sensor_qos, start_node,
-                                     subscribe_estop)
+from crane_common.estop import subscribe_estop
+from crane_common.node_run import make_executor, start_node
+from crane_common.qos import command_qos, latched_qos, publisher_qos, sensor_qos
+from crane_common.ros_params import declare_parameters
 from crane_msgs.msg import ActuatorCurrents, AdcFrame, DigitalInputs, WinchCommand, WinchFeedback
 from geometry_msgs.msg import PointStamped, Vector3Stamped
 import rclpy

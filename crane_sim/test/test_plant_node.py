@@ -4,7 +4,7 @@ import math
 import time
 
 from builtin_interfaces.msg import Time
-from crane_common.ros_params import command_qos, latched_qos, sensor_qos
+from crane_common.qos import command_qos, latched_qos, sensor_qos
 from crane_description.parameters import load_parameters
 from crane_estimation.sensors import SensorDecoder, tilt_angle_rad
 from crane_msgs.msg import ActuatorCurrents, AdcFrame, DigitalInputs, WinchCommand, WinchFeedback

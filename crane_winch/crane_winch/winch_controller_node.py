@@ -7,7 +7,7 @@ output-affecting decision is there; thesis Sec. 4.2, ERRATA 36-44).  The node
   ``io/winch_command`` stamped with that sample's stamp (lockstep contract) and
   ``winch/status``;
 * takes ``winch/speed_reference`` (std_msgs/Float64, m/s, + pays out) and ``estop``
-  (std_msgs/Bool, any publisher QoS: ``ros_params.subscribe_estop``);
+  (std_msgs/Bool, any publisher QoS: ``estop.subscribe_estop``);
 * serves ``winch/soft_land`` (crane_msgs/action/SoftLand).  An accepted goal starts the
   landing at once; when the io/winch callback sees the core's landing end, the goal is
   executed by a plain callback that finishes it with the result, so the single-threaded
@@ -23,9 +23,11 @@ import math
 
 from crane_common.cdr_views import create_view_subscription
 from crane_common.ros_diagnostics import ERROR, NodeDiagnostics, OK, WARN
-from crane_common.ros_params import (command_publisher_qos, command_qos, declare_parameters,
-                                     NodeTime, publisher_qos, run_node, sensor_qos,
-                                     stamp_to_seconds, subscribe_estop)
+from crane_common.estop import subscribe_estop
+from crane_common.node_run import NodeTime, run_node
+from crane_common.qos import command_publisher_qos, command_qos, publisher_qos, sensor_qos
+from crane_common.ros_params import declare_parameters
+from crane_common.stamps import stamp_to_seconds
 from crane_common.stamps import RESTART, SourceRestartDetector
 from crane_msgs.action import SoftLand
 from crane_msgs.msg import WinchCommand, WinchFeedback, WinchStatus

@@ -8,7 +8,7 @@ the winch/soft_land action.
 import math
 
 from builtin_interfaces.msg import Time
-from crane_common.ros_params import command_qos, latched_qos, sensor_qos
+from crane_common.qos import command_qos, latched_qos, sensor_qos
 from crane_msgs.action import SoftLand
 from crane_msgs.msg import WinchCommand, WinchFeedback, WinchStatus
 import pytest

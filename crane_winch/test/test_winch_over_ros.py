@@ -5,7 +5,7 @@ landing in the lab preset touches down softly, checked against the plant's groun
 truth (sim/touchdown, sim/load), which the controller never reads.
 """
 
-from crane_common.ros_params import command_qos, latched_qos, sensor_qos
+from crane_common.qos import command_qos, latched_qos, sensor_qos
 from crane_msgs.action import SoftLand
 from crane_msgs.msg import WinchCommand, WinchFeedback, WinchStatus
 from geometry_msgs.msg import PointStamped

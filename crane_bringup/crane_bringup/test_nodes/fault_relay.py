@@ -17,7 +17,7 @@ validated: bad syntax, an out-of-range count, a duplicate name, or - once frames
 been seen - a channel the frames do not carry is rejected with a reason and the old
 faults stay.  The corruption logic is the ROS-free :class:`FrameCorruptor`; the node
 only translates messages.  It runs in its own process with the EventsExecutor
-(:func:`crane_common.ros_params.run_node`), so forwarding costs well under a
+(:func:`crane_common.node_run.run_node`), so forwarding costs well under a
 millisecond and does not depend on the (busy) test process.
 
 QoS: subscriptions ``sensor_qos()`` and publishers ``publisher_qos()``, as the plant
@@ -203,17 +203,14 @@ class FrameCorruptor:
         return self._frame('digital', self.stuck_digital, channels, states)
 
 
-def parameter_specs(corruptor):
-    """Return the ParameterSpec list of the node (validated against ``corruptor``)."""
-    from crane_common.ros_params import ParameterSpec
-    return [
-        ParameterSpec('stuck_adc', '', 'ADC channels stuck at a count, comma-separated '
-                      'channel:counts (e.g. accel_lower_arm:32767); empty = none [counts]',
-                      check=corruptor.check_stuck_adc),
-        ParameterSpec('stuck_digital', '', 'digital inputs stuck at a state, comma-separated '
-                      'input:true|false (e.g. lower_arm_joint/lower_stop:false); empty = none '
-                      '[bool]', check=corruptor.check_stuck_digital),
-    ]
+def stuck_adc_setting(text):
+    """Return why ``text`` is no valid ``stuck_adc`` setting, or None (schema validator)."""
+    return FrameCorruptor().check_stuck_adc(text)
+
+
+def stuck_digital_setting(text):
+    """Return why ``text`` is no valid ``stuck_digital`` setting, or None (schema validator)."""
+    return FrameCorruptor().check_stuck_digital(text)
 
 
 def _make_node_class():
@@ -224,14 +221,16 @@ def _make_node_class():
 
         def __init__(self, **kwargs):
             from crane_common.ros_diagnostics import NodeDiagnostics, OK
-            from crane_common.ros_params import (declare_parameters, publisher_qos,
-                                                 sensor_qos)
+            from crane_common.parameter_schema import package_schema
+            from crane_common.qos import publisher_qos, sensor_qos
+            from crane_common.ros_params import declare_parameters
             from crane_msgs.msg import AdcFrame, DigitalInputs
             super().__init__('fault_relay', **kwargs)
             self.diagnostics = NodeDiagnostics(self)
             self.corruptor = FrameCorruptor()
-            values = declare_parameters(self, parameter_specs(self.corruptor),
-                                        on_change=self._on_change)
+            values = declare_parameters(
+                self, package_schema('crane_bringup.test_nodes', 'fault_relay'),
+                on_change=self._on_change)
             self.corruptor.set_stuck_adc(values['stuck_adc'])
             self.corruptor.set_stuck_digital(values['stuck_digital'])
             self.pub_adc = self.create_publisher(AdcFrame, 'io/adc', publisher_qos())
@@ -299,7 +298,7 @@ def _make_node_class():
 
 def main(args=None):
     """Run the fault_relay node."""
-    from crane_common.ros_params import run_node
+    from crane_common.node_run import run_node
     node_class = _make_node_class()
     run_node(lambda: node_class(), args=args)
 

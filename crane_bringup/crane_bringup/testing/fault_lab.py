@@ -232,7 +232,7 @@ class FaultLab:
         return '%s/%s' % (NAMESPACE, relative)
 
     def _make_endpoints(self):
-        from crane_common.ros_params import command_qos, latched_qos
+        from crane_common.qos import command_qos, latched_qos
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
         from crane_msgs.action import SoftLand
         from crane_msgs.msg import (ActuatorCurrents, ControllerStatus, EstimatorState,

@@ -413,26 +413,11 @@ def executable_exists(package, executable):
 
 
 def lab_entries(graph=None):
-    """Return {node name: NodeEntry} of the lab nodes that can be started.
-
-    Nodes listed in ``nodes.yaml`` are taken from there; a lab node not (yet) listed
-    but installed gets an entry with ``config/<name>.yaml`` when that file exists.
-    """
-    import os
-    from crane_bringup.graph import load_graph, NodeEntry
+    """Return {node name: NodeEntry} of the lab nodes (``nodes.yaml``) that are installed."""
+    from crane_bringup.graph import load_graph
     graph = graph or load_graph()
-    entries = {node.name: node for node in graph.nodes
-               if executable_exists(node.package, node.executable)}
-    for name, package in LAB_NODES:
-        if name in entries or not executable_exists(package, name):
-            continue
-        config = name + '.yaml'
-        if not os.path.isfile(os.path.join(graph.config_dir, config)):
-            config = None
-        entries[name] = NodeEntry({'name': name, 'package': package, 'executable': name,
-                                   'config': config, 'model': True,
-                                   'simulation_only': name == 'plant'}, graph.config_dir)
-    return entries
+    return {node.name: node for node in graph.nodes
+            if executable_exists(node.package, node.executable)}
 
 
 def start_entry(ros_graph, entry, namespace='/crane', preset='lab', parameters=None,
