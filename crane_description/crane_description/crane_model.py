@@ -20,7 +20,8 @@ Equation of motion (3.19) with the load (3.22) and actuators (3.27)::
 Gravity is a vector in base coordinates (default [0, 0, -g]); a vessel
 model may set another one (e.g. g_vec - a_base for a translating base) with
 :meth:`CraneModel.set_gravity_vector`.  The closed-form expressions come from
-``_generated_dynamics.py`` (sympy + CSE, see ``codegen/generate_dynamics.py``).
+``_generated_dynamics.py`` (sympy + CSE: ``codegen/generate_dynamics.py`` prints the
+expressions of ``codegen/derivation.py`` and ``codegen/separated.py``).
 
 Units: SI (m, kg, s, N, rad).
 """

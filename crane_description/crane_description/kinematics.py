@@ -20,7 +20,7 @@ code's ``R0_2 [bx; 0; bz]``.
 
 The functions here take ``cos``/``sin`` of the joint angles and a ``sqrt``
 function, so the same formulas serve numeric evaluation (``math``) and the
-symbolic derivation in :mod:`crane_description.codegen.generate_dynamics`
+symbolic derivation in :mod:`crane_description.codegen.derivation`
 (``sympy``): one source of truth for the geometry.
 
 Units: m, rad.

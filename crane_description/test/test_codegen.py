@@ -6,7 +6,7 @@ import pytest
 
 sympy = pytest.importorskip('sympy')
 
-from crane_description.codegen import generate_dynamics  # noqa: E402
+from crane_description.codegen import derivation, generate_dynamics, separated  # noqa: E402
 
 
 def test_generated_module_is_reproducible(tmp_path):
@@ -23,17 +23,17 @@ def test_generated_module_is_reproducible(tmp_path):
 
 def test_generated_module_lists_parameters():
     from crane_description import _generated_dynamics
-    assert _generated_dynamics.PARAMETER_NAMES == tuple(generate_dynamics.PARAMETER_NAMES)
+    assert _generated_dynamics.PARAMETER_NAMES == tuple(derivation.PARAMETER_NAMES)
     assert set(_generated_dynamics.INERTIA_NAMES) >= {'d11', 'd22', 'd23', 'd33'}
 
 
 def test_separated_form_is_checked_against_the_direct_derivation():
     """check_separated passes for the derivation and fails for a wrong direct term."""
-    derived = generate_dynamics.derive()
+    derived = derivation.derive()
     names = ['d11', 'd11_2', 'd23_3', 'ds0z_2']
     for variant in ('exact', 'welded'):
-        generate_dynamics.check_separated(derived, variant, names)
+        separated.check_separated(derived, variant, names)
     wrong = dict(derived)
     wrong['exact'] = dict(derived['exact'], d23_3=derived['exact']['d23_3'] * 1.001)
     with pytest.raises(AssertionError, match='d23_3'):
-        generate_dynamics.check_separated(wrong, 'exact', names)
+        separated.check_separated(wrong, 'exact', names)
