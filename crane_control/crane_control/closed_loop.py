@@ -54,6 +54,22 @@ def _sample_reference(reference, t):
     return reference(t)
 
 
+_RESULT_FIELDS = ('currents_a', 'forces', 'forces_requested', 'z1', 'z2', 'saturated',
+                  'gravity_estimate_m_s2', 'xi', 'lyapunov', 'integral_frozen')
+
+
+def _record(rows, t, q, dq, ref, res):
+    """Append one control instant (state, reference, controller result) to ``rows``."""
+    rows['t'].append(t)
+    rows['q'].append(q)
+    rows['dq'].append(dq)
+    rows['ref_position'].append(tuple(ref[0]))
+    rows['ref_velocity'].append(tuple(ref[1]) if ref[1] is not None else (0.0,) * 3)
+    rows['ref_acceleration'].append(tuple(ref[2]) if ref[2] is not None else (0.0,) * 3)
+    for key in _RESULT_FIELDS:
+        rows[key].append(getattr(res, key))
+
+
 def simulate(model, controller, reference, duration_s, q0, dq0=None, load_mass_kg=0.0,
              physics_dt_s=1e-3, control_dt_s=1e-2, effort_fn=None, t0=0.0):
     """Run plant + controller for ``duration_s`` and return a :class:`ClosedLoopLog`.
@@ -90,15 +106,7 @@ def simulate(model, controller, reference, duration_s, q0, dq0=None, load_mass_k
         t = t0 + k * control_dt_s
         ref = _sample_reference(reference, t)
         res = controller.step(control_dt_s, (q1, q2, q3), (w1, w2, w3), ref)
-        rows['t'].append(t)
-        rows['q'].append((q1, q2, q3))
-        rows['dq'].append((w1, w2, w3))
-        rows['ref_position'].append(tuple(ref[0]))
-        rows['ref_velocity'].append(tuple(ref[1]) if ref[1] is not None else (0.0,) * 3)
-        rows['ref_acceleration'].append(tuple(ref[2]) if ref[2] is not None else (0.0,) * 3)
-        for key in ('currents_a', 'forces', 'forces_requested', 'z1', 'z2', 'saturated',
-                    'gravity_estimate_m_s2', 'xi', 'lyapunov', 'integral_frozen'):
-            rows[key].append(getattr(res, key))
+        _record(rows, t, (q1, q2, q3), (w1, w2, w3), ref, res)
         if k == n_steps:
             break
         u1, u2, u3 = res.forces
