@@ -213,10 +213,65 @@ def stuck_digital_setting(text):
     return FrameCorruptor().check_stuck_digital(text)
 
 
+class _FaultRelayCallbacks:
+    """Status, parameter and frame callbacks of ``FaultRelayNode`` (rclpy-free).
+
+    Mixed into the node class of :func:`_make_node_class`, which imports rclpy only
+    when the node is made; uses the node's ``corruptor``, ``diagnostics``,
+    ``pub_adc``, ``pub_digital`` and ``get_logger``.
+    """
+
+    def _status_text(self):
+        c = self.corruptor
+        if not c.stuck_adc and not c.stuck_digital:
+            return 'forwarding, no fault'
+        return 'FAULT: stuck_adc %r, stuck_digital %r' % (
+            format_stuck(c.stuck_adc), format_stuck(c.stuck_digital))
+
+    def _on_change(self, changed):
+        from crane_common.ros_diagnostics import OK, WARN
+        try:
+            if 'stuck_adc' in changed:
+                self.corruptor.set_stuck_adc(changed['stuck_adc'])
+            if 'stuck_digital' in changed:
+                self.corruptor.set_stuck_digital(changed['stuck_digital'])
+        except ValueError as error:   # validated before; never raise out of a callback
+            self.get_logger().error('could not apply %s: %s' % (sorted(changed), error))
+        c = self.corruptor
+        self.diagnostics.set_status(WARN if c.stuck_adc or c.stuck_digital else OK,
+                                    self._status_text())
+        self.get_logger().info(self._status_text())
+
+    def _report(self):
+        c = self.corruptor
+        for kind in ('adc', 'digital'):
+            self.diagnostics.set_value('forwarded_%s' % kind, c.forwarded[kind])
+            self.diagnostics.set_value('corrupted_%s' % kind, c.corrupted[kind])
+
+    def _forward(self, kind, msg, field, publisher):
+        """Publish ``msg`` with its ``field`` values corrupted by the ``kind`` faults."""
+        try:
+            values, changed = getattr(self.corruptor, kind)(msg.channels, getattr(msg, field))
+        except ValueError as error:
+            self.diagnostics.reject('io/%s_raw' % kind, '%s (forwarded unchanged)' % error)
+            changed = False
+        if changed:
+            setattr(msg, field, values)
+        publisher.publish(msg)
+
+    def _on_adc(self, msg):
+        self._forward('adc', msg, 'counts', self.pub_adc)
+        if self.corruptor.forwarded['adc'] % 100 == 0:
+            self._report()
+
+    def _on_digital(self, msg):
+        self._forward('digital', msg, 'state', self.pub_digital)
+
+
 def _make_node_class():
     from rclpy.node import Node
 
-    class FaultRelayNode(Node):
+    class FaultRelayNode(_FaultRelayCallbacks, Node):
         """ROS node ``fault_relay`` (see the module docstring)."""
 
         def __init__(self, **kwargs):
@@ -243,55 +298,6 @@ def _make_node_class():
             self.diagnostics.set_status(OK, self._status_text())
             self.get_logger().info('fault_relay up: io/adc_raw -> io/adc, io/digital_raw -> '
                                    'io/digital; %s' % self._status_text())
-
-        def _status_text(self):
-            c = self.corruptor
-            if not c.stuck_adc and not c.stuck_digital:
-                return 'forwarding, no fault'
-            return 'FAULT: stuck_adc %r, stuck_digital %r' % (
-                format_stuck(c.stuck_adc), format_stuck(c.stuck_digital))
-
-        def _on_change(self, changed):
-            from crane_common.ros_diagnostics import OK, WARN
-            try:
-                if 'stuck_adc' in changed:
-                    self.corruptor.set_stuck_adc(changed['stuck_adc'])
-                if 'stuck_digital' in changed:
-                    self.corruptor.set_stuck_digital(changed['stuck_digital'])
-            except ValueError as error:   # validated before; never raise out of a callback
-                self.get_logger().error('could not apply %s: %s' % (sorted(changed), error))
-            c = self.corruptor
-            self.diagnostics.set_status(WARN if c.stuck_adc or c.stuck_digital else OK,
-                                        self._status_text())
-            self.get_logger().info(self._status_text())
-
-        def _report(self):
-            c = self.corruptor
-            for kind in ('adc', 'digital'):
-                self.diagnostics.set_value('forwarded_%s' % kind, c.forwarded[kind])
-                self.diagnostics.set_value('corrupted_%s' % kind, c.corrupted[kind])
-
-        def _on_adc(self, msg):
-            try:
-                counts, changed = self.corruptor.adc(msg.channels, msg.counts)
-            except ValueError as error:
-                self.diagnostics.reject('io/adc_raw', '%s (forwarded unchanged)' % error)
-                changed = False
-            if changed:
-                msg.counts = counts
-            self.pub_adc.publish(msg)
-            if self.corruptor.forwarded['adc'] % 100 == 0:
-                self._report()
-
-        def _on_digital(self, msg):
-            try:
-                states, changed = self.corruptor.digital(msg.channels, msg.state)
-            except ValueError as error:
-                self.diagnostics.reject('io/digital_raw', '%s (forwarded unchanged)' % error)
-                changed = False
-            if changed:
-                msg.state = states
-            self.pub_digital.publish(msg)
 
     return FaultRelayNode
 
