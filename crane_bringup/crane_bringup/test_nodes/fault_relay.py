@@ -228,6 +228,15 @@ class _FaultRelayCallbacks:
         return 'FAULT: stuck_adc %r, stuck_digital %r' % (
             format_stuck(c.stuck_adc), format_stuck(c.stuck_digital))
 
+    def _check_faults(self, proposed):
+        """Return why the proposed faults are refused, or None (channels of the frames seen).
+
+        The schema's validators check the syntax; this check also knows the channels the
+        frames carry (``check_all`` of ``declare_parameters``).
+        """
+        return (self.corruptor.check_stuck_adc(proposed['stuck_adc'])
+                or self.corruptor.check_stuck_digital(proposed['stuck_digital']))
+
     def _on_change(self, changed):
         from crane_common.ros_diagnostics import OK, WARN
         try:
@@ -285,7 +294,7 @@ def _make_node_class():
             self.corruptor = FrameCorruptor()
             values = declare_parameters(
                 self, package_schema('crane_bringup.test_nodes', 'fault_relay'),
-                on_change=self._on_change)
+                on_change=self._on_change, check_all=self._check_faults)
             self.corruptor.set_stuck_adc(values['stuck_adc'])
             self.corruptor.set_stuck_digital(values['stuck_digital'])
             self.pub_adc = self.create_publisher(AdcFrame, 'io/adc', publisher_qos())
