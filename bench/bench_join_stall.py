@@ -81,7 +81,7 @@ def measure(transport, joins, load_kg=6.0, log_dir=None, end='mixed', spacing_s=
     from rclpy.executors import SingleThreadedExecutor
 
     from crane_bringup.graph import load_graph
-    from crane_common.ros_params import sensor_qos
+    from crane_common.qos import sensor_qos
     from crane_msgs.msg import ActuatorCurrents
 
     graph = load_graph()
