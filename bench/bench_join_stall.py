@@ -54,20 +54,15 @@ def _end_joined(running, end):
             os.killpg(joiner.pid, signal.SIGKILL if kill else signal.SIGINT)
 
 
-def measure(transport, joins, load_kg=6.0, log_dir=None, end='mixed', spacing_s=0.8):
-    """Run the lab, let bare participants join ``joins`` times; return the gaps [ms].
+def _probe_environment(transport, domain_id, log_dir):
+    """Return the lab's environment; give this process (the probe) the same DDS settings.
 
-    A joiner starts every ``spacing_s``; 0.5 s after it has received data and a parameter
-    answer it gets SIGINT (``end`` 'exit': Ctrl-C), SIGKILL ('kill') or alternately both
-    ('mixed').  Gap i is the largest in the window from start i to start i + 1 (the last:
-    until every joiner has ended, plus 1 s).
+    ``shared-memory``: a profile file with the discovery timing only, in the environment.
     """
-    from crane_bringup.domains import DomainLease, ros_environment, start_bare_joiner
+    from crane_bringup.domains import ros_environment
     from crane_common.dds_transport import (apply_lab_transport, PROFILE_VARIABLES,
                                             profile_xml, write_profile)
-    lease = DomainLease()
-    env = ros_environment(lease.domain_id)
-    log_dir = log_dir or tempfile.mkdtemp(prefix='bench_join_')
+    env = ros_environment(domain_id)
     if transport == 'shared-memory':
         path = write_profile(profile_xml(udp_only=False), log_dir)
         for name in PROFILE_VARIABLES:
@@ -77,6 +72,60 @@ def measure(transport, joins, load_kg=6.0, log_dir=None, end='mixed', spacing_s=
         if name in env:
             os.environ[name] = env[name]
     apply_lab_transport()
+    return env
+
+
+def _run_joiners(executor, domain_id, namespace, joins, spacing_s, end):
+    """Start ``joins`` bare joiners ``spacing_s`` apart, wait until all ended.
+
+    Return (start times [s, system clock], [(index, joiner, lines, reader, ended)]).
+    """
+    from crane_bringup.domains import start_bare_joiner
+    starts, running = [], []
+    for index in range(joins):
+        starts.append(time.time())
+        joiner = start_bare_joiner(domain_id, namespace, 30.0)
+        lines = []
+        reader = threading.Thread(target=lambda j=joiner, out=lines: out.extend(j.stdout),
+                                  daemon=True)
+        reader.start()
+        running.append((index, joiner, lines, reader, []))
+        window_end = time.monotonic() + spacing_s
+        while time.monotonic() < window_end:
+            executor.spin_once(timeout_sec=0.02)
+            _end_joined(running, end)
+    deadline = time.monotonic() + 30.0
+    while any(j.poll() is None for _, j, _, _, _ in running):
+        executor.spin_once(timeout_sec=0.02)
+        _end_joined(running, end)
+        if time.monotonic() > deadline:
+            raise RuntimeError('a joiner did not end')
+    return starts, running
+
+
+def _window_gaps(arrivals, bounds):
+    """Return the largest gap [ms] between two arrivals in each window of ``bounds``."""
+    received = [t for t in arrivals if t >= bounds[0]]
+    pairs = list(zip(received, received[1:]))
+    gaps = []
+    for t0, t1 in zip(bounds, bounds[1:]):      # a gap counts where it begins
+        gaps.append(1000.0 * max((b - a for a, b in pairs if t0 <= a < t1),
+                                 default=0.0))
+    return gaps
+
+
+def measure(transport, joins, load_kg=6.0, log_dir=None, end='mixed', spacing_s=0.8):
+    """Run the lab, let bare participants join ``joins`` times; return the gaps [ms].
+
+    A joiner starts every ``spacing_s``; 0.5 s after it has received data and a parameter
+    answer it gets SIGINT (``end`` 'exit': Ctrl-C), SIGKILL ('kill') or alternately both
+    ('mixed').  Gap i is the largest in the window from start i to start i + 1 (the last:
+    until every joiner has ended, plus 1 s).
+    """
+    from crane_bringup.domains import DomainLease
+    lease = DomainLease()
+    log_dir = log_dir or tempfile.mkdtemp(prefix='bench_join_')
+    env = _probe_environment(transport, lease.domain_id, log_dir)
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
@@ -114,35 +163,13 @@ def measure(transport, joins, load_kg=6.0, log_dir=None, end='mixed', spacing_s=
                                    % ([p.node.name for p in lab.dead()], log_dir))
             executor.spin_once(timeout_sec=0.05)
         spin_for(2.0)
-        starts, running = [], []
-        for index in range(joins):
-            starts.append(time.time())
-            joiner = start_bare_joiner(lease.domain_id, graph.namespace, 30.0)
-            lines = []
-            reader = threading.Thread(target=lambda j=joiner, out=lines: out.extend(j.stdout),
-                                      daemon=True)
-            reader.start()
-            running.append((index, joiner, lines, reader, []))
-            window_end = time.monotonic() + spacing_s
-            while time.monotonic() < window_end:
-                executor.spin_once(timeout_sec=0.02)
-                _end_joined(running, end)
-        deadline = time.monotonic() + 30.0
-        while any(j.poll() is None for _, j, _, _, _ in running):
-            executor.spin_once(timeout_sec=0.02)
-            _end_joined(running, end)
-            if time.monotonic() > deadline:
-                raise RuntimeError('a joiner did not end')
+        starts, running = _run_joiners(executor, lease.domain_id, graph.namespace, joins,
+                                       spacing_s, end)
         spin_for(1.0)
         for _, joiner, lines, reader, _ in running:
             reader.join(5.0)
             joined.append(bool(lines))
-        bounds = starts + [time.time()]
-        received = [t for t in arrivals if t >= bounds[0]]
-        pairs = list(zip(received, received[1:]))
-        for t0, t1 in zip(bounds, bounds[1:]):      # a gap counts where it begins
-            gaps.append(1000.0 * max((b - a for a, b in pairs if t0 <= a < t1),
-                                     default=0.0))
+        gaps = _window_gaps(arrivals, starts + [time.time()])
         dead = [p.node.name for p in lab.dead()]
     finally:
         stop_realtime_lab(lab, node, executor, context, lease)

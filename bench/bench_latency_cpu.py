@@ -144,6 +144,48 @@ def stage_latencies(probe):
     return out
 
 
+def _wait_until_up(probe, lab, executor, log_dir):
+    """Spin until answers arrive (every node started and matched); at most 60 s."""
+    deadline = time.monotonic() + 60.0
+    probe.recording = True
+    while not probe.currents:
+        if time.monotonic() > deadline:
+            raise RuntimeError('no io/actuator_currents within 60 s; logs in %s' % log_dir)
+        if lab.dead():
+            name = lab.dead()[0].node.name
+            raise RuntimeError('node %s died; logs in %s' % (name, log_dir))
+        executor.spin_once(timeout_sec=0.05)
+    probe.recording = False
+
+
+def _latency_figures(probe):
+    """Return the latencies [ms], missed cycles, slipped ticks and publish lag of a run."""
+    stamps = sorted(probe.adc)
+    latencies = []
+    from_publish = []
+    missed = unanswered = 0
+    for i, stamp in enumerate(stamps[:-1]):        # the last one's answer may be in flight
+        arrival = probe.currents.get(stamp)
+        if arrival is None:
+            unanswered += 1
+            continue
+        latencies.append((arrival - stamp) * 1e-6)
+        from_publish.append((arrival - probe.adc[stamp]) * 1e-6)
+        if arrival > probe.adc[stamps[i + 1]]:       # after the plant's next tick
+            missed += 1
+    publish = [probe.adc[s] for s in stamps]
+    gaps = [(b - a) * 1e-6 for a, b in zip(publish, publish[1:])]
+    slipped = sum(1 for g in gaps if g > 1.5 * PERIOD_NS * 1e-6)
+    lags = [(probe.adc[s] - s) * 1e-6 for s in stamps]
+    return {
+        'samples': len(stamps), 'latencies_ms': latencies, 'missed': missed,
+        'from_publish_ms': from_publish,
+        'unanswered': unanswered, 'slipped_ticks': slipped,
+        'max_gap_ms': max(gaps) if gaps else float('nan'),
+        'publish_lag_ms': (percentile(lags, 50), percentile(lags, 99)) if lags else None,
+    }
+
+
 def measure(seconds, settle_s, load_kg=6.0, log_dir=None, stages=False, composed=False,
             skeleton=False):
     """Run the real-time lab; return a dict of latencies [ms], misses and CPU shares.
@@ -173,17 +215,7 @@ def measure(seconds, settle_s, load_kg=6.0, log_dir=None, stages=False, composed
         lab.start()
         probe = Probe(context, graph.namespace, stages=stages)
         executor.add_node(probe.node)
-        deadline = time.monotonic() + 60.0
-        # up = answers arrive (every node started and matched)
-        probe.recording = True
-        while not probe.currents:
-            if time.monotonic() > deadline:
-                raise RuntimeError('no io/actuator_currents within 60 s; logs in %s' % log_dir)
-            if lab.dead():
-                name = lab.dead()[0].node.name
-                raise RuntimeError('node %s died; logs in %s' % (name, log_dir))
-            executor.spin_once(timeout_sec=0.05)
-        probe.recording = False
+        _wait_until_up(probe, lab, executor, log_dir)
         end = time.monotonic() + settle_s
         while time.monotonic() < end:
             executor.spin_once(timeout_sec=0.05)
@@ -203,32 +235,10 @@ def measure(seconds, settle_s, load_kg=6.0, log_dir=None, stages=False, composed
     finally:
         stop_realtime_lab(lab, probe.node if probe is not None else None, executor, context,
                           lease)
-    stamps = sorted(probe.adc)
-    latencies = []
-    from_publish = []
-    missed = unanswered = 0
-    for i, stamp in enumerate(stamps[:-1]):        # the last one's answer may be in flight
-        arrival = probe.currents.get(stamp)
-        if arrival is None:
-            unanswered += 1
-            continue
-        latencies.append((arrival - stamp) * 1e-6)
-        from_publish.append((arrival - probe.adc[stamp]) * 1e-6)
-        if arrival > probe.adc[stamps[i + 1]]:       # after the plant's next tick
-            missed += 1
-    publish = [probe.adc[s] for s in stamps]
-    gaps = [(b - a) * 1e-6 for a, b in zip(publish, publish[1:])]
-    slipped = sum(1 for g in gaps if g > 1.5 * PERIOD_NS * 1e-6)
-    lags = [(probe.adc[s] - s) * 1e-6 for s in stamps]
-    return {
-        'samples': len(stamps), 'latencies_ms': latencies, 'missed': missed,
-        'from_publish_ms': from_publish,
-        'unanswered': unanswered, 'slipped_ticks': slipped,
-        'max_gap_ms': max(gaps) if gaps else float('nan'),
-        'publish_lag_ms': (percentile(lags, 50), percentile(lags, 99)) if lags else None,
-        'cpu': cpu, 'wall_s': wall, 'dead': dead, 'log_dir': log_dir,
-        'stages': stage_latencies(probe) if stages else [],
-    }
+    result = _latency_figures(probe)
+    result.update({'cpu': cpu, 'wall_s': wall, 'dead': dead, 'log_dir': log_dir,
+                   'stages': stage_latencies(probe) if stages else []})
+    return result
 
 
 def main(argv=None):
