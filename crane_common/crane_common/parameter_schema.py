@@ -37,12 +37,12 @@ ROS-free (PyYAML only): the in-process lab and the README generator use it witho
 
 import array
 import copy
-import importlib
 import importlib.resources
 import math
-import os
 
 import yaml
+
+from crane_common.schema_validators import arguments, DESCRIBE, validator, VALIDATORS
 
 SCALAR_TYPES = {'bool': bool, 'int': int, 'double': float, 'string': str}
 TYPES = tuple(SCALAR_TYPES) + tuple(name + '_array' for name in SCALAR_TYPES)
@@ -89,10 +89,10 @@ class Parameter:
             raise SchemaError('%s: %s: a description (with its unit) is required' % (
                 where, name))
         self.read_only = bool(entry.get('read_only', False))
-        self.validations = [(key, _arguments(args)) for key, args in
+        self.validations = [(key, arguments(args)) for key, args in
                             (entry.get('validation') or {}).items()]
         for key, _ in self.validations:
-            if key not in _VALIDATORS and '::' not in key:
+            if key not in VALIDATORS and '::' not in key:
                 raise SchemaError('%s: %s: unknown validator %r' % (where, name, key))
         if 'default_value' not in entry:
             raise SchemaError('%s: %s: default_value is required' % (where, name))
@@ -133,7 +133,7 @@ class Parameter:
                 if not math.isfinite(element):
                     return '%s must be finite, got %r' % (self.name, element)
         for key, args in self.validations:
-            reason = _validator(key)(self, value, *args)
+            reason = validator(key)(self, value, *args)
             if reason is not None:
                 return reason
         return None
@@ -175,9 +175,9 @@ class Parameter:
         """Return the validation as text (the README's column, the descriptor's constraints)."""
         parts = []
         for key, args in self.validations:
-            describe = _DESCRIBE.get(key)
+            describe = DESCRIBE.get(key)
             if describe is None and '::' in key:
-                describe = getattr(_validator(key), 'describe', None)
+                describe = getattr(validator(key), 'describe', None)
                 text = describe(*args) if describe is not None else key
             elif describe is not None:
                 text = describe(*args)
@@ -222,121 +222,6 @@ def _text(value):
     if isinstance(value, float):
         return '%g' % value
     return str(value)
-
-
-def _arguments(args):
-    if args is None:
-        return []
-    return list(args) if isinstance(args, list) else [args]
-
-
-def _size_rule(check, text):
-    def rule(param, value, n):
-        if param.is_array or isinstance(value, str):
-            if not check(len(value), n):
-                return '%s needs %s %d elements, got %d' % (param.name, text, n, len(value))
-        return None
-    return rule
-
-
-def _compare(check, text, elementwise=False):
-    def rule(param, value, bound):
-        values = value if param.is_array else [value]
-        for element in values:
-            if not check(element, bound):
-                return '%s must be %s %g, got %r' % (
-                    param.name + (' elements' if param.is_array else ''), text, bound,
-                    element)
-        return None
-    return rule
-
-
-def _bounds(param, value, low, high):
-    values = value if param.is_array else [value]
-    for element in values:
-        if not low <= element <= high:
-            return '%s must be in [%g, %g], got %r' % (
-                param.name + (' elements' if param.is_array else ''), low, high, element)
-    return None
-
-
-def _one_of(param, value, choices):
-    if value not in choices:
-        return '%s must be one of %s, got %r' % (param.name, ', '.join(map(repr, choices)),
-                                                 value)
-    return None
-
-
-def _subset_of(param, value, choices):
-    extra = [v for v in value if v not in choices]
-    if extra:
-        allowed = ', '.join(map(repr, choices))
-        return '%s may hold only %s, got %r' % (param.name, allowed, extra)
-    return None
-
-
-def _unique(param, value):
-    if len(set(value)) != len(value):
-        return '%s must not repeat an element, got %r' % (param.name, value)
-    return None
-
-
-def _not_empty(param, value):
-    if len(value) == 0:
-        return '%s must not be empty' % param.name
-    return None
-
-
-_VALIDATORS = {
-    'bounds<>': _bounds,
-    'element_bounds<>': _bounds,
-    'gt<>': _compare(lambda a, b: a > b, '>'),
-    'gt_eq<>': _compare(lambda a, b: a >= b, '>='),
-    'lower_element_bounds<>': _compare(lambda a, b: a >= b, '>='),
-    'lt<>': _compare(lambda a, b: a < b, '<'),
-    'lt_eq<>': _compare(lambda a, b: a <= b, '<='),
-    'upper_element_bounds<>': _compare(lambda a, b: a <= b, '<='),
-    'fixed_size<>': _size_rule(lambda n, m: n == m, 'exactly'),
-    'size_gt<>': _size_rule(lambda n, m: n > m, 'more than'),
-    'size_lt<>': _size_rule(lambda n, m: n < m, 'fewer than'),
-    'not_empty<>': _not_empty,
-    'unique<>': _unique,
-    'one_of<>': _one_of,
-    'subset_of<>': _subset_of,
-}
-
-_DESCRIBE = {
-    'bounds<>': lambda lo, hi: '%g to %g' % (lo, hi),
-    'element_bounds<>': lambda lo, hi: 'each %g to %g' % (lo, hi),
-    'gt<>': lambda v: '> %g' % v,
-    'gt_eq<>': lambda v: '>= %g' % v,
-    'lower_element_bounds<>': lambda v: 'each >= %g' % v,
-    'lt<>': lambda v: '< %g' % v,
-    'lt_eq<>': lambda v: '<= %g' % v,
-    'upper_element_bounds<>': lambda v: 'each <= %g' % v,
-    'fixed_size<>': lambda n: '%d elements' % n,
-    'size_gt<>': lambda n: 'more than %d elements' % n,
-    'size_lt<>': lambda n: 'fewer than %d elements' % n,
-    'not_empty<>': lambda: 'not empty',
-    'unique<>': lambda: 'no repeats',
-    'one_of<>': lambda choices: 'one of %s' % ', '.join(map(str, choices)),
-    'subset_of<>': lambda choices: 'of %s' % ', '.join(map(str, choices)),
-}
-
-
-def _validator(key):
-    """Return the check of validator ``key`` as ``f(param, value, *args) -> reason``."""
-    rule = _VALIDATORS.get(key)
-    if rule is not None:
-        return rule
-    module, _, name = key.replace('::', '.').rpartition('.')
-    function = getattr(importlib.import_module(module), name)
-
-    def custom(param, value, *args):
-        reason = function(value, *args)
-        return None if reason is None else '%s: %s' % (param.name, reason)
-    custom.describe = getattr(function, 'describe', None)
-    return custom
 
 
 class Schema:
@@ -590,8 +475,3 @@ def replace_readme_table(text, schema, table=None):
         raise ValueError('no %r marker' % end)
     table = schema.markdown_table() if table is None else table
     return head + begin + '\n' + table + end + tail
-
-
-def schema_path(package_dir, node):
-    """Return the schema file of ``node`` in the package source folder ``package_dir``."""
-    return os.path.join(package_dir, os.path.basename(package_dir), '%s_parameters.yaml' % node)

@@ -75,3 +75,35 @@ def parse_joint_state(names, positions, velocities, joint_names=JOINT_NAMES,
     if missing:
         raise ValueError('missing joint(s) %s' % ', '.join(missing))
     return tuple(q), tuple(dq), tuple(present)
+
+
+def reference_message_problem(names, positions, velocities, accelerations,
+                              joint_names=JOINT_NAMES):
+    """Return why a JointReference message's fields are unusable, or None.
+
+    A message names its joints once each (known ones) with as many positions, and
+    optionally velocities (+ accelerations, only with velocities); velocity only is an
+    open-loop rate command for joints without feedback and takes no acceleration.
+    """
+    open_loop = bool(names) and not positions and bool(velocities)
+    if not names:
+        return 'no joint names'
+    if len(set(names)) != len(names):
+        return 'duplicate joint names %s' % names
+    if open_loop and accelerations:
+        return 'a velocity-only (open-loop) reference takes no acceleration'
+    if len(positions) != len(names) and not open_loop:
+        return '%d names but %d positions' % (len(names), len(positions))
+    if velocities and len(velocities) != len(names):
+        return '%d names but %d velocities' % (len(names), len(velocities))
+    if accelerations and len(accelerations) != len(names):
+        return '%d names but %d accelerations' % (len(names), len(accelerations))
+    if accelerations and not velocities:
+        return 'acceleration given without velocity'
+    unknown = [n for n in names if n not in joint_names]
+    if unknown:
+        return 'unknown joint(s) %s' % unknown
+    if not all(math.isfinite(v) for v in list(positions) + list(velocities)
+               + list(accelerations)):
+        return 'non-finite values'
+    return None

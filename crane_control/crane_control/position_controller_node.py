@@ -26,7 +26,8 @@ from crane_common.ros_params import declare_parameters
 from crane_common.stamps import stamp_to_seconds
 from crane_common.stamps import IN_ORDER, RESTART, SourceRestartDetector
 from crane_control import validators
-from crane_control.joint_state import JOINT_NAMES, NoFeedbackError, parse_joint_state
+from crane_control.joint_state import (JOINT_NAMES, NoFeedbackError, parse_joint_state,
+                                       reference_message_problem)
 from crane_control.position_control import core_settings, PositionControlCore
 from crane_control.safety import HOLD_PARKED
 from crane_description.parameters import load_parameters
@@ -236,29 +237,7 @@ class PositionControllerNode(Node):
         positions = list(msg.position)
         velocities = list(msg.velocity)
         accelerations = list(msg.acceleration)
-        reason = None
-        # velocity only: an open-loop rate command for joints without feedback
-        open_loop = bool(names) and not positions and bool(velocities)
-        if not names:
-            reason = 'no joint names'
-        elif len(set(names)) != len(names):
-            reason = 'duplicate joint names %s' % names
-        elif open_loop and accelerations:
-            reason = 'a velocity-only (open-loop) reference takes no acceleration'
-        elif len(positions) != len(names) and not open_loop:
-            reason = '%d names but %d positions' % (len(names), len(positions))
-        elif velocities and len(velocities) != len(names):
-            reason = '%d names but %d velocities' % (len(names), len(velocities))
-        elif accelerations and len(accelerations) != len(names):
-            reason = '%d names but %d accelerations' % (len(names), len(accelerations))
-        elif accelerations and not velocities:
-            reason = 'acceleration given without velocity'
-        else:
-            unknown = [n for n in names if n not in JOINT_NAMES]
-            if unknown:
-                reason = 'unknown joint(s) %s' % unknown
-            elif not all(math.isfinite(v) for v in positions + velocities + accelerations):
-                reason = 'non-finite values'
+        reason = reference_message_problem(names, positions, velocities, accelerations)
         if reason is not None:
             self.diagnostics.reject('position_controller/reference', reason)
             return
