@@ -204,7 +204,7 @@ estimator:
   future_stamp_tolerance:
     type: double
     default_value: 0.1
-    description: "an imu sample stamped further ahead of the node clock is rejected [s]: an accepted one from the future stops joint_states until time passes it; the controller's state_timeout, design choice (was 1 s: a fuzzed stamp 0.5 s ahead silenced joint_states for 0.5 s)"
+    description: "an imu sample stamped further ahead of the node clock is rejected [s]: an accepted one from the future stops joint_states until time passes it; at most the controller's state_timeout, so no such sample blinds the loop for longer; design choice"
     validation:
       gt<>: [0.0]
       lt_eq<>: [3600.0]

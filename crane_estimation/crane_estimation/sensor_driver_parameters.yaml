@@ -61,19 +61,19 @@ sensor_driver:
     base:
       type: string
       default_value: "base_imu"
-      description: "ADC channel (AdcFrame.channels) wired to the base, \"\" = not fitted [-]; frame_id of imu/base [-]"
+      description: "header.frame_id of the imu/base messages [-]"
       validation:
         not_empty<>: []
     lower_arm:
       type: string
       default_value: "lower_arm_imu"
-      description: "ADC channel (AdcFrame.channels) wired to the lower arm, \"\" = not fitted [-]; frame_id of imu/lower_arm [-]"
+      description: "header.frame_id of the imu/lower_arm messages [-]"
       validation:
         not_empty<>: []
     upper_arm:
       type: string
       default_value: "upper_arm_imu"
-      description: "ADC channel (AdcFrame.channels) wired to the upper arm, \"\" = not fitted [-]; frame_id of imu/upper_arm [-]"
+      description: "header.frame_id of the imu/upper_arm messages [-]"
       validation:
         not_empty<>: []
   base_gyro:

@@ -62,7 +62,7 @@ plant:
   base_gyro:
     type: bool
     default_value: false
-    description: "fit the base gyro the thesis planned (\u00a75.1.3; the lab's was defective): io/adc also carries gyro_base [bool]; read-only; crane up --base-gyro / base_gyro:=true"
+    description: "fit the base gyro the thesis planned (\u00a75.1.3; the lab's was defective): io/adc also carries gyro_base [bool]; crane up --base-gyro / base_gyro:=true"
     read_only: true
   lockstep:
     type: bool
@@ -125,7 +125,7 @@ plant:
   hold_until_commanded:
     type: bool
     default_value: false
-    description: "real time: hold the start state (no physics) until the first valid io/actuator_currents [bool]; read-only; the thesis preset sets true (no self-locking)"
+    description: "real time: hold the start state (no physics) until the first valid io/actuator_currents [bool]; the thesis preset sets true (no self-locking)"
     read_only: true
   winch_speed_kp:
     type: double

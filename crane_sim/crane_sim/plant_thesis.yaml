@@ -7,5 +7,5 @@
 # time it is held at its start pose until a controller drives it.
 /**/plant:
   ros__parameters:
-    hold_until_commanded: true    # else the arms fell onto their end stops in the ~1 s before the controllers were up
+    hold_until_commanded: true    # else the arms fall onto their end stops before the controllers are up
     load_mass: 16.0               # true load [kg]: Table 3.1 m_l; the controllers assume the same (crane_description DEFAULT_LOAD_MASS_KG)
