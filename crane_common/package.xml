@@ -7,6 +7,7 @@
   <maintainer email="crane-lab@example.org">Crane lab maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>python3-yaml</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>

@@ -35,7 +35,9 @@ def estimator_defaults():
 
 def check_estimator_settings(changed):
     """Return ``changed`` filter settings coerced and validated (ValueError if any is bad)."""
-    unknown = [name for name in changed if name in MODEL_PARAMETERS]
+    schema = estimator_schema()
+    unknown = [name for name in changed
+               if name in MODEL_PARAMETERS or name not in schema.by_name]
     if unknown:
         raise ValueError('unknown estimator setting(s) %s' % unknown)
-    return estimator_schema().check(changed)
+    return schema.check(changed)

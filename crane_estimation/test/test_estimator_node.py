@@ -177,7 +177,7 @@ def test_parameter_changes_take_effect_without_reset(ros_graph):
     ({'lower_arm.measurement_variance': float('nan')}, 'nan'),
     ({'upper_arm.process_noise': [1e-8, -1e-8]}, 'process_noise'),
     ({'upper_arm.process_noise': [1e-8, 1e-8, 1e-8]}, '2 elements'),
-    ({'kalman_gyro_input': 'median'}, 'lowpass|raw'),
+    ({'kalman_gyro_input': 'median'}, "one of 'raw', 'lowpass'"),
     ({'sensor_timeout': 0.0}, '> 0'),
 ])
 def test_invalid_parameters_rejected_with_reason(ros_graph, values, fragment):
@@ -306,11 +306,8 @@ def test_sample_from_the_future_is_rejected_and_does_not_blind_the_node(ros_grap
     assert not results[0].successful
 
 
-def test_starts_with_bringup_defaults_in_namespace(ros_graph):
-    import pathlib
-    config = pathlib.Path(__file__).resolve().parents[2] / 'crane_bringup' / 'config'
-    ros_graph.start('crane_estimation', 'estimator', namespace='/crane',
-                    params_files=[config / 'estimator.yaml'])
+def test_starts_with_its_schema_defaults_in_namespace(ros_graph):
+    ros_graph.start('crane_estimation', 'estimator', namespace='/crane')
     got = ros_graph.get_parameters('/crane/estimator', ['lower_arm.tau', 'sensor_timeout',
                                                         'kalman_gyro_input'])
     assert got == {'lower_arm.tau': 0.1, 'sensor_timeout': 0.1, 'kalman_gyro_input': 'raw'}

@@ -228,11 +228,8 @@ def test_calibration_service(ros_graph):
     assert not response.success and 'drift' in response.message, response.message
 
 
-def test_starts_with_bringup_defaults_in_namespace(ros_graph):
-    import pathlib
-    config = pathlib.Path(__file__).resolve().parents[2] / 'crane_bringup' / 'config'
-    ros_graph.start('crane_estimation', 'sensor_driver', namespace='/crane',
-                    params_files=[config / 'sensor_driver.yaml'])
+def test_starts_with_its_schema_defaults_in_namespace(ros_graph):
+    ros_graph.start('crane_estimation', 'sensor_driver', namespace='/crane')
     got = ros_graph.get_parameters('/crane/sensor_driver', [
         'channels.lower_arm_gyro', 'lower_arm_gyro.offset_v', 'calibration.samples'])
     assert got == {'channels.lower_arm_gyro': 'gyro_lower_arm',
