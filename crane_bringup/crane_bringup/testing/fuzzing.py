@@ -332,7 +332,8 @@ def valid_parameter_values(descriptor, value, rng, count=4):
 
     Candidates, in this order: "round" ones first (the value halved, doubled, scaled
     by 1.1 and negated, the range midpoint and ends, clipped to the range; the other
-    bool; for strings the choices of the descriptor's constraints, ``one of lab, thesis``),
+    bool; for strings the choices of the descriptor's constraints, ``one of lab, thesis``,
+    and the quoted examples of its description),
     then random points of the range drawn with ``rng`` (a seeded random.Random).
     Lists: the whole list scaled, constant lists (-1, 1, mid-range), then elementwise
     random choices.
@@ -350,9 +351,11 @@ def valid_parameter_values(descriptor, value, rng, count=4):
         if kind is bool:
             return [not base]
         if kind is str:
-            # a schema's one_of<> choices are in the constraints: "one of lab, thesis"
+            # a schema's one_of<> choices are in the constraints ("one of lab, thesis"),
+            # examples in the description are quoted ("e.g. 'io/adc:2'")
             match = re.search(r'one of ([^;]+)', descriptor.additional_constraints)
             choices = [c.strip() for c in match.group(1).split(',')] if match else []
+            choices += re.findall(r"'([^'\s]+)'", descriptor.description)
             return [c for c in choices if c != base] + [base + '_fuzz',
                                                        'fuzz_%d' % rng.randint(0, 999)]
         out = [clip(base * f) for f in (0.5, 2.0, 1.1, -1.0)] + [clip(base + 1)]
