@@ -233,7 +233,8 @@ def start_node(node_factory, args=None):
 def run_node(node_factory, args=None):
     """Create the node and spin it until Ctrl-C / SIGTERM; shut down cleanly.
 
-    The executor is :func:`make_executor`'s, spun in a ``spin_once(timeout)`` loop; a
+    The executor is :func:`make_executor`'s, spun in a ``spin_once(0.1)`` loop (a node with
+    a ``spin_step(executor)`` method, the lockstep plant, runs that per step instead); a
     stop signal ends the loop between callbacks (:class:`StopRequest`).  A start-up
     error ends the process with one line (:func:`start_node`).
     """
@@ -244,8 +245,13 @@ def run_node(node_factory, args=None):
     try:
         executor = make_executor()
         executor.add_node(node)
+        # a node with its own wait per step (the lockstep plant) defines spin_step
+        step = getattr(node, 'spin_step', None)
         while rclpy.ok() and not stop.requested:
-            executor.spin_once(timeout_sec=0.1)
+            if step is None:
+                executor.spin_once(timeout_sec=0.1)
+            else:
+                step(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

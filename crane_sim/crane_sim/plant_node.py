@@ -27,13 +27,11 @@ from crane_common.cdr_views import create_view_subscription
 from crane_common.ros_diagnostics import NodeDiagnostics, OK, WARN
 from crane_common.parameter_schema import package_schema
 from crane_common.estop import subscribe_estop
-from crane_common.node_run import make_executor, start_node
+from crane_common.node_run import run_node
 from crane_common.qos import command_qos, latched_qos, publisher_qos, sensor_qos
 from crane_common.ros_params import declare_parameters
 from crane_msgs.msg import ActuatorCurrents, AdcFrame, DigitalInputs, WinchCommand, WinchFeedback
 from geometry_msgs.msg import PointStamped, Vector3Stamped
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -260,6 +258,14 @@ class PlantNode(Node):
               pub.get_subscription_count()) for relative, pub in writers if pub is not None],
             parse_expected_readers(self.params['lockstep_expected_readers']))
 
+    def spin_step(self, executor):
+        """One step of the spin loop: lockstep waits for the commands, real time for 0.1 s."""
+        if self.lockstep:
+            executor.spin_once(timeout_sec=self.lockstep_spin_timeout())
+            self.lockstep_poll()
+        else:
+            executor.spin_once(timeout_sec=0.1)
+
     def lockstep_spin_timeout(self):
         """Return how long the executor may block before :meth:`lockstep_poll` [s]."""
         if self.params['paused']:
@@ -396,25 +402,8 @@ class PlantNode(Node):
 
 
 def main(args=None):
-    """Run the plant node: a single-threaded spin_once loop (lockstep or real time)."""
-    # Ctrl-C / SIGTERM end the loop between callbacks; a start-up error exits with one line
-    stop, node = start_node(PlantNode, args)
-    try:
-        executor = make_executor()
-        executor.add_node(node)
-        if node.lockstep:
-            while rclpy.ok() and not stop.requested:
-                executor.spin_once(timeout_sec=node.lockstep_spin_timeout())
-                node.lockstep_poll()
-        else:
-            while rclpy.ok() and not stop.requested:
-                executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    """Run the plant node (``node_run.run_node``; :meth:`PlantNode.spin_step` per step)."""
+    run_node(PlantNode, args)
 
 
 if __name__ == '__main__':
