@@ -1,8 +1,8 @@
 """Argument types of the ``crane`` command line: a bad number is a usage error.
 
-``crane sweep --masses -3`` used to end in a ValueError traceback from the in-process
-lab; with these types argparse rejects it up front with the option's name and exit
-code 2, as it does an unknown scenario name.
+With these types argparse rejects e.g. ``crane sweep --masses -3`` up front with the
+option's name and exit code 2, as it does an unknown scenario name, instead of a
+ValueError from the in-process lab.
 """
 
 import argparse

@@ -180,8 +180,8 @@ def main(argv=None):
     try:
         container = Container(specs)
         # Everything made so far (modules, models, nodes) lives as long as the process:
-        # out of the collector's sight, a full collection no longer walks it (measured:
-        # gen-2 collections of 9-33 ms in the container without this, a missed cycle each)
+        # out of the collector's sight, a full collection does not walk it (a gen-2
+        # collection over all of it lasts longer than a control period)
         gc.collect()
         gc.freeze()
         executor = make_executor()

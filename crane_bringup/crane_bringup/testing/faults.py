@@ -45,8 +45,8 @@ def scenario_estimator_kill_and_restart(lab):
                 for _, m in lab.rec['io/actuator_currents'].since(now() - 0.2)]
     # the lift is the precondition, not what is measured: a parked arm resumes once the
     # reference has moved park_band and fades in over resume_ramp, in the lab's time,
-    # which on a loaded host runs behind the wall clock (seen in a CI clone: 0 A after
-    # 0.6 s).  Kill once the currents are non-zero (at most 3 s more); else the result
+    # which on a loaded host runs behind the wall clock.  Kill once the currents are
+    # non-zero (at most 3 s more); else the result
     # fails with 'lifting at up to 0.00 A'.
     lab.wait_for(lambda: max(recent_currents() or [0.0]) > 0.0, 3.0)
     lifting = recent_currents()
