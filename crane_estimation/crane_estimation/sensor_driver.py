@@ -26,6 +26,7 @@ Units: SI, radians; counts [-], volts [V].
 """
 
 from crane_common.parameter_schema import package_schema
+from crane_estimation.validators import sensor_driver as check_driver_wiring
 from crane_estimation import adc
 from crane_estimation.sensors import (AccelerometerConversion, DEG_TO_RAD, GyroConversion,
                                       STANDARD_GRAVITY_M_S2, StandstillCalibration)
@@ -117,19 +118,6 @@ def driver_defaults(sensor_params=None):
     return values
 
 
-def check_driver_parameters(values):
-    """Return a reason if the channel mapping is inconsistent (two slots, one channel)."""
-    used = {}
-    for slot in SLOTS:
-        channel = values['channels.' + slot]
-        if not channel:
-            continue
-        if channel in used:
-            return 'ADC channel %r is mapped to both %s and %s' % (channel, used[channel], slot)
-        used[channel] = slot
-    return None
-
-
 class SlotReading:
     """One sensor slot of one frame: ``value`` (SI, None unless ok), ``volts``, ``status``."""
 
@@ -161,7 +149,7 @@ class SensorDriverCore:
         self.g_unit_m_s2 = float(g_unit_m_s2)
         self.volts_per_count = float(volts_per_count)
         self.values = dict(values)
-        reason = check_driver_parameters(self.values)
+        reason = check_driver_wiring(self.values)
         if reason is not None:
             raise ValueError(reason)
         self._build()
@@ -221,7 +209,7 @@ class SensorDriverCore:
         """
         merged = dict(self.values)
         merged.update(changed)
-        reason = check_driver_parameters(merged)
+        reason = check_driver_wiring(merged)
         if reason is not None:
             raise ValueError(reason)
         old_calibration, old_values = self.calibration, self.values

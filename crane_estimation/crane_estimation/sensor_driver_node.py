@@ -30,7 +30,8 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu
 from std_srvs.srv import Trigger
 
-from crane_estimation.sensor_driver import (calibration_defaults, check_driver_parameters,
+from crane_estimation import validators
+from crane_estimation.sensor_driver import (calibration_defaults,
                                             driver_schema, IMU_PITCH_SIGN, IMU_SLEW_SIGN,
                                             MODEL_PARAMETERS, NOT_AVAILABLE,
                                             OK as READING_OK, SensorDriverCore, SLOT_KIND,
@@ -65,7 +66,7 @@ class SensorDriverNode(Node):
         settings = schema.select(MODEL_PARAMETERS, keep=False).with_defaults(
             calibration_defaults(sensors))
         self.params = declare_parameters(self, settings, on_change=self._on_change,
-                                         check_all=check_driver_parameters)
+                                         check_all=validators.sensor_driver)
         self.core = SensorDriverCore.from_parameters(sensors, self.params.as_dict())
         self._not_available = _not_available()
         self._imu_messages = {}       # arm -> the reused Imu message

@@ -36,7 +36,8 @@ from rclpy.node import Node
 from rclpy.time import Time
 from std_msgs.msg import Float64
 
-from crane_winch.settings import check_settings, settings_schema
+from crane_winch import validators
+from crane_winch.settings import settings_schema
 from crane_winch.winch_control import WinchControlCore
 
 
@@ -50,7 +51,7 @@ class WinchControllerNode(Node):
         self._stamps = SourceRestartDetector()    # io/winch stamps going back: a restart
         self.params = declare_parameters(
             self, settings_schema(), on_change=self._on_parameters,
-            check_all=lambda params: check_settings(params.as_dict()))
+            check_all=validators.winch_controller)
         preset = self.params['preset']
         self.core = WinchControlCore(dict(self.params))
         self._stamps.tolerance_s = self.params['restart_tolerance']
