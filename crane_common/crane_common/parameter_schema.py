@@ -37,8 +37,10 @@ ROS-free (PyYAML only): the in-process lab and the README generator use it witho
 
 import array
 import copy
+import functools
 import importlib.resources
 import math
+import os
 
 import yaml
 
@@ -340,8 +342,13 @@ def _copy(value):
     return list(value) if isinstance(value, list) else value
 
 
+@functools.lru_cache(maxsize=None)
 def package_schema(package, node):
-    """Return the schema ``<package>/<node>_parameters.yaml`` shipped in the Python package."""
+    """Return the schema ``<package>/<node>_parameters.yaml`` shipped in the Python package.
+
+    Parsed once per process (pure-Python YAML is slow); the schema is not to be changed
+    (:meth:`Schema.with_defaults` and :meth:`Schema.select` return new ones).
+    """
     resource = importlib.resources.files(package) / ('%s_parameters.yaml' % node)
     return Schema.from_yaml(resource.read_text(), '%s/%s_parameters.yaml' % (package, node))
 
@@ -388,13 +395,20 @@ def _matches(key, node):
 
 def read_params_file(path, node):
     """Return the flat ``ros__parameters`` of ``node`` in the ROS 2 params file ``path``."""
+    return {name: copy.deepcopy(value)
+            for name, value in _params_file_blocks(path, os.stat(path).st_mtime_ns, node)}
+
+
+@functools.lru_cache(maxsize=64)
+def _params_file_blocks(path, mtime_ns, node):
+    """Return ``((name, value), ...)`` of ``node`` in ``path`` (parsed once per version)."""
     with open(path) as stream:
         document = yaml.safe_load(stream) or {}
     flat = {}
     for key, block in document.items():
         if _matches(str(key), node):
             flat.update(_flatten((block or {}).get('ros__parameters') or {}))
-    return flat
+    return tuple(flat.items())
 
 
 class Params:
