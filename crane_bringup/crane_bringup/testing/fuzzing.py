@@ -356,8 +356,8 @@ def valid_parameter_values(descriptor, value, rng, count=4):
             match = re.search(r'one of ([^;]+)', descriptor.additional_constraints)
             choices = [c.strip() for c in match.group(1).split(',')] if match else []
             choices += re.findall(r"'([^'\s]+)'", descriptor.description)
-            return [c for c in choices if c != base] + [base + '_fuzz',
-                                                       'fuzz_%d' % rng.randint(0, 999)]
+            fuzz = [base + '_fuzz', 'fuzz_%d' % rng.randint(0, 999)]
+            return [c for c in choices if c != base] + fuzz
         out = [clip(base * f) for f in (0.5, 2.0, 1.1, -1.0)] + [clip(base + 1)]
         if bounds is not None:
             low, high = bounds
