@@ -164,5 +164,7 @@ def _imu_rate(msg):
     """Return the pitch rate of a sensor_msgs/Imu [rad/s] (NaN if missing/unavailable)."""
     if msg is None or msg.angular_velocity_covariance[0] == -1.0:
         return float('nan')
-    # the sensor_driver reports the arm pitch rate on the y axis (crane_estimation README)
-    return msg.angular_velocity.y
+    # the sensor_driver reports the arm pitch rate on the y axis, raising the arm being a
+    # rotation about -y: angular_velocity.y = IMU_PITCH_SIGN * pitch rate (sensor_driver.py)
+    from crane_estimation.sensor_driver import IMU_PITCH_SIGN
+    return IMU_PITCH_SIGN * msg.angular_velocity.y
