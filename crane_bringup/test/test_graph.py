@@ -2,8 +2,6 @@
 
 import os
 import runpy
-import sys
-import types
 
 from crane_bringup.graph import load_graph, ros_arguments, share_directory
 from crane_bringup.launcher import executable_path
@@ -73,61 +71,11 @@ def test_command_line_carries_namespace_preset_and_lockstep():
     assert 'preset:=thesis' in args and 'lockstep:=true' in args
 
 
-class _Recorder:
-    """Stand-in for launch / launch_ros classes: records its arguments."""
-
-    def __init__(self, *args, **kwargs):
-        self.args = args
-        self.kwargs = kwargs
-
-
-@pytest.fixture
-def fake_launch(monkeypatch):
-    """Install minimal `launch` and `launch_ros` modules (not on PyPI) for the launch files."""
-    launch = types.ModuleType('launch')
-    launch.LaunchDescription = _Recorder
-    actions = types.ModuleType('launch.actions')
-    actions.DeclareLaunchArgument = _Recorder
-    actions.OpaqueFunction = _Recorder
-    substitutions = types.ModuleType('launch.substitutions')
-
-    class LaunchConfiguration:
-        def __init__(self, name):
-            self.name = name
-
-        def perform(self, context):
-            return context[self.name]
-
-    substitutions.LaunchConfiguration = LaunchConfiguration
-    launch_ros = types.ModuleType('launch_ros')
-    ros_actions = types.ModuleType('launch_ros.actions')
-    ros_actions.Node = _Recorder
-    for name, module in [('launch', launch), ('launch.actions', actions),
-                         ('launch.substitutions', substitutions), ('launch_ros', launch_ros),
-                         ('launch_ros.actions', ros_actions)]:
-        monkeypatch.setitem(sys.modules, name, module)
-    monkeypatch.delitem(sys.modules, 'lab_launch_common', raising=False)
-
-
-def _launch_actions(launch_file, **values):
-    """Evaluate ``launch_file`` (fake launch modules) with ``values``; return its actions.
-
-    Every declared argument not in ``values`` has its declared default, as in ros2 launch.
-    """
-    module = runpy.run_path(os.path.join(LAUNCH_DIR, launch_file))
-    description = module['generate_launch_description']()
-    context = {action.args[0]: action.kwargs['default_value']
-               for action in description.args[0] if action.args}
-    context.update(values)
-    opaque = [a for a in description.args[0] if 'function' in a.kwargs][0]
-    return opaque.kwargs['function'](context, *opaque.kwargs['args'])
-
-
 @pytest.mark.parametrize('launch_file, simulation', [
     ('sim.launch.py', True), ('hardware.launch.py', False)])
 def test_launch_files_start_the_graph_nodes(fake_launch, launch_file, simulation):
     """One Node action per graph node, with its files and overrides."""
-    nodes = _launch_actions(launch_file, preset='thesis', lockstep='true')
+    nodes = fake_launch(launch_file, preset='thesis', lockstep='true')
     expected = load_graph().select(simulation=simulation)
     assert [n.kwargs['name'] for n in nodes] == [e.name for e in expected]
     for node, entry in zip(nodes, expected):
@@ -152,7 +100,7 @@ def test_launch_files_composed_start_one_container(fake_launch, launch_file, sim
     description = module['generate_launch_description']()
     declared = [a.args[0] for a in description.args[0] if a.args]
     assert 'composed' in declared
-    actions = _launch_actions(launch_file, preset='thesis', lockstep='true', composed='true')
+    actions = fake_launch(launch_file, preset='thesis', lockstep='true', composed='true')
     assert len(actions) == 1
     container = actions[0].kwargs
     assert (container['package'], container['executable']) == ('crane_bringup', 'container')
@@ -241,22 +189,22 @@ def test_launch_files_declare_load_mass_and_namespace(fake_launch, launch_file, 
 def test_launch_load_mass_sets_the_true_load_and_every_assumption(
         fake_launch, launch_file, simulation):
     """load_mass:=6.5: the plant (simulation) and both controllers get 6.5 kg, last."""
-    nodes = _launch_actions(launch_file, load_mass='6.5')
+    nodes = fake_launch(launch_file, load_mass='6.5')
     got = {n.kwargs['name']: n.kwargs['parameters'][-1].get('load_mass') for n in nodes}
     expected = {name: (6.5 if name in LOADED else None) for name in got}
     assert got == expected
     assert ('plant' in got) is simulation
     # without the argument no node is given one: each keeps its preset default
-    nodes = _launch_actions(launch_file)
+    nodes = fake_launch(launch_file)
     assert not any('load_mass' in n.kwargs['parameters'][-1] for n in nodes)
 
 
 @pytest.mark.parametrize('launch_file, simulation', [
     ('sim.launch.py', True), ('hardware.launch.py', False)])
 def test_launch_namespace_moves_every_node(fake_launch, launch_file, simulation):
-    nodes = _launch_actions(launch_file, namespace='crane_a')
+    nodes = fake_launch(launch_file, namespace='crane_a')
     assert nodes and all(n.kwargs['namespace'] == '/crane_a' for n in nodes)
-    nodes = _launch_actions(launch_file, namespace='/ship/crane_b')
+    nodes = fake_launch(launch_file, namespace='/ship/crane_b')
     assert all(n.kwargs['namespace'] == '/ship/crane_b' for n in nodes)
 
 
@@ -269,7 +217,7 @@ def test_launch_namespace_moves_every_node(fake_launch, launch_file, simulation)
 ])
 def test_launch_rejects_a_bad_namespace_or_load(fake_launch, values, message):
     with pytest.raises(ValueError, match=message):
-        _launch_actions('sim.launch.py', **values)
+        fake_launch('sim.launch.py', **values)
 
 
 @pytest.mark.parametrize('launch_file, simulation', [
@@ -278,8 +226,8 @@ def test_launch_composed_passes_load_and_namespace_to_the_container(
         fake_launch, launch_file, simulation):
     """The container's own graph branch gives the same nodes the same load and namespace."""
     from crane_bringup.container import _parser, graph_specs
-    actions = _launch_actions(launch_file, composed='true', load_mass='16',
-                              namespace='/crane_b')
+    actions = fake_launch(launch_file, composed='true', load_mass='16',
+                          namespace='/crane_b')
     options = _parser().parse_args(actions[0].kwargs['arguments'])
     assert options.namespace == '/crane_b' and float(options.load) == 16.0
     graph = load_graph(namespace=options.namespace)
