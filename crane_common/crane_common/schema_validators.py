@@ -7,6 +7,7 @@ validator ``package::module::function`` is ``function(value, *args)`` (see
 :func:`validator`).  ROS-free.
 """
 
+import functools
 import importlib
 
 
@@ -111,8 +112,12 @@ DESCRIBE = {
 }
 
 
+@functools.lru_cache(maxsize=None)
 def validator(key):
-    """Return the check of validator ``key`` as ``f(param, value, *args) -> reason``."""
+    """Return the check of validator ``key`` as ``f(param, value, *args) -> reason``.
+
+    Resolved once per key (a custom one imports its module).
+    """
     rule = VALIDATORS.get(key)
     if rule is not None:
         return rule

@@ -5,4 +5,4 @@ from crane_winch.settings import check_settings
 
 def winch_controller(params):
     """Refuse settings that are inconsistent together (:func:`settings.check_settings`)."""
-    return check_settings(params.as_dict() if hasattr(params, 'as_dict') else dict(params))
+    return check_settings(dict(params.items()))
