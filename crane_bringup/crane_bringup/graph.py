@@ -126,10 +126,9 @@ def base_gyro_parameters(base_gyro, simulation=True):
 class Graph:
     """The node list and namespace of the lab, and each preset's default feedback."""
 
-    def __init__(self, namespace, nodes, config_dir, feedback=None):
+    def __init__(self, namespace, nodes, feedback=None):
         self.namespace = namespace
         self.nodes = nodes
-        self.config_dir = config_dir
         self.feedback = dict(feedback or {})
         for preset, value in self.feedback.items():
             if value not in FEEDBACKS:
@@ -202,14 +201,12 @@ def load_graph(path=None, namespace=None):
 
     ``namespace``: the lab's namespace instead of the file's (:func:`check_namespace`).
     """
-    config_dir = os.path.join(share_directory(), 'config')
-    path = path or os.path.join(config_dir, 'nodes.yaml')
+    path = path or os.path.join(share_directory(), 'config', 'nodes.yaml')
     with open(path) as stream:
         data = yaml.safe_load(stream)
-    nodes = [NodeEntry(entry)
-             for entry in data['nodes']]
+    nodes = [NodeEntry(entry) for entry in data['nodes']]
     namespace = check_namespace(namespace or data.get('namespace', '/crane'))
-    return Graph(namespace, nodes, config_dir, data.get('feedback'))
+    return Graph(namespace, nodes, data.get('feedback'))
 
 
 def format_parameter(value):

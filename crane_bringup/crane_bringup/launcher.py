@@ -303,8 +303,7 @@ class Lab:
 
         from crane_bringup.container import graph_specs
         from crane_bringup.graph import Graph
-        graph = Graph(self.graph.namespace, self.nodes, self.graph.config_dir,
-                      self.graph.feedback)
+        graph = Graph(self.graph.namespace, self.nodes, self.graph.feedback)
         specs = graph_specs(graph, self.preset, lockstep=self.lockstep,
                             extra_parameters=self.extra_parameters, remaps=self.remaps)
         return [executable_path('crane_bringup', 'container'), '--spec', json.dumps(specs)]
